@@ -1,0 +1,42 @@
+# micropush: `make help` lists the targets.
+PY      ?= python3
+VENV    ?= .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+PYTEST  := $(BIN)/python -m pytest
+# one thread per process: the reference machine has 2 cores and jobs run side by side
+export OMP_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+
+.DEFAULT_GOAL := help
+.PHONY: help setup run test test-slow bench clean
+
+help: ## list the targets
+	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+setup: $(STAMP) ## create .venv and install micropush with its pinned dependencies
+	@echo "micropush installed in $(VENV)"
+
+run: $(STAMP) ## run the main job on its defaults (python -m micropush.run)
+	$(BIN)/python -m micropush.run
+
+test: $(STAMP) ## run the default test suite (no slow tests); fails if no test ran
+	@$(PYTEST) -m "not slow" -q; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests"; exit 1; fi; exit $$rc
+
+test-slow: $(STAMP) ## run only the slow tests
+	@$(PYTEST) -m slow -q; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "error: pytest collected no slow tests"; exit 1; fi; exit $$rc
+
+bench: $(STAMP) ## benchmarks: simulator steps/s (and the baselines they compare against)
+	$(BIN)/python bench/sim_step.py
+
+clean: ## remove caches (keeps runs/ and .venv)
+	rm -rf .pytest_cache build *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

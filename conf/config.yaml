@@ -1,0 +1,23 @@
+# micropush: the defaults list and top-level keys. Physics numbers live in the group files.
+defaults:
+  - simulator: default
+  - flow: poiseuille      # the paper's time-varying flow; flow=none for still fluid
+  - curve: clover
+  - task: default
+  - controller: pid
+  - eval: default
+  - override hydra/launcher: joblib
+  - _self_
+
+mode: eval                # eval: roll out eval.episodes seeded episodes and write the results
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
+  job:
+    chdir: false
+  launcher:
+    n_jobs: 2             # one job per core on the 2-core reference machine

@@ -1,0 +1,8 @@
+# Still fluid: u = 0 everywhere.
+defaults:
+  - /schema/flow/none@_here_
+  - _self_
+
+half_width: 200.0         # px
+centreline_y: 0.0         # px
+axis_deg: 0.0

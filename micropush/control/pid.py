@@ -1,0 +1,101 @@
+"""PID pushing controller (model.md section 7): track the push point, gate the push, go round.
+
+Each step, with d = unit(g - p_c) toward the active waypoint g:
+
+- misaligned (the robot-to-cell direction is more than `orbit_angle_deg` off d, e.g. after the
+  cell slid past a waypoint and d flipped): go round the cell on a circle of `clearance` px
+  surface gap toward the pre-push point, never through the cell (the go-back behaviour);
+- otherwise: a PID on e = p* - p_r with p* = p_c - (a_r + a_c) d, plus the feed-forward
+  v_push d scaled by the alignment gate: full inside `gate_deg`/2, falling to zero at `gate_deg`.
+  The derivative acts on the robot-cell relative velocity v_c - v_r (the rate of e for a slowly
+  turning d), not on the moving set-point, which would fight the feed-forward. The integral
+  (clamped, anti-windup) absorbs slow drift such as the flow's pull on the robot.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from micropush.control.base import Controller
+from micropush.control.geometry import misalignment, orbit_target, unit
+from micropush.task.pushing import TaskObservation
+
+
+class PIDController(Controller):
+    """Args (px, s, px/s):
+        robot_radius, cell_radius: a_r, a_c of the model the controller assumes (px).
+        v_max: speed the controller plans with (px/s); the envelope clips at the simulator's.
+        v_push: feed-forward push speed when aligned (px/s).
+        kp (1/s), ki (1/s^2), kd (-): PID gains on the push-point error.
+        integral_limit: anti-windup clamp of the integral state (px s).
+        gate_deg: alignment angle at which the push feed-forward reaches zero (deg).
+        orbit_angle_deg: misalignment beyond which the robot goes round the cell (deg).
+        clearance: surface gap of the way round (px).
+        orbit_gain: proportional gain toward the next point on the way round (1/s).
+        slow_radius: distance to the goal inside which the push slows linearly (px); 0 disables.
+    """
+
+    name = "pid"
+
+    def __init__(
+        self,
+        robot_radius: float = 7.0,
+        cell_radius: float = 10.0,
+        v_max: float = 50.0,
+        v_push: float = 50.0,
+        kp: float = 8.0,
+        ki: float = 2.0,
+        kd: float = 0.2,
+        integral_limit: float = 2.0,
+        gate_deg: float = 15.0,
+        orbit_angle_deg: float = 60.0,
+        clearance: float = 4.0,
+        orbit_gain: float = 10.0,
+        orbit_step_deg: float = 40.0,
+        slow_radius: float = 0.0,
+        dt: float = 1.0 / 60.0,
+    ):
+        super().__init__()
+        self.R = float(robot_radius + cell_radius)
+        self.v_max, self.v_push = float(v_max), float(v_push)
+        self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
+        self.integral_limit = float(integral_limit)
+        self.gate = math.radians(gate_deg)
+        self.orbit_angle = math.radians(orbit_angle_deg)
+        self.clearance = float(clearance)
+        self.orbit_gain = float(orbit_gain)
+        self.orbit_step = math.radians(orbit_step_deg)
+        self.slow_radius = float(slow_radius)
+        self.dt = float(dt)
+        self.integral = np.zeros(2)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.integral = np.zeros(2)
+        self.phase = ""
+
+    def act(self, obs: TaskObservation) -> np.ndarray:
+        p_r, p_c = obs.p_r, obs.p_c
+        to_goal = obs.goal - p_c
+        d = unit(to_goal, fallback=obs.tangent)
+        angle = misalignment(p_r, p_c, d)
+        if angle > self.orbit_angle:
+            self.phase = "around"
+            self.integral[:] = 0.0
+            target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
+            u = self.orbit_gain * (target - p_r)
+        else:
+            self.phase = "push"
+            err = p_c - self.R * d - p_r
+            self.integral = np.clip(self.integral + err * self.dt, -self.integral_limit, self.integral_limit)
+            gate = min(1.0, max(0.0, 2.0 - 2.0 * angle / self.gate))
+            speed = self.v_push * gate
+            if self.slow_radius > 0:
+                speed *= min(1.0, float(np.hypot(*to_goal)) / self.slow_radius)
+            u = speed * d + self.kp * err + self.ki * self.integral + self.kd * (obs.v_c - obs.v_r)
+        n = math.hypot(u[0], u[1])
+        if n > self.v_max:
+            u = u * (self.v_max / n)
+        self.nominal = u
+        return u

@@ -1,0 +1,139 @@
+"""The command-line entry point: `python -m micropush.run [group=option ...] [key=value ...]`.
+
+Composes the Hydra config, validates it against the schemas (one-line errors, nothing written),
+builds the task and controller from their `_target_`s and, in `mode=eval`, rolls out
+`eval.episodes` seeded episodes, writing `episodes.csv` and `trace.parquet` to the run directory.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import hydra
+import pandas as pd
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from micropush.build import Builder
+from micropush.evaluate import iter_episodes
+from micropush.results import flatten, summary_table, write_atomic
+from micropush.schema import ConfigError, register, validate
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval")
+
+register()
+
+
+def config_columns(cfg: DictConfig, choices: dict) -> dict:
+    """The columns every result row carries: the group choices, then every config value."""
+    cols = {g: choices.get(g) for g in GROUPS}
+    tree = OmegaConf.to_container(cfg, resolve=True)
+    cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
+    return cols
+
+
+def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
+    seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
+    rows, traces = [], []
+    bar = tqdm(total=len(seeds), desc=f"{choices.get('controller')} on {choices.get('curve')}",
+               unit="ep", disable=not cfg.eval.progress, file=sys.stderr)
+    for row, trace in iter_episodes(Builder(cfg), seeds, cfg.eval.workers, cfg.eval.trace):
+        rows.append(row)
+        if trace is not None:
+            traces.append(pd.DataFrame(trace))
+        bar.update(1)
+        bar.set_postfix(success=f"{sum(r['success'] for r in rows)}/{len(rows)}")
+    bar.close()
+    columns = config_columns(cfg, choices)
+    episodes = pd.DataFrame([{**columns, "episode": i, **r} for i, r in enumerate(rows)])
+    write_atomic(episodes, out_dir / "episodes.csv")
+    if traces:
+        trace_df = pd.concat(traces, ignore_index=True)
+        for g in ("controller", "curve", "flow"):
+            trace_df.insert(0, g, choices.get(g))
+        write_atomic(trace_df, out_dir / "trace.parquet")
+    return episodes
+
+
+def fail(message: str) -> None:
+    print(f"micropush: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    try:
+        validate(cfg)
+    except ConfigError as e:
+        fail(str(e))
+    hc = HydraConfig.get()
+    out_dir = Path(hc.runtime.output_dir)
+    choices = dict(hc.runtime.choices)
+    if cfg.mode == "eval":
+        episodes = evaluate(cfg, out_dir, choices)
+        table = summary_table(episodes, ["controller", "curve", "flow"])
+        print(table.to_string(float_format=lambda x: f"{x:.3f}"))
+        print(f"wrote {out_dir / 'episodes.csv'}")
+    else:
+        fail(f"mode={cfg.mode!r} is not allowed: must be one of eval")
+
+
+def _one_line(e: BaseException) -> str:
+    """Hydra's composition errors span several lines; keep the informative ones on one."""
+    missing = re.search(r"Could not find '([^']+)'", str(e))
+    options = getattr(e, "options", None)
+    if missing and options is not None:
+        group, _, option = missing.group(1).rpartition("/")
+        return f"{group}={option} is not allowed: no such option (allowed: {', '.join(options)})"
+    lines = [s.strip() for s in str(e).splitlines() if s.strip()]
+    if e.__cause__ is not None:
+        lines += [s.strip() for s in str(e.__cause__).splitlines() if s.strip()]
+    skip = ("full_key", "object_type", "reference_type", "To append", "Available options")
+    return " ".join(line for line in lines if not line.startswith(skip))
+
+
+def precheck(args: list[str]) -> None:
+    """Compose and validate before Hydra starts, so bad input fails in one line with no output dir.
+
+    Sweep overrides (a,b or ranges) are checked value by value against the other overrides.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if any(a.startswith(("--config", "-c", "--info", "--help", "-h", "--hydra-help", "--shell")) for a in args):
+        return
+    plain = [a for a in args if not a.startswith("-")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(plain)
+    except Exception as e:  # noqa: BLE001 - any parse error becomes the one-line message
+        fail(_one_line(e))
+    fixed = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
+    variants = [fixed]
+    for o in parsed:
+        if o.is_sweep_override() and not o.key_or_group.startswith("hydra"):
+            variants += [fixed + [f"{o.get_key_element()}={v}"] for v in o.sweep_string_iterator()]
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        for overrides in variants:
+            try:
+                cfg = compose(config_name="config", overrides=overrides)
+            except Exception as e:  # noqa: BLE001
+                fail(_one_line(e))
+            try:
+                validate(cfg)
+            except ConfigError as e:
+                fail(str(e))
+            except Exception as e:  # noqa: BLE001 - e.g. an interpolation or type error on access
+                fail(_one_line(e))
+
+
+def cli() -> None:
+    precheck(sys.argv[1:])
+    main()
+
+
+if __name__ == "__main__":
+    cli()

@@ -1,0 +1,242 @@
+"""Structured schemas of the config groups: types, allowed ranges and one-line errors.
+
+Each group option's YAML lists its schema first in its defaults, so Hydra composes it in struct
+mode (an unknown key is an error) with the schema's types. Values live in the YAML files, which
+document them with units; the schema states what is allowed. `validate` checks every node whose
+type is one of these dataclasses and raises `ConfigError` with one line naming key, value and the
+allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, List
+
+from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
+
+
+class ConfigError(ValueError):
+    """A config value that is not allowed; the message is one line."""
+
+
+def _v(*, gt=None, ge=None, lt=None, le=None, choices=None, unit: str = "") -> Any:
+    """A required schema field with an allowed range (strict gt/lt, inclusive ge/le) or choices."""
+    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "unit": unit}
+    return field(default=MISSING, metadata=meta)
+
+
+def _allowed(meta: dict) -> str:
+    if meta.get("choices") is not None:
+        return "one of " + ", ".join(map(str, meta["choices"]))
+    parts = [f"{op} {meta[k]}" for k, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")) if meta.get(k) is not None]
+    text = " and ".join(parts) if parts else "a finite number"
+    return text + (f" ({meta['unit']})" if meta.get("unit") else "")
+
+
+def _check_value(key: str, value: Any, meta: dict) -> None:
+    if value is None:
+        return
+    values = list(value) if isinstance(value, (list, tuple, ListConfig)) else [value]
+    for v in values:
+        if meta.get("choices") is not None:
+            if v not in meta["choices"]:
+                raise ConfigError(f"{key}={value!r} is not allowed: must be {_allowed(meta)}")
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            continue
+        bad = not math.isfinite(v)
+        bad |= meta.get("gt") is not None and not v > meta["gt"]
+        bad |= meta.get("ge") is not None and not v >= meta["ge"]
+        bad |= meta.get("lt") is not None and not v < meta["lt"]
+        bad |= meta.get("le") is not None and not v <= meta["le"]
+        if bad:
+            raise ConfigError(f"{key}={value!r} is not allowed: must be {_allowed(meta)}")
+
+
+def validate(cfg: DictConfig, prefix: str = "") -> None:
+    """Check every schema-typed node of `cfg` (recursively); raise ConfigError on the first bad value."""
+    for name in cfg:
+        node = cfg._get_node(name)
+        key = f"{prefix}{name}"
+        if not isinstance(node, DictConfig):
+            continue
+        schema = OmegaConf.get_type(node)
+        if dataclasses.is_dataclass(schema):
+            for f in dataclasses.fields(schema):
+                if f.name.startswith("_"):
+                    continue
+                _check_value(f"{key}.{f.name}", node[f.name], f.metadata)
+            check = getattr(schema, "cross_check", None)
+            if check is not None:
+                check(node, key)
+        validate(node, prefix=f"{key}.")
+
+
+def _order(node: DictConfig, key: str, low: str, high: str) -> None:
+    if not node[low] <= node[high]:
+        raise ConfigError(
+            f"{key}.{low}={node[low]!r} is not allowed: must be <= {key}.{high}={node[high]!r}"
+        )
+
+
+# --------------------------------------------------------------------------- simulator
+@dataclass
+class SimulatorSchema:
+    _target_: str = "micropush.sim.simulator.Simulator"
+    dt: float = _v(gt=0, unit="s")
+    n_sub: int = _v(ge=1)
+    half_extent: float = _v(gt=0, unit="px")
+    robot_radius: float = _v(gt=0, unit="px")
+    cell_radius: float = _v(gt=0, unit="px")
+    v_max: float = _v(gt=0, unit="px/s")
+    envelope_eps: float = _v(gt=0, unit="px/s")
+    k_f: float = _v(gt=0, unit="px/s per Hz")
+    gain_factor: float = _v(gt=0)
+    tau_act: float = _v(ge=0, unit="s")
+    mobility_ratio: float = _v(gt=0)
+    flow_coupling_robot: float = _v(ge=0)
+    flow_coupling_cell: float = _v(ge=0)
+    diffusion_robot: float = _v(ge=0, unit="px^2/s")
+    diffusion_cell: float = _v(ge=0, unit="px^2/s")
+    near_field_gap: float = _v(ge=0, unit="px")
+    lubrication_length: float = _v(gt=0, unit="px")
+    touch_gap: float = _v(ge=0, unit="px")
+    mu_static: float = _v(ge=0)
+    mu_kinetic: float = _v(ge=0)
+    contact_gap: float = _v(ge=0, unit="px")
+    position_noise: float = _v(ge=0, unit="px")
+    velocity_filter_tau: float = _v(ge=0, unit="s")
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        _order(node, key, "touch_gap", "near_field_gap")
+        _order(node, key, "mu_kinetic", "mu_static")
+
+
+# --------------------------------------------------------------------------- flow
+@dataclass
+class ChannelSchema:
+    _target_: str = MISSING
+    half_width: float = _v(gt=0, unit="px")
+    centreline_y: float = _v(unit="px")
+    axis_deg: float = _v(unit="deg")
+
+
+@dataclass
+class NoFlowSchema(ChannelSchema):
+    _target_: str = "micropush.sim.flow.NoFlow"
+
+
+@dataclass
+class ConstantFlowSchema(ChannelSchema):
+    _target_: str = "micropush.sim.flow.ConstantFlow"
+    speed: float = _v(unit="px/s")
+
+
+@dataclass
+class PoiseuilleFlowSchema(ChannelSchema):
+    _target_: str = "micropush.sim.flow.PoiseuilleFlow"
+    u_min: float = _v(unit="px/s")
+    u_max: float = _v(unit="px/s")
+    tau: float = _v(gt=0, unit="s")
+    sigma: float = _v(ge=0, unit="px/s per sqrt(s)")
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        _order(node, key, "u_min", "u_max")
+
+
+# --------------------------------------------------------------------------- curve
+@dataclass
+class CircleSchema:
+    _target_: str = "micropush.task.curves.circle"
+    n_waypoints: int = _v(ge=3)
+    radius: float = _v(gt=0, unit="px")
+
+
+@dataclass
+class CloverSchema:
+    _target_: str = "micropush.task.curves.clover"
+    n_waypoints: int = _v(ge=3)
+    a: float = _v(gt=0, unit="px")
+    b: float = _v(gt=0, unit="px")
+
+
+@dataclass
+class SquareSchema:
+    _target_: str = "micropush.task.curves.square"
+    n_waypoints: int = _v(ge=3)
+    side: float = _v(gt=0, unit="px")
+
+
+# --------------------------------------------------------------------------- task
+@dataclass
+class TaskSchema:
+    _target_: str = "micropush.task.pushing.PushingTask"
+    reach_radius: float = _v(gt=0, unit="px")
+    max_cte: float = _v(gt=0, unit="px")
+    max_steps: int = _v(ge=1)
+    spawn_gap: float = _v(ge=0, unit="px")
+    randomize: bool = MISSING
+    centre_jitter: float = _v(ge=0, unit="px")
+    scale_range: List[float] = _v(gt=0)
+    pose_jitter: float = _v(ge=0, unit="px")
+    angle_jitter_deg: float = _v(ge=0, unit="deg")
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        if len(node.scale_range) != 2 or not node.scale_range[0] <= node.scale_range[1]:
+            raise ConfigError(f"{key}.scale_range={list(node.scale_range)!r} is not allowed: must be [low, high] with low <= high")
+
+
+# --------------------------------------------------------------------------- controllers
+@dataclass
+class PIDSchema:
+    _target_: str = "micropush.control.pid.PIDController"
+    robot_radius: float = _v(gt=0, unit="px")
+    cell_radius: float = _v(gt=0, unit="px")
+    v_max: float = _v(gt=0, unit="px/s")
+    v_push: float = _v(ge=0, unit="px/s")
+    kp: float = _v(ge=0, unit="1/s")
+    ki: float = _v(ge=0, unit="1/s^2")
+    kd: float = _v(ge=0)
+    integral_limit: float = _v(ge=0, unit="px s")
+    gate_deg: float = _v(gt=0, le=180, unit="deg")
+    orbit_angle_deg: float = _v(gt=0, le=180, unit="deg")
+    clearance: float = _v(ge=0, unit="px")
+    orbit_gain: float = _v(gt=0, unit="1/s")
+    orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
+    slow_radius: float = _v(ge=0, unit="px")
+    dt: float = _v(gt=0, unit="s")
+
+
+# --------------------------------------------------------------------------- eval
+@dataclass
+class EvalSchema:
+    episodes: int = _v(ge=1)
+    seed: int = _v(ge=0)
+    workers: int = _v(ge=1)
+    trace: bool = MISSING
+    progress: bool = MISSING
+
+
+def register() -> None:
+    """Put the schemas in Hydra's ConfigStore as `schema/<group>/<name>`; each YAML option lists its own."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for group, name, node in (
+        ("simulator", "default", SimulatorSchema),
+        ("flow", "none", NoFlowSchema),
+        ("flow", "constant", ConstantFlowSchema),
+        ("flow", "poiseuille", PoiseuilleFlowSchema),
+        ("curve", "circle", CircleSchema),
+        ("curve", "clover", CloverSchema),
+        ("curve", "square", SquareSchema),
+        ("task", "default", TaskSchema),
+        ("controller", "pid", PIDSchema),
+        ("eval", "default", EvalSchema),
+    ):
+        cs.store(group=f"schema/{group}", name=name, node=node)

@@ -1,0 +1,288 @@
+"""Overdamped robot-cell pushing with near-field damping, touch contact and stick-slip.
+
+Implements model.md sections 1-5 (units px, s, px/s). Per control step (dt = 1/60 s) the command
+goes through the shared envelope and the field interface, then `n_sub` substeps integrate:
+
+1. free velocities: robot v_r = v_roll + c_r u_f(p_r) + Brownian, cell v_c = c_c u_f(p_c) + Brownian;
+2. gap h = |p_c - p_r| - (a_r + a_c), normal n = (p_c - p_r)/|p_c - p_r|, approach v_n = (v_r - v_c).n;
+3. near field (h_touch < h < h_nf, v_n > 0): only phi = h/(h + l) of the approach passes, the rest
+   is shared by the mobility weights: v_r -= w_r (1 - phi) v_n n, v_c += w_c (1 - phi) v_n n;
+4. touch (h <= h_touch, v_n > 0): the same with phi = 0, plus stick-slip on the tangent: the pair
+   sticks (relative tangential speed removed, shared w_r / w_c) while |v_t| <= mu_s v_n, else it
+   slips and |v_t| falls by mu_k v_n;
+5. positions advance by v dt/n_sub, an overlap is undone in position (split w_r / w_c), walls clip
+   (and where a wall holds the cell, the robot alone gives way).
+
+The state is kept as Python floats: a 2-vector in numpy costs more per operation than the whole
+scalar update, and the step loop must stay a small fraction of an MPC solve.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from micropush.sim.actuation import envelope, field_command
+from micropush.sim.flow import Flow, NoFlow
+from micropush.sim.noise import NormalStream
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a controller sees at one step (sensing of model.md section 5).
+
+    Attributes:
+        t: time since reset (s).
+        p_r, p_c: noisy robot and cell positions (px), shape (2,).
+        v_r, v_c: filtered finite-difference velocities of those positions (px/s).
+        heading: robot heading, taken as the commanded field heading (rad).
+        flow_speed: measured centreline speed (px/s); controllers use it only if configured to.
+    """
+
+    t: float
+    p_r: np.ndarray
+    p_c: np.ndarray
+    v_r: np.ndarray
+    v_c: np.ndarray
+    heading: float
+    flow_speed: float
+
+
+class Simulator:
+    """The physics of one robot and one cell in a channel flow.
+
+    Args (all documented defaults of model.md; px, s, px/s):
+        flow: the background flow model.
+        dt: control and physics step (s); n_sub: substeps per step.
+        half_extent: the workspace is [-half_extent, half_extent]^2 (px).
+        robot_radius, cell_radius: a_r, a_c (px).
+        v_max, envelope_eps: the shared speed envelope (px/s).
+        k_f: nominal field calibration (px/s per Hz); gain_factor: true / nominal gain.
+        tau_act: first-order actuation lag (s).
+        mobility_ratio: mu_r / mu_c; gives w_r = ratio/(1+ratio), w_c = 1/(1+ratio).
+        flow_coupling_robot, flow_coupling_cell: c_r, c_c.
+        diffusion_robot, diffusion_cell: Brownian D_r, D_c (px^2/s).
+        near_field_gap, lubrication_length, touch_gap: h_nf, l, h_touch (px).
+        mu_static, mu_kinetic: friction coefficients.
+        contact_gap: proximity gap for the contact indicator I_ct (px).
+        position_noise: sensing sigma_p (px); velocity_filter_tau: filter time constant (s).
+    """
+
+    def __init__(
+        self,
+        flow: Flow | None = None,
+        dt: float = 1.0 / 60.0,
+        n_sub: int = 4,
+        half_extent: float = 200.0,
+        robot_radius: float = 7.0,
+        cell_radius: float = 10.0,
+        v_max: float = 50.0,
+        envelope_eps: float = 1e-6,
+        k_f: float = 3.85,
+        gain_factor: float = 1.0,
+        tau_act: float = 0.05,
+        mobility_ratio: float = 0.25,
+        flow_coupling_robot: float = 0.5,
+        flow_coupling_cell: float = 1.0,
+        diffusion_robot: float = 0.35,
+        diffusion_cell: float = 0.5,
+        near_field_gap: float = 3.0,
+        lubrication_length: float = 1.0,
+        touch_gap: float = 0.1,
+        mu_static: float = 0.2,
+        mu_kinetic: float = 0.1,
+        contact_gap: float = 1.5,
+        position_noise: float = 0.25,
+        velocity_filter_tau: float = 0.1,
+    ):
+        self.flow = flow if flow is not None else NoFlow()
+        self.dt, self.n_sub = float(dt), int(n_sub)
+        self.half_extent = float(half_extent)
+        self.a_r, self.a_c = float(robot_radius), float(cell_radius)
+        self.v_max, self.envelope_eps = float(v_max), float(envelope_eps)
+        self.k_f, self.gain_factor = float(k_f), float(gain_factor)
+        self.tau_act = float(tau_act)
+        self.w_r = mobility_ratio / (1.0 + mobility_ratio)
+        self.w_c = 1.0 / (1.0 + mobility_ratio)
+        self.c_r, self.c_c = float(flow_coupling_robot), float(flow_coupling_cell)
+        self.D_r, self.D_c = float(diffusion_robot), float(diffusion_cell)
+        self.h_nf, self.ell, self.h_touch = float(near_field_gap), float(lubrication_length), float(touch_gap)
+        self.mu_s, self.mu_k = float(mu_static), float(mu_kinetic)
+        self.contact_gap = float(contact_gap)
+        self.sigma_p = float(position_noise)
+        self.vf_tau = float(velocity_filter_tau)
+
+        h = self.dt / self.n_sub
+        self._h = h
+        self._lag = 1.0 - math.exp(-h / self.tau_act) if self.tau_act > 0 else 1.0
+        # Brownian velocity per substep: displacement sqrt(2 D h) xi, so velocity sqrt(2 D / h) xi
+        self._b_r = math.sqrt(2.0 * self.D_r / h)
+        self._b_c = math.sqrt(2.0 * self.D_c / h)
+        self._beta = 1.0 - math.exp(-self.dt / self.vf_tau) if self.vf_tau > 0 else 1.0
+        self._brown: NormalStream | None = None
+        self._sense: NormalStream | None = None
+        self.t = 0.0
+        self.steps = 0
+
+    # ------------------------------------------------------------------ state
+    @property
+    def robot(self) -> np.ndarray:
+        """True robot position (px)."""
+        return np.array((self.rx, self.ry))
+
+    @property
+    def cell(self) -> np.ndarray:
+        """True cell position (px)."""
+        return np.array((self.cx, self.cy))
+
+    @property
+    def gap(self) -> float:
+        """True surface gap h (px)."""
+        return math.hypot(self.cx - self.rx, self.cy - self.ry) - (self.a_r + self.a_c)
+
+    @property
+    def in_contact(self) -> bool:
+        """True-state contact indicator I_ct (h <= contact_gap)."""
+        return self.gap <= self.contact_gap
+
+    def reset(self, robot: np.ndarray, cell: np.ndarray, rng: np.random.Generator, heading: float = 0.0) -> Observation:
+        """Place the bodies and start the random streams of a new episode.
+
+        Args:
+            robot, cell: initial true positions (px).
+            rng: the episode's physics generator; split into flow, Brownian and sensing streams.
+            heading: initial field heading (rad), reported until the first non-zero command.
+        """
+        flow_rng, brown_rng, sense_rng = rng.spawn(3)
+        self.flow.reset(flow_rng)
+        self._brown = NormalStream(brown_rng)
+        self._sense = NormalStream(sense_rng)
+        self.rx, self.ry = float(robot[0]), float(robot[1])
+        self.cx, self.cy = float(cell[0]), float(cell[1])
+        self.vrx = self.vry = 0.0  # lagged rolling velocity (px/s)
+        self.heading = float(heading)
+        self.frequency = 0.0
+        self.u_applied = np.zeros(2)
+        self.t = 0.0
+        self.steps = 0
+        self.n_touch = self.n_stick = self.n_slip = 0  # substep counters of contact regimes
+        self._measure(first=True)
+        return self.observe()
+
+    # ------------------------------------------------------------------ step
+    def step(self, u: np.ndarray) -> np.ndarray:
+        """Advance one control step under command u (px/s); returns the enveloped command applied."""
+        u = envelope(u, self.v_max, self.envelope_eps)
+        self.u_applied = u
+        ux, uy = float(u[0]), float(u[1])
+        self.heading, self.frequency = field_command(ux, uy, self.k_f, self.heading)
+        g = self.gain_factor * self.k_f * self.frequency
+        tx, ty = g * math.cos(self.heading), g * math.sin(self.heading)
+
+        flow, brown = self.flow, self._brown
+        h, lag = self._h, self._lag
+        w_r, w_c, c_r, c_c = self.w_r, self.w_c, self.c_r, self.c_c
+        b_r, b_c = self._b_r, self._b_c
+        h_nf, h_touch, ell, mu_s, mu_k = self.h_nf, self.h_touch, self.ell, self.mu_s, self.mu_k
+        R = self.a_r + self.a_c
+        lim_r, lim_c = self.half_extent - self.a_r, self.half_extent - self.a_c
+        rx, ry, cx, cy, vrx, vry = self.rx, self.ry, self.cx, self.cy, self.vrx, self.vry
+        for _ in range(self.n_sub):
+            vrx += lag * (tx - vrx)
+            vry += lag * (ty - vry)
+            fr_x, fr_y = flow.velocity(rx, ry)
+            fc_x, fc_y = flow.velocity(cx, cy)
+            ax = vrx + c_r * fr_x + b_r * brown.next()
+            ay = vry + c_r * fr_y + b_r * brown.next()
+            bx = c_c * fc_x + b_c * brown.next()
+            by = c_c * fc_y + b_c * brown.next()
+
+            dx, dy = cx - rx, cy - ry
+            dist = math.hypot(dx, dy)
+            gap = dist - R
+            if gap < h_nf and dist > 0.0:
+                nx, ny = dx / dist, dy / dist
+                vn = (ax - bx) * nx + (ay - by) * ny
+                if vn > 0.0:
+                    touch = gap <= h_touch
+                    removed = vn if touch else vn * (1.0 - gap / (gap + ell))
+                    ax -= w_r * removed * nx
+                    ay -= w_r * removed * ny
+                    bx += w_c * removed * nx
+                    by += w_c * removed * ny
+                    if touch:
+                        self.n_touch += 1
+                        vt = -(ax - bx) * ny + (ay - by) * nx  # along t = (-n_y, n_x)
+                        if abs(vt) <= mu_s * vn:
+                            self.n_stick += 1
+                            dvt = vt
+                        else:
+                            self.n_slip += 1
+                            dvt = math.copysign(mu_k * vn, vt)
+                        ax += w_r * dvt * ny
+                        ay -= w_r * dvt * nx
+                        bx -= w_c * dvt * ny
+                        by += w_c * dvt * nx
+
+            rx += ax * h
+            ry += ay * h
+            cx += bx * h
+            cy += by * h
+            dx, dy = cx - rx, cy - ry
+            dist = math.hypot(dx, dy)
+            over = R - dist
+            if over > 0.0 and dist > 0.0:
+                nx, ny = dx / dist, dy / dist
+                rx -= w_r * over * nx
+                ry -= w_r * over * ny
+                cx += w_c * over * nx
+                cy += w_c * over * ny
+            rx = min(max(rx, -lim_r), lim_r)
+            ry = min(max(ry, -lim_r), lim_r)
+            cx = min(max(cx, -lim_c), lim_c)
+            cy = min(max(cy, -lim_c), lim_c)
+            if abs(cx) == lim_c or abs(cy) == lim_c:
+                # a wall holds the cell: the robot alone gives way
+                dx, dy = cx - rx, cy - ry
+                dist = math.hypot(dx, dy)
+                if 0.0 < dist < R:
+                    rx -= (R - dist) * dx / dist
+                    ry -= (R - dist) * dy / dist
+
+        self.rx, self.ry, self.cx, self.cy, self.vrx, self.vry = rx, ry, cx, cy, vrx, vry
+        self.flow.advance(self.dt)
+        self.t += self.dt
+        self.steps += 1
+        self._measure()
+        return u
+
+    # ------------------------------------------------------------------ sensing
+    def _measure(self, first: bool = False) -> None:
+        s, noise = self.sigma_p, self._sense
+        orx, ory = self.rx + s * noise.next(), self.ry + s * noise.next()
+        ocx, ocy = self.cx + s * noise.next(), self.cy + s * noise.next()
+        if first:
+            self._vr = [0.0, 0.0]
+            self._vc = [0.0, 0.0]
+        else:
+            b, dt = self._beta, self.dt
+            self._vr[0] += b * ((orx - self._or[0]) / dt - self._vr[0])
+            self._vr[1] += b * ((ory - self._or[1]) / dt - self._vr[1])
+            self._vc[0] += b * ((ocx - self._oc[0]) / dt - self._vc[0])
+            self._vc[1] += b * ((ocy - self._oc[1]) / dt - self._vc[1])
+        self._or = (orx, ory)
+        self._oc = (ocx, ocy)
+
+    def observe(self) -> Observation:
+        """The controllers' view of the current step."""
+        return Observation(
+            t=self.t,
+            p_r=np.array(self._or),
+            p_c=np.array(self._oc),
+            v_r=np.array(self._vr),
+            v_c=np.array(self._vc),
+            heading=self.heading,
+            flow_speed=self.flow.speed,
+        )

@@ -1,0 +1,162 @@
+"""The cell-pushing task over the simulator: resets, waypoint progress, termination.
+
+One episode: the cell starts on waypoint i_s, the robot behind it along the local tangent with a
+small gap, waypoint i_s + 1 active. Each step the simulator advances under the command, the
+waypoint index advances on the true cell position, and the episode ends in success (A_k >= N),
+failure (|e_k| > e_max) or truncation (k >= K_max), kept distinct.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from micropush.sim.simulator import Observation, Simulator
+from micropush.task.waypoints import WaypointTracker
+
+SUCCESS, FAILURE, TRUNCATED = "success", "failure", "truncated"
+
+
+@dataclass(frozen=True)
+class TaskObservation(Observation):
+    """The sensed state plus the task state a controller may use.
+
+    Attributes:
+        waypoints: the episode's (N, 2) waypoints (px); do not modify.
+        index: the active waypoint index i_k.
+    """
+
+    waypoints: np.ndarray = None
+    index: int = 0
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.waypoints[self.index]
+
+    def lookahead(self, k: int) -> np.ndarray:
+        """Waypoint k places after the active one (px)."""
+        return self.waypoints[(self.index + k) % len(self.waypoints)]
+
+    @property
+    def tangent(self) -> np.ndarray:
+        d = self.lookahead(1) - self.goal
+        return d / np.linalg.norm(d)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """The task's account of one step (true state).
+
+    Attributes:
+        advances: waypoint advances this step (Delta n).
+        cte: signed cross-track error after the step (px).
+        distance: cell distance to the active waypoint after the step (px).
+        outcome: "" while running, else "success", "failure" or "truncated".
+    """
+
+    advances: int
+    cte: float
+    distance: float
+    outcome: str
+
+    @property
+    def terminated(self) -> bool:
+        return self.outcome in (SUCCESS, FAILURE)
+
+    @property
+    def truncated(self) -> bool:
+        return self.outcome == TRUNCATED
+
+
+class PushingTask:
+    """Waypoint-following by pushing, on a given simulator and base curve.
+
+    Args:
+        simulator: the physics.
+        waypoints: the base curve (N, 2) px, centred at the origin.
+        reach_radius: r_wp (px). max_cte: e_max (px). max_steps: K_max.
+        spawn_gap: robot-cell surface gap at reset (px).
+        randomize: training-time resets (random start, centre, scale and pose jitter);
+            False gives the deterministic evaluation reset (i_s = 0, no jitter).
+        centre_jitter: +- range of the curve centre per axis (px).
+        scale_range: [low, high] factor on the curve size.
+        pose_jitter: +- range of the robot spawn position per axis (px).
+        angle_jitter_deg: +- range of the spawn direction (deg).
+    """
+
+    def __init__(
+        self,
+        simulator: Simulator,
+        waypoints: np.ndarray,
+        reach_radius: float = 2.0,
+        max_cte: float = 10.0,
+        max_steps: int = 3000,
+        spawn_gap: float = 2.0,
+        randomize: bool = False,
+        centre_jitter: float = 20.0,
+        scale_range: tuple[float, float] = (0.9, 1.1),
+        pose_jitter: float = 1.0,
+        angle_jitter_deg: float = 10.0,
+    ):
+        self.sim = simulator
+        self.base_waypoints = np.asarray(waypoints, dtype=float)
+        self.reach_radius, self.max_cte, self.max_steps = float(reach_radius), float(max_cte), int(max_steps)
+        self.spawn_gap = float(spawn_gap)
+        self.randomize = bool(randomize)
+        self.centre_jitter = float(centre_jitter)
+        self.scale_range = (float(scale_range[0]), float(scale_range[1]))
+        self.pose_jitter, self.angle_jitter_deg = float(pose_jitter), float(angle_jitter_deg)
+        self.tracker = WaypointTracker(self.base_waypoints, self.reach_radius)
+        self.outcome = ""
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        return self.tracker.waypoints
+
+    def reset(self, rng: np.random.Generator) -> TaskObservation:
+        """Start an episode; `rng` is the episode's generator (reset draws and physics streams)."""
+        reset_rng, sim_rng = rng.spawn(2)
+        n = len(self.base_waypoints)
+        if self.randomize:
+            start = int(reset_rng.integers(n))
+            scale = reset_rng.uniform(*self.scale_range)
+            centre = reset_rng.uniform(-self.centre_jitter, self.centre_jitter, size=2)
+            jitter = reset_rng.uniform(-self.pose_jitter, self.pose_jitter, size=2)
+            turn = math.radians(reset_rng.uniform(-self.angle_jitter_deg, self.angle_jitter_deg))
+        else:
+            start, scale, centre, jitter, turn = 0, 1.0, np.zeros(2), np.zeros(2), 0.0
+        self.tracker = WaypointTracker(self.base_waypoints * scale + centre, self.reach_radius)
+        self.tracker.reset(start + 1)
+        cell = self.tracker.waypoints[start]
+        t = self.tracker.tangents[start]
+        c, s = math.cos(turn), math.sin(turn)
+        back = np.array((c * t[0] - s * t[1], s * t[0] + c * t[1]))
+        robot = cell - (self.sim.a_r + self.sim.a_c + self.spawn_gap) * back + jitter
+        self.outcome = ""
+        self.sim.reset(robot, cell, sim_rng, heading=math.atan2(back[1], back[0]))
+        return self.observe()
+
+    def observe(self) -> TaskObservation:
+        o = self.sim.observe()
+        return TaskObservation(
+            t=o.t, p_r=o.p_r, p_c=o.p_c, v_r=o.v_r, v_c=o.v_c, heading=o.heading, flow_speed=o.flow_speed,
+            waypoints=self.tracker.waypoints, index=self.tracker.index,
+        )
+
+    def step(self, u: np.ndarray) -> StepResult:
+        """Apply command u (px/s) for one step and judge the true state."""
+        if self.outcome:
+            raise RuntimeError(f"episode already ended ({self.outcome}); call reset()")
+        self.sim.step(u)
+        cell = (self.sim.cx, self.sim.cy)
+        advances = self.tracker.update(cell)
+        cte = self.tracker.cross_track(cell)
+        if self.tracker.done:
+            self.outcome = SUCCESS
+        elif abs(cte) > self.max_cte:
+            self.outcome = FAILURE
+        elif self.sim.steps >= self.max_steps:
+            self.outcome = TRUNCATED
+        return StepResult(advances, cte, self.tracker.distance(cell), self.outcome)

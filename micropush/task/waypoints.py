@@ -1,0 +1,75 @@
+"""Waypoint progression and the signed cross-track error (the paper's Sec. II-B/C)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from micropush.task.curves import tangents
+
+
+class WaypointTracker:
+    """Active waypoint index i_k and cumulative advances A_k along a closed waypoint list.
+
+    A waypoint is reached when the cell centre is within `reach_radius` (px); the index then
+    advances, as many times in one step as consecutive waypoints are reached.
+
+    Args:
+        waypoints: (N, 2) px.
+        reach_radius: r_wp (px).
+        target: A_target, advances that count as success (default N, one lap).
+    """
+
+    def __init__(self, waypoints: np.ndarray, reach_radius: float = 2.0, target: int | None = None):
+        self.waypoints = np.asarray(waypoints, dtype=float)
+        self.n = len(self.waypoints)
+        self.tangents = tangents(self.waypoints)
+        self.r_wp = float(reach_radius)
+        self.target = self.n if target is None else int(target)
+        self._wp = self.waypoints.tolist()
+        self._tn = self.tangents.tolist()
+        self.reset(1)
+
+    def reset(self, index: int) -> None:
+        """Make waypoint `index` active and zero the advance counter."""
+        self.index = int(index) % self.n
+        self.advances = 0
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The active waypoint g_k (px)."""
+        return self.waypoints[self.index]
+
+    @property
+    def tangent(self) -> np.ndarray:
+        """Unit tangent of the active segment i_k -> i_k + 1."""
+        return self.tangents[self.index]
+
+    @property
+    def done(self) -> bool:
+        return self.advances >= self.target
+
+    def update(self, cell: np.ndarray | tuple[float, float]) -> int:
+        """Advance past every consecutively reached waypoint; returns the number of advances."""
+        cx, cy = float(cell[0]), float(cell[1])
+        advanced = 0
+        while self.advances < self.target:
+            wx, wy = self._wp[self.index]
+            if math.hypot(cx - wx, cy - wy) > self.r_wp:
+                break
+            self.index = (self.index + 1) % self.n
+            self.advances += 1
+            advanced += 1
+        return advanced
+
+    def cross_track(self, cell: np.ndarray | tuple[float, float]) -> float:
+        """Signed CTE e_k = (p_c - w_i) . n_k (px), n_k = [-t_y, t_x] (positive left of travel)."""
+        wx, wy = self._wp[self.index]
+        tx, ty = self._tn[self.index]
+        return (float(cell[0]) - wx) * -ty + (float(cell[1]) - wy) * tx
+
+    def distance(self, cell: np.ndarray | tuple[float, float]) -> float:
+        """Distance of the cell to the active waypoint (px)."""
+        wx, wy = self._wp[self.index]
+        return math.hypot(float(cell[0]) - wx, float(cell[1]) - wy)

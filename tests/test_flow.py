@@ -1,0 +1,73 @@
+"""The flow models (model.md section 4)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from micropush.sim.flow import ConstantFlow, NoFlow, PoiseuilleFlow
+
+
+def run(flow, seed, n=2000, dt=1 / 60):
+    flow.reset(np.random.default_rng(seed))
+    out = [flow.speed]
+    for _ in range(n):
+        flow.advance(dt)
+        out.append(flow.speed)
+    return np.array(out)
+
+
+def test_poiseuille_stays_in_bounds_and_uses_them():
+    speeds = run(PoiseuilleFlow(sigma=20.0), seed=1, n=20000)
+    assert speeds.min() >= -10.8 and speeds.max() <= 10.8
+    assert speeds.max() - speeds.min() > 15.0
+
+
+def test_poiseuille_relaxation_time_constant():
+    flow = PoiseuilleFlow(sigma=0.0)
+    flow.reset(np.random.default_rng(0))
+    flow.speed, flow.target = 0.0, 10.0
+    dt, tau = 1 / 60, 1.2
+    for _ in range(72):  # 1.2 s = one time constant
+        flow.advance(dt)
+    assert flow.speed == pytest.approx(10.0 * (1 - math.exp(-72 * dt / tau)), rel=1e-9)
+    assert flow.speed == pytest.approx(10.0 * (1 - math.exp(-1)), rel=1e-9)
+
+
+def test_poiseuille_is_reproducible_per_seed():
+    a, b, c = run(PoiseuilleFlow(), 5), run(PoiseuilleFlow(), 5), run(PoiseuilleFlow(), 6)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_poiseuille_initial_speed_is_uniform_in_bounds():
+    starts = [run(PoiseuilleFlow(), s, n=0)[0] for s in range(400)]
+    assert min(starts) >= -10.8 and max(starts) <= 10.8
+    assert np.mean(starts) == pytest.approx(0.0, abs=1.0)
+    assert np.std(starts) == pytest.approx(21.6 / math.sqrt(12), rel=0.15)
+
+
+def test_profile_is_parabolic_and_zero_at_walls():
+    flow = ConstantFlow(speed=8.0, half_width=200.0)
+    assert flow.velocity(50.0, 0.0) == (8.0, 0.0)
+    assert flow.velocity(0.0, 100.0)[0] == pytest.approx(6.0)
+    assert flow.velocity(0.0, -200.0)[0] == 0.0
+    assert flow.velocity(0.0, 250.0) == (0.0, 0.0)
+
+
+def test_tilted_channel_flows_along_its_axis():
+    flow = ConstantFlow(speed=4.0, axis_deg=90.0, half_width=100.0)
+    vx, vy = flow.velocity(50.0, 0.0)
+    assert vx == pytest.approx(0.0, abs=1e-12) and vy == pytest.approx(3.0)
+
+
+def test_no_flow_is_zero():
+    flow = NoFlow()
+    flow.reset(np.random.default_rng(0))
+    flow.advance(1 / 60)
+    assert flow.velocity(0.0, 0.0) == (0.0, 0.0)
+
+
+def test_bad_bounds_rejected():
+    with pytest.raises(ValueError, match="u_min"):
+        PoiseuilleFlow(u_min=5.0, u_max=1.0)

@@ -1,0 +1,124 @@
+"""Curves, waypoint progression, CTE and the three termination kinds."""
+
+import math
+
+import numpy as np
+import pytest
+
+from micropush.sim.flow import NoFlow
+from micropush.sim.simulator import Simulator
+from micropush.task import curves
+from micropush.task.pushing import FAILURE, SUCCESS, TRUNCATED, PushingTask
+from micropush.task.waypoints import WaypointTracker
+
+
+def test_circle_geometry():
+    w = curves.circle()
+    assert w.shape == (140, 2)
+    assert np.allclose(np.linalg.norm(w, axis=1), 90.0)
+    assert np.allclose(w[0], [90.0, 0.0])
+    assert w[1][1] > 0  # counter-clockwise
+
+
+def test_clover_geometry():
+    w = curves.clover()
+    assert w.shape == (140, 2)
+    assert np.allclose(w[0], 0.0) and np.allclose(w[70], 0.0)  # both lemniscates start at the origin
+    # the second half is the first rotated by 90 degrees
+    assert np.allclose(w[70:], np.stack([-w[:70, 1], w[:70, 0]], axis=1))
+    assert np.abs(w).max() == pytest.approx(50.0, abs=0.1)
+    t = curves.tangents(w)
+    # the lap turns 90 degrees at each junction (direction (1,1) into (-1,1) and back)
+    assert np.degrees(np.arccos(np.clip(t[69] @ t[70], -1, 1))) == pytest.approx(90, abs=12)
+
+
+def test_square_geometry():
+    w = curves.square()
+    assert w.shape == (140, 2)
+    assert np.allclose(w[0], [75.0, -75.0])
+    for corner, i in (((75, 75), 35), ((-75, 75), 70), ((-75, -75), 105)):
+        assert np.allclose(w[i], corner)
+    assert np.allclose(np.abs(w).max(axis=0), 75.0)
+
+
+@pytest.mark.parametrize("bad", [2, 0, -5])
+def test_too_few_waypoints_rejected(bad):
+    with pytest.raises(ValueError, match="n_waypoints"):
+        curves.circle(n_waypoints=bad)
+
+
+def test_cte_sign_is_positive_left_of_travel():
+    w = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    tr = WaypointTracker(w, reach_radius=1.0)
+    tr.reset(0)  # segment 0 -> 1 travels +x; left is +y
+    assert tr.cross_track((3.0, 2.0)) == pytest.approx(2.0)
+    assert tr.cross_track((3.0, -1.5)) == pytest.approx(-1.5)
+
+
+def test_multiple_advances_in_one_step():
+    w = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [50.0, 0.0], [50.0, 50.0]])
+    tr = WaypointTracker(w, reach_radius=2.0)
+    tr.reset(0)
+    assert tr.update((1.5, 0.0)) == 4  # waypoints 0, 1, 2, 3 are all within 2 px
+    assert tr.index == 4 and tr.advances == 4
+    assert tr.update((1.5, 0.0)) == 0
+
+
+def test_advances_wrap_and_stop_at_target():
+    w = curves.circle(n_waypoints=8, radius=1.0)
+    tr = WaypointTracker(w, reach_radius=5.0)
+    tr.reset(3)
+    assert tr.update((0.0, 0.0)) == 8 and tr.done
+    assert tr.index == 3  # a full lap wraps around
+
+
+def quiet_task(waypoints, **kw):
+    sim = Simulator(flow=NoFlow(), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
+    return PushingTask(sim, waypoints, **kw)
+
+
+def test_evaluation_reset_is_deterministic_and_behind_the_cell():
+    task = quiet_task(curves.circle())
+    obs = task.reset(np.random.default_rng(0))
+    assert np.allclose(task.sim.cell, [90.0, 0.0])
+    assert task.tracker.index == 1 and obs.index == 1
+    assert task.sim.gap == pytest.approx(2.0)
+    behind = task.sim.cell - task.sim.robot
+    assert behind @ task.tracker.tangents[0] == pytest.approx(19.0)
+    task.reset(np.random.default_rng(99))
+    assert np.allclose(task.sim.cell, [90.0, 0.0])
+
+
+def test_training_reset_randomises_within_ranges():
+    task = quiet_task(curves.clover(), randomize=True)
+    starts, gaps = set(), []
+    for s in range(50):
+        task.reset(np.random.default_rng(s))
+        starts.add(task.tracker.index)
+        gaps.append(task.sim.gap)
+        c = task.waypoints.mean(axis=0)
+        assert np.all(np.abs(c) <= 20.0 + 1e-9)
+    assert len(starts) > 20
+    assert min(gaps) > 0.0 and max(gaps) < 4.5
+
+
+def test_termination_kinds_are_distinct():
+    w = curves.circle()
+    task = quiet_task(w, max_steps=5)
+    task.reset(np.random.default_rng(0))
+    outcomes = [task.step(np.zeros(2)).outcome for _ in range(5)]
+    assert outcomes == ["", "", "", "", TRUNCATED]
+    with pytest.raises(RuntimeError):  # an ended episode cannot be continued
+        task.step(np.zeros(2))
+
+    task = quiet_task(w)
+    task.reset(np.random.default_rng(0))
+    task.sim.cx = 101.0  # 11 px right of travel: the tangent at (90, 0) heads +y
+    res = task.step(np.zeros(2))
+    assert res.outcome == FAILURE and res.terminated and not res.truncated
+    assert res.cte == pytest.approx(-11.0, abs=0.5)
+
+    task = quiet_task(w, reach_radius=500.0)  # every waypoint reached at once
+    task.reset(np.random.default_rng(0))
+    res = task.step(np.zeros(2))
+    assert res.outcome == SUCCESS and res.advances == 140
