@@ -1,0 +1,37 @@
+"""Golden-trajectory regression: a PID episode under the paper's flow, step by step.
+
+Any change to the physics, the flow process, sensing, the task or the PID law changes these
+numbers. If the change is intended, regenerate the file and say why in the commit:
+    MICROPUSH_REGEN_GOLDEN=1 python -m pytest tests/test_golden.py
+"""
+
+import os
+from pathlib import Path
+
+import pandas as pd
+
+from micropush.control.pid import PIDController
+from micropush.evaluate import run_episode
+from micropush.sim.flow import PoiseuilleFlow
+from micropush.sim.simulator import Simulator
+from micropush.task import curves
+from micropush.task.pushing import PushingTask
+
+GOLDEN = Path(__file__).parent / "golden" / "pid_clover_poiseuille_seed3.csv"
+COLUMNS = ["step", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "cte", "u_x", "u_y", "flow_speed"]
+
+
+def trajectory() -> pd.DataFrame:
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=400)
+    _, trace = run_episode(task, PIDController(), seed=3)
+    return pd.DataFrame(trace)[COLUMNS]
+
+
+def test_golden_trajectory():
+    got = trajectory()
+    if os.environ.get("MICROPUSH_REGEN_GOLDEN"):
+        GOLDEN.parent.mkdir(exist_ok=True)
+        got.to_csv(GOLDEN, index=False, float_format="%.12g")
+    want = pd.read_csv(GOLDEN)
+    assert len(got) == len(want) == 400
+    pd.testing.assert_frame_equal(got, want, check_exact=False, rtol=1e-8, atol=1e-8, check_dtype=False)

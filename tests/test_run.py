@@ -1,0 +1,54 @@
+"""End-to-end runs of `python -m micropush.run`: files, determinism, workers, a real multirun."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = ["eval.episodes=2", "task.max_steps=150", "eval.progress=false"]
+
+
+def run(tmp_path, *args, name="run"):
+    cmd = [sys.executable, "-m", "micropush.run", *args, *SHORT,
+           f"hydra.run.dir={tmp_path}/{name}", f"hydra.sweep.dir={tmp_path}/{name}"]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return p, tmp_path / name
+
+
+def test_end_to_end_eval_writes_tidy_files(tmp_path):
+    p, out = run(tmp_path, "controller=pid", "curve=circle")
+    ep = pd.read_csv(out / "episodes.csv")
+    assert len(ep) == 2 and list(ep.seed) == [0, 1]
+    for col in ("controller", "curve", "flow", "simulator.v_max", "controller.kp", "flow.tau",
+                "outcome", "success", "completion_time_s", "cte_mean", "cte_max", "progress",
+                "command_variation", "contact_fraction"):
+        assert col in ep.columns, col
+    assert set(ep.controller) == {"pid"} and set(ep.curve) == {"circle"}
+    tr = pd.read_parquet(out / "trace.parquet")
+    for col in ("t", "robot_x", "cell_y", "waypoint", "cte", "contact", "u_x", "u_nom_y", "flow_speed", "seed"):
+        assert col in tr.columns
+    assert len(tr) == ep.steps.sum()
+    assert "success" in p.stdout and "episodes.csv" in p.stdout  # the summary table
+
+
+def test_same_seed_same_numbers_and_workers_match_serial(tmp_path):
+    _, a = run(tmp_path, name="a")
+    _, b = run(tmp_path, name="b")
+    _, c = run(tmp_path, "eval.workers=2", name="c")
+    ea, eb, ec = (pd.read_csv(d / "episodes.csv") for d in (a, b, c))
+    metrics = ["outcome", "steps", "cte_mean", "cte_max", "progress", "command_variation", "contact_fraction"]
+    pd.testing.assert_frame_equal(ea, eb)
+    pd.testing.assert_frame_equal(ea[metrics], ec[metrics])
+    pd.testing.assert_frame_equal(pd.read_parquet(a / "trace.parquet"), pd.read_parquet(c / "trace.parquet"))
+
+
+def test_real_two_job_multirun(tmp_path):
+    p, out = run(tmp_path, "-m", "curve=circle,square", name="sweep")
+    files = sorted(out.rglob("episodes.csv"))
+    assert len(files) == 2
+    curves = {pd.read_csv(f).curve.iloc[0] for f in files}
+    assert curves == {"circle", "square"}
