@@ -1,0 +1,1 @@
+"""Analysis: reads the run directories' result files only (never the simulator)."""

@@ -1,0 +1,36 @@
+"""Collect every `episodes.csv` under run directories into one tidy table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+
+def collect(*roots: str | Path) -> pd.DataFrame:
+    """Concatenate the episodes.csv files found under `roots`; adds a `run_dir` column."""
+    frames = []
+    for root in roots:
+        for f in sorted(Path(root).rglob("episodes.csv")):
+            df = pd.read_csv(f)
+            df.insert(0, "run_dir", str(f.parent))
+            frames.append(df)
+    if not frames:
+        raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")
+    return pd.concat(frames, ignore_index=True)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("roots", nargs="+", help="run or sweep directories")
+    p.add_argument("-o", "--out", help="write the collected table here (.csv or .parquet)")
+    args = p.parse_args()
+    df = collect(*args.roots)
+    if args.out:
+        (df.to_parquet if args.out.endswith(".parquet") else df.to_csv)(args.out, index=False)
+    print(f"{len(df)} episodes from {df.run_dir.nunique()} runs")
+
+
+if __name__ == "__main__":
+    main()
