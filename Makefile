@@ -36,6 +36,7 @@ test-slow: $(STAMP) ## run only the slow tests
 
 bench: $(STAMP) ## benchmarks: simulator steps/s (and the baselines they compare against)
 	$(BIN)/python bench/sim_step.py
+	$(BIN)/python bench/mpc_step.py
 
 clean: ## remove caches (keeps runs/ and .venv)
 	rm -rf .pytest_cache build *.egg-info

@@ -212,6 +212,40 @@ class PIDSchema:
     dt: float = _v(gt=0, unit="s")
 
 
+@dataclass
+class MPCSchema:
+    _target_: str = "micropush.control.mpc.MPCController"
+    robot_radius: float = _v(gt=0, unit="px")
+    cell_radius: float = _v(gt=0, unit="px")
+    v_max: float = _v(gt=0, unit="px/s")
+    mobility_ratio: float = _v(gt=0)
+    horizon: int = _v(ge=1)
+    model_dt: float = _v(gt=0, unit="s")
+    weight_cell: float = _v(ge=0)
+    weight_robot: float = _v(ge=0)
+    weight_effort: float = _v(gt=0)
+    weight_smooth: float = _v(ge=0)
+    v_ref: float = _v(ge=0, unit="px/s")
+    path_points: int = _v(ge=1)
+    aim_distance: float = _v(ge=0, unit="px")
+    return_gain: float = _v(gt=0, unit="1/s")
+    gate_deg: float = _v(gt=0, le=180, unit="deg")
+    orbit_angle_deg: float = _v(gt=0, le=180, unit="deg")
+    clearance: float = _v(ge=0, unit="px")
+    orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
+    contact_gap: float = _v(ge=0, unit="px")
+    flow_model: str = _v(choices=("none", "measured"))
+    flow_coupling_robot: float = _v(ge=0)
+    flow_coupling_cell: float = _v(ge=0)
+    channel_half_width: float = _v(gt=0, unit="px")
+    channel_centreline_y: float = _v(unit="px")
+    channel_axis_deg: float = _v(unit="deg")
+    fast_path: bool = MISSING
+    solver_max_iter: int = _v(ge=1)
+    solver_tol: float = _v(gt=0)
+    dt: float = _v(gt=0, unit="s")
+
+
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
@@ -237,6 +271,7 @@ def register() -> None:
         ("curve", "square", SquareSchema),
         ("task", "default", TaskSchema),
         ("controller", "pid", PIDSchema),
+        ("controller", "mpc", MPCSchema),
         ("eval", "default", EvalSchema),
     ):
         cs.store(group=f"schema/{group}", name=name, node=node)

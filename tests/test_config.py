@@ -48,7 +48,7 @@ def test_validate_names_key_value_and_range():
 
 
 BAD = [
-    ("controller=nosuch", "controller=nosuch", "allowed: pid"),
+    ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, pid"),
     ("curve=spiral", "curve=spiral", "circle, clover, square"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),

@@ -12,7 +12,9 @@ SHORT = ["eval.episodes=2", "task.max_steps=150", "eval.progress=false"]
 
 
 def run(tmp_path, *args, name="run"):
-    cmd = [sys.executable, "-m", "micropush.run", *args, *SHORT,
+    flags = [a for a in args if a.startswith("-")]  # -m must precede the overrides
+    overrides = [a for a in args if not a.startswith("-")]
+    cmd = [sys.executable, "-m", "micropush.run", *flags, *SHORT, *overrides,
            f"hydra.run.dir={tmp_path}/{name}", f"hydra.sweep.dir={tmp_path}/{name}"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
@@ -52,3 +54,10 @@ def test_real_two_job_multirun(tmp_path):
     assert len(files) == 2
     curves = {pd.read_csv(f).curve.iloc[0] for f in files}
     assert curves == {"circle", "square"}
+
+
+def test_mpc_run_reports_fallbacks_in_episodes_csv(tmp_path):
+    _, out = run(tmp_path, "controller=mpc", "controller.solver_max_iter=1", "task.max_steps=60", "eval.episodes=1")
+    ep = pd.read_csv(out / "episodes.csv")
+    assert ep.fallbacks.iloc[0] == ep.steps.iloc[0] == 60
+    assert ep["controller.solver_max_iter"].iloc[0] == 1

@@ -1,0 +1,43 @@
+# Contact-aware pushing MPC (model.md section 7): cvxpy problem built once (DPP), Clarabel each step.
+# Tuned with the same protocol as the PID: grids over 10 seeds x 3 curves under the paper's flow,
+# the final choice checked on 20 seeds x 3 curves (60/60 successes, mean times 23.9 / 29.5 /
+# 29.3 s on circle / clover / square). Grids: horizon {6,10} x model_dt {1/60, 0.05 s} x
+# weight_robot {0.2,1}: 24-29/30, no clear winner, so the shortest model (H = 10 at the control
+# rate) was kept; aim_distance {0,5,10} x weight_robot {0.2,0.5} x weight_smooth {1e-3,1e-2}:
+# aiming 5 px along the path was fastest, 10 px misses waypoints (2-3/30), a smoother 1e-2 loses
+# 3-7 episodes; the remaining losses were truncations orbiting a waypoint the cell had slid past,
+# which the going-back reference (return_gain {3,10,20}: 27, 30, 29/30... 60/60 at 10) removes.
+defaults:
+  - /schema/controller/mpc@_here_
+  - _self_
+
+_target_: micropush.control.mpc.MPCController
+robot_radius: ${simulator.robot_radius}   # px, nominal geometry
+cell_radius: ${simulator.cell_radius}     # px
+v_max: ${simulator.v_max}                 # px/s, the cone |u_t| <= v_max
+mobility_ratio: ${simulator.mobility_ratio}  # nominal push model: w_r = 0.2, w_c = 0.8
+dt: ${simulator.dt}                       # s, control step (fallback PID)
+horizon: 10               # H model steps
+model_dt: 0.016666666666666666  # s per model step
+weight_cell: 1.0          # cell tracking of the reference, per px^2
+weight_robot: 0.5         # robot kept at p_c - (a_r + a_c) d (push) or at the way round, per px^2
+weight_effort: 1.0e-4     # per (px/s)^2
+weight_smooth: 1.0e-3     # command change, per (px/s)^2
+v_ref: 40.0               # cell reference speed when aligned, px/s (the head-on 0.8 v_max)
+path_points: 6            # waypoints ahead the reference runs along
+aim_distance: 5.0         # push direction d aims at the path this far from the cell, px
+return_gain: 10.0         # going back to a waypoint the cell slid past: reference speed <= gain * distance, 1/s
+gate_deg: 20.0            # reference speed full below gate/2, zero at the gate, deg
+orbit_angle_deg: 40.0     # beyond this misalignment the robot goes round the cell, deg
+clearance: 4.0            # surface gap of the way round, px
+orbit_step_deg: 40.0      # arc look-ahead on the way round, deg
+contact_gap: 1.5          # sensed gap below which it reports contact and pushes, px
+flow_model: none          # none: the paper's nominal MPC; measured: uses the measured centreline speed
+flow_coupling_robot: ${simulator.flow_coupling_robot}
+flow_coupling_cell: ${simulator.flow_coupling_cell}
+channel_half_width: ${flow.half_width}    # px
+channel_centreline_y: ${flow.centreline_y}  # px
+channel_axis_deg: ${flow.axis_deg}        # deg
+fast_path: true           # direct Clarabel on data extracted once from cvxpy (same solution, ~5x faster)
+solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
+solver_tol: 1.0e-8        # Clarabel gap and feasibility tolerances

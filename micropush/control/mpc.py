@@ -1,0 +1,259 @@
+"""Contact-aware pushing MPC (model.md section 7), built once and stepped (do-mpc style).
+
+Each step the controller decides a phase from the sensed geometry, fills the parameters of one
+convex problem (`PushProblem`) and applies the first command of the plan:
+
+- "around": the robot is more than `orbit_angle_deg` off the push direction d (e.g. the cell slid
+  past its waypoint). The robot plans toward the next point on a circle round the cell (as the
+  PID does), the cell is predicted still (n = 0), and a half-plane through the robot's current
+  bearing keeps the plan off the cell: it never pushes from the wrong side.
+- "approach": behind the cell but not yet within `contact_gap`: plan to the push point.
+- "push": in contact (the contact estimate); the cell is predicted with the linearised push model
+  along the sensed normal, its reference runs along the waypoints ahead at `v_ref` scaled by the
+  alignment gate, and the robot is kept behind it on the line to the goal, p_c - (a_r + a_c) d.
+
+`flow_model: measured` uses the measured centreline speed: the drifts enter the predictions, and,
+because a frozen normal cannot turn the push, the push direction itself is turned so that the
+cell's velocity, drift included, points at the goal. `flow_model: none` is the paper's nominal MPC.
+
+A solve that fails or is inaccurate falls back to the previous plan shifted by one step, then to
+the PID law; `episode_stats()` counts both.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from micropush.control.base import Controller
+from micropush.control.geometry import misalignment, orbit_target, unit
+from micropush.control.mpc_problem import ConicFastPath, PushProblem, Weights
+from micropush.control.pid import PIDController
+from micropush.task.pushing import TaskObservation
+
+FLOW_MODELS = ("none", "measured")
+
+
+def flow_aware_direction(to_goal: np.ndarray, drift: np.ndarray, push_speed: float) -> np.ndarray:
+    """Unit push direction d such that push_speed d + drift points along `to_goal` (px/s).
+
+    Solves |lam g - drift| = push_speed for the largest lam >= 0 (g = unit(to_goal)); if the drift
+    is too strong for that, pushes straight against its cross-goal part.
+    """
+    g = unit(to_goal)
+    along = float(g @ drift)
+    disc = along * along - float(drift @ drift) + push_speed * push_speed
+    if disc < 0.0:
+        return unit(-(drift - along * g), fallback=g)
+    lam = along + math.sqrt(disc)
+    return unit(lam * g - drift, fallback=g)
+
+
+class MPCController(Controller):
+    """Args (px, s, px/s):
+        robot_radius, cell_radius: the nominal geometry (px).
+        v_max: the envelope the plan respects (px/s).
+        mobility_ratio: mu_r / mu_c of the nominal push model.
+        horizon: H model steps; model_dt: length of one (s).
+        weight_cell, weight_robot, weight_effort, weight_smooth: the cost weights.
+        v_ref: speed of the cell reference along the waypoints when aligned (px/s).
+        path_points: waypoints ahead that the reference may run along.
+        aim_distance: the push direction d points at the path this far (px) from the cell; 0 aims
+            at the active waypoint itself.
+        return_gain: bringing a cell back to a waypoint it slid past, the reference speed is at most
+            this gain times the distance (1/s), so it stops on the waypoint instead of overshooting.
+        gate_deg, orbit_angle_deg, clearance, orbit_step_deg: the push gate and going round, as in
+            the PID (deg, px).
+        contact_gap: sensed gap below which the controller reports contact and pushes (px).
+        flow_model: "none" or "measured".
+        flow_coupling_robot, flow_coupling_cell, channel_half_width, channel_centreline_y,
+            channel_axis_deg: the nominal flow model used when flow_model is "measured".
+        fast_path: solve with `ConicFastPath` (True) or through cvxpy's `solve` (False).
+        solver_max_iter: Clarabel's iteration limit; solver_tol: its gap and feasibility tolerance.
+        dt: the control step (s), for the fallback PID.
+    """
+
+    name = "mpc"
+
+    def __init__(
+        self,
+        robot_radius: float = 7.0,
+        cell_radius: float = 10.0,
+        v_max: float = 50.0,
+        mobility_ratio: float = 0.25,
+        horizon: int = 10,
+        model_dt: float = 1.0 / 60.0,
+        weight_cell: float = 1.0,
+        weight_robot: float = 0.5,
+        weight_effort: float = 1e-4,
+        weight_smooth: float = 1e-3,
+        v_ref: float = 40.0,
+        path_points: int = 6,
+        aim_distance: float = 5.0,
+        return_gain: float = 10.0,
+        gate_deg: float = 20.0,
+        orbit_angle_deg: float = 40.0,
+        clearance: float = 4.0,
+        orbit_step_deg: float = 40.0,
+        contact_gap: float = 1.5,
+        flow_model: str = "none",
+        flow_coupling_robot: float = 0.5,
+        flow_coupling_cell: float = 1.0,
+        channel_half_width: float = 200.0,
+        channel_centreline_y: float = 0.0,
+        channel_axis_deg: float = 0.0,
+        fast_path: bool = True,
+        solver_max_iter: int = 50,
+        solver_tol: float = 1e-8,
+        dt: float = 1.0 / 60.0,
+    ):
+        super().__init__()
+        if flow_model not in FLOW_MODELS:
+            raise ValueError(f"controller.flow_model={flow_model!r} is not allowed: must be one of {', '.join(FLOW_MODELS)}")
+        self.R = float(robot_radius + cell_radius)
+        self.v_max = float(v_max)
+        self.w_r = mobility_ratio / (1.0 + mobility_ratio)
+        self.w_c = 1.0 / (1.0 + mobility_ratio)
+        self.H, self.model_dt = int(horizon), float(model_dt)
+        self.v_ref, self.path_points = float(v_ref), int(path_points)
+        self.aim_distance = float(aim_distance)
+        self.return_gain = float(return_gain)
+        self.gate = math.radians(gate_deg)
+        self.orbit_angle = math.radians(orbit_angle_deg)
+        self.clearance, self.orbit_step = float(clearance), math.radians(orbit_step_deg)
+        self.contact_gap = float(contact_gap)
+        self.flow_model = flow_model
+        self.c_r, self.c_c = float(flow_coupling_robot), float(flow_coupling_cell)
+        self.channel = (float(channel_half_width), float(channel_centreline_y), math.radians(channel_axis_deg))
+        weights = Weights(weight_cell, weight_robot, weight_effort, weight_smooth)
+        self.problem = PushProblem(self.H, self.model_dt, self.v_max, self.w_r, self.w_c, weights)
+        settings = {"max_iter": int(solver_max_iter), "tol_gap_abs": solver_tol, "tol_gap_rel": solver_tol,
+                    "tol_feas": solver_tol}
+        self.fast = ConicFastPath(self.problem, settings) if fast_path else None
+        if not fast_path:
+            self._cvxpy_opts = settings
+        self.pid = PIDController(robot_radius, cell_radius, v_max, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
+                                 clearance=clearance, orbit_step_deg=orbit_step_deg, dt=dt)
+        self.contact = False
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.pid.reset(rng)
+        self.u_prev = np.zeros(2)
+        self.plan: np.ndarray | None = None
+        self.plan_age = 0
+        self.fallbacks = 0
+        self.fallbacks_pid = 0
+        self.solves = 0
+        self.contact = False
+        self.phase = ""
+
+    def episode_stats(self) -> dict:
+        return {"fallbacks": self.fallbacks, "fallbacks_pid": self.fallbacks_pid}
+
+    # ------------------------------------------------------------------ references
+    def drifts(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted flow drift of robot and cell (px/s) from the measured centreline speed."""
+        if self.flow_model == "none":
+            return np.zeros(2), np.zeros(2)
+        half, y0, axis = self.channel
+        d = np.array((math.cos(axis), math.sin(axis)))
+
+        def profile(p):
+            q = (-p[0] * d[1] + (p[1] - y0) * d[0]) / half
+            return max(0.0, 1.0 - q * q)
+
+        u = obs.flow_speed
+        return self.c_r * u * profile(obs.p_r) * d, self.c_c * u * profile(obs.p_c) * d
+
+    def path_point(self, obs: TaskObservation, s: np.ndarray | float) -> np.ndarray:
+        """Point(s) at arc length s (px) along p_c -> g_k -> g_k+1 -> ... (clipped at its end)."""
+        pts = np.vstack([obs.p_c] + [obs.lookahead(k) for k in range(self.path_points)])
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = np.minimum(s, cum[-1])
+        return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
+
+    def cell_reference(self, obs: TaskObservation, speed: float) -> np.ndarray:
+        """H points along the path from the cell, spaced speed * model_dt (px)."""
+        return self.path_point(obs, speed * self.model_dt * np.arange(1, self.H + 1))
+
+    def parameters(self, obs: TaskObservation) -> list[np.ndarray]:
+        """Choose the phase and fill the problem's parameters (order of PushProblem.PARAMS)."""
+        p_r, p_c, H = obs.p_r, obs.p_c, self.H
+        v_r, v_c = self.drifts(obs)
+        to_goal = obs.goal - p_c
+        # a cell that slid past its waypoint (which is now behind it along the curve) is brought
+        # straight back to it, slowly; otherwise aim along the path a little beyond the waypoint:
+        # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways
+        going_back = float(to_goal @ (obs.lookahead(1) - obs.goal)) < 0.0
+        if self.aim_distance > 0 and not going_back:
+            to_goal = self.path_point(obs, self.aim_distance) - p_c
+        if self.flow_model == "measured":
+            d = flow_aware_direction(to_goal, v_c, self.w_c * self.v_max)
+        else:
+            d = unit(to_goal, fallback=obs.tangent)
+        angle = misalignment(p_r, p_c, d)
+        gap = float(np.hypot(*(p_c - p_r))) - self.R
+        zeros2, no_plane = np.zeros(2), np.full(H, -1e6)
+        still = np.tile(p_c, (H, 1))
+        if angle > self.orbit_angle:
+            self.phase = "around"
+            target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
+            m = unit(p_r - p_c)
+            # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5)
+            b = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
+            return [p_r, p_c, zeros2, still, np.tile(target - p_c, (H, 1)), m, np.full(H, b),
+                    self.u_prev, v_r, v_c]
+        offset = np.tile(-self.R * d, (H, 1))
+        if gap > self.contact_gap:
+            self.phase = "approach"
+            return [p_r, p_c, zeros2, still, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
+        self.phase = "push"
+        gate = min(1.0, max(0.0, 2.0 - 2.0 * angle / self.gate))
+        if going_back:
+            back = obs.goal - p_c
+            dist = float(np.hypot(*back))
+            speed = min(self.v_ref * gate, self.return_gain * dist)
+            s = np.minimum(speed * self.model_dt * np.arange(1, H + 1), dist)
+            ref = p_c + s[:, None] * unit(back)
+        else:
+            ref = self.cell_reference(obs, self.v_ref * gate)
+        return [p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
+
+    # ------------------------------------------------------------------ step
+    def solve(self, values: list[np.ndarray]) -> tuple[str, np.ndarray | None]:
+        if self.fast is not None:
+            return self.fast.solve(*values)
+        self.problem.set(*values)
+        import cvxpy as cp
+
+        try:
+            self.problem.problem.solve(solver=cp.CLARABEL, **self._cvxpy_opts)
+        except cp.error.SolverError as e:
+            return f"error: {e}", None
+        ok = self.problem.problem.status == cp.OPTIMAL
+        return self.problem.problem.status, (self.problem.u.value.copy() if ok else None)
+
+    def act(self, obs: TaskObservation) -> np.ndarray:
+        values = self.parameters(obs)
+        self.contact = self.phase == "push"
+        status, plan = self.solve(values)
+        self.solves += 1
+        if plan is not None:
+            self.plan, self.plan_age = plan, 0
+            u = plan[0]
+        elif self.plan is not None and self.plan_age + 1 < self.H:
+            self.fallbacks += 1
+            self.plan_age += 1
+            u = self.plan[self.plan_age]
+        else:
+            self.fallbacks += 1
+            self.fallbacks_pid += 1
+            self.plan = None
+            u = self.pid.act(obs)
+        u = np.asarray(u, dtype=float)
+        self.u_prev = u
+        self.nominal = u
+        return u

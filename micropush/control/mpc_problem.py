@@ -1,0 +1,189 @@
+"""The pushing MPC's convex problem: defined once in cvxpy (DPP), solved with Clarabel.
+
+Decision variables over a horizon of H model steps of length `dt` (s): commands u_t (px/s) and
+push speeds s_t = n.u_t (an auxiliary variable tied by an equality, so that every Parameter
+multiplies a Variable at most once, as DPP requires). With the contact normal n frozen over the
+horizon (n = 0 when not in contact) and drifts v_r, v_c (px/s), the predictions are affine:
+
+    p_c,t+1 = p_c,t + dt (w_c n s_t + v_c)
+    p_r,t+1 = p_r,t + dt (u_t - w_r n s_t + v_r)
+
+which is the consistent linearised push model of model.md section 7: in contact the robot
+gives w_r of its normal speed and the cell takes w_c. The cost is
+
+    q_c sum |p_c,t - r_t|^2  +  q_r sum |p_r,t - p_c,t - o_t|^2  +  r_u sum |u_t|^2
+    + r_du (|u_0 - u_prev|^2 + sum |u_t - u_t-1|^2)
+
+(r_t: the cell's reference, o_t: the robot's offset from the cell, i.e. behind it on the line
+to the goal when pushing, or toward a way point round it), subject to |u_t| <= v_max (second-order
+cones), s_t >= 0 (a push cannot pull) and m.p_r,t >= b_t (a half-plane that keeps an approaching
+robot off the cell; written on the free-robot prediction, which is p_r,t whenever n = 0, the only
+case in which the controller sets it).
+
+`ConicFastPath` solves the same problem without cvxpy in the loop: the map from parameter values
+to Clarabel's data (q, A, b) is affine under DPP, so it is extracted once from cvxpy's own
+canonicalisation and then applied with one small matrix product per step; Clarabel is called
+directly and only its data is updated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import clarabel
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost weights: cell tracking q_c (1/px^2), robot placement q_r (1/px^2), effort r_u and
+    command change r_du ((px/s)^-2)."""
+
+    cell: float = 1.0
+    robot: float = 0.5
+    effort: float = 1e-4
+    smooth: float = 1e-3
+
+
+class PushProblem:
+    """The parametric problem. Set `params[name].value`, then `solve()` (cvxpy) or use a fast path.
+
+    Parameters: p_r0, p_c0 (2,) px; n (2,); r, o (H, 2) px; m (2,); b (H,) px; u_prev (2,) px/s;
+    v_r, v_c (2,) px/s.
+    """
+
+    PARAMS = ("p_r0", "p_c0", "n", "r", "o", "m", "b", "u_prev", "v_r", "v_c")
+
+    def __init__(self, horizon: int, dt: float, v_max: float, w_r: float, w_c: float, weights: Weights):
+        H = self.horizon = int(horizon)
+        self.dt, self.v_max = float(dt), float(v_max)
+        P = {
+            "p_r0": cp.Parameter(2, name="p_r0"), "p_c0": cp.Parameter(2, name="p_c0"),
+            "n": cp.Parameter(2, name="n"), "r": cp.Parameter((H, 2), name="r"),
+            "o": cp.Parameter((H, 2), name="o"), "m": cp.Parameter(2, name="m"),
+            "b": cp.Parameter(H, name="b"), "u_prev": cp.Parameter(2, name="u_prev"),
+            "v_r": cp.Parameter(2, name="v_r"), "v_c": cp.Parameter(2, name="v_c"),
+        }
+        self.params = P
+        u = self.u = cp.Variable((H, 2), name="u")
+        s = cp.Variable(H, name="s")
+        pr = cp.Variable((H, 2), name="p_r")  # auxiliary: the half-plane multiplies it by m
+        cons = [s == u @ P["n"], s >= 0, cp.norm(u, 2, axis=1) <= self.v_max, pr @ P["m"] >= P["b"]]
+        pc_rows = []
+        pc_t = P["p_c0"]
+        for t in range(H):
+            pc_t = pc_t + dt * (w_c * P["n"] * s[t] + P["v_c"])  # an expression: no extra variable
+            pc_rows.append(pc_t)
+            pr_prev = P["p_r0"] if t == 0 else pr[t - 1]
+            cons.append(pr[t] == pr_prev + dt * (u[t] - w_r * P["n"] * s[t] + P["v_r"]))
+        pc = cp.vstack(pc_rows)
+        du = cp.vstack([u[0] - P["u_prev"], u[1:] - u[:-1]]) if H > 1 else u - P["u_prev"]
+        cost = (
+            weights.cell * cp.sum_squares(pc - P["r"])
+            + weights.robot * cp.sum_squares(pr - pc - P["o"])
+            + weights.effort * cp.sum_squares(u)
+            + weights.smooth * cp.sum_squares(du)
+        )
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        self.set(np.zeros(2), np.array([30.0, 0.0]), np.zeros(2), np.zeros((H, 2)), np.zeros((H, 2)),
+                 np.zeros(2), -np.ones(H), np.zeros(2), np.zeros(2), np.zeros(2))
+
+    def set(self, *values) -> None:
+        """Set all parameters, in the order of PARAMS."""
+        for name, v in zip(self.PARAMS, values):
+            self.params[name].value = np.asarray(v, dtype=float)
+
+    def values(self) -> list[np.ndarray]:
+        return [self.params[k].value for k in self.PARAMS]
+
+    def solve(self) -> tuple[str, np.ndarray | None]:
+        """Solve through cvxpy (the reference path); returns (cvxpy status, u plan or None)."""
+        self.problem.solve(solver=cp.CLARABEL)
+        ok = self.problem.status in (cp.OPTIMAL,)
+        return self.problem.status, (self.u.value.copy() if ok else None)
+
+
+class ConicFastPath:
+    """Clarabel called directly on data from an affine map extracted once from cvxpy.
+
+    Args:
+        problem: the cvxpy definition (not modified apart from its parameter values).
+        settings: Clarabel settings overrides, e.g. {"max_iter": 50}.
+    """
+
+    def __init__(self, problem: PushProblem, settings: dict | None = None):
+        self.problem = problem
+        saved = problem.values()
+        sizes = [problem.params[k].size for k in PushProblem.PARAMS]
+        shapes = [problem.params[k].shape for k in PushProblem.PARAMS]
+        self._sizes, self._shapes = sizes, shapes
+        n_theta = int(sum(sizes))
+
+        def data_at(theta: np.ndarray):
+            vals, i = [], 0
+            for size, shape in zip(sizes, shapes):
+                vals.append(theta[i:i + size].reshape(shape))
+                i += size
+            problem.set(*vals)
+            data, chain, inverse = problem.problem.get_problem_data(cp.CLARABEL)
+            return data, chain, inverse
+
+        # sample the data at 0 and at each unit vector: the map is affine in theta
+        base, _, inverse = data_at(np.zeros(n_theta))
+        A0 = base["A"].toarray()
+        cols_A, cols_q, cols_b = [], [], []
+        for j in range(n_theta):
+            e = np.zeros(n_theta)
+            e[j] = 1.0
+            d, _, _ = data_at(e)
+            cols_A.append(d["A"].toarray() - A0)
+            cols_q.append(d["c"] - base["c"])
+            cols_b.append(d["b"] - base["b"])
+        support = (np.abs(A0) > 0) | np.any([np.abs(c) > 0 for c in cols_A], axis=0)
+        rows, cols = np.nonzero(support.T)  # column-major order = CSC data order
+        self._A_rows, self._A_cols = cols, rows
+        self._A0 = A0[cols, rows]
+        self._MA = np.stack([c[cols, rows] for c in cols_A], axis=1)
+        self._q0, self._Mq = base["c"].copy(), np.stack(cols_q, axis=1)
+        self._b0, self._Mb = base["b"].copy(), np.stack(cols_b, axis=1)
+        self._shape_A = A0.shape
+        P = base.get("P")
+        self._P = sp.triu(P if P is not None else sp.csc_matrix((len(self._q0),) * 2)).tocsc()
+        self._cones = dims_to_solver_cones(base["dims"])
+        offsets = [inv for inv in inverse if hasattr(inv, "var_offsets")][-1]
+        start = offsets.var_offsets[problem.u.id]
+        self._u_slice = slice(start, start + problem.u.size)
+        self._u_shape = problem.u.shape
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.presolve_enable = False
+        self.settings.input_sparse_dropzeros = False
+        for k, v in (settings or {}).items():
+            setattr(self.settings, k, v)
+        self._solver = None
+        problem.set(*saved)
+
+    def theta(self, *values) -> np.ndarray:
+        return np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in values])
+
+    def solve(self, *values) -> tuple[str, np.ndarray | None]:
+        """Solve for parameter values in the order of PushProblem.PARAMS; returns (status, u plan)."""
+        th = self.theta(*values)
+        q = self._q0 + self._Mq @ th
+        b = self._b0 + self._Mb @ th
+        a = self._A0 + self._MA @ th
+        if self._solver is None:
+            A = sp.csc_matrix((a, (self._A_rows, self._A_cols)), shape=self._shape_A)
+            A.sort_indices()
+            self._solver = clarabel.DefaultSolver(self._P, q, A, b, self._cones, self.settings)
+        else:
+            self._solver.update(q=q, A=a, b=b)
+        sol = self._solver.solve()
+        status = str(sol.status)
+        if status != "Solved":
+            return status, None
+        x = np.asarray(sol.x)
+        return status, x[self._u_slice].reshape(self._u_shape, order="F")
