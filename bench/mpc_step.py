@@ -51,7 +51,7 @@ def main() -> None:
     observations = record()
     fast = time_steps(MPCController(), observations)
     plain = time_steps(MPCController(fast_path=False), observations)
-    print(f"MPC step on {len(observations)} recorded observations (clover, paper's flow, H=10)")
+    print(f"MPC step on {len(observations)} recorded observations (clover, paper's flow, H={MPCController().H})")
     for name, t in (("controller fast path", fast), ("plain cvxpy solve", plain)):
         print(f"  {name:22s} median {np.median(t):6.3f} ms   p95 {np.percentile(t, 95):6.3f} ms")
     verdict = "meets" if np.median(fast) <= TARGET_MS else "MISSES"

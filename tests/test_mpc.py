@@ -91,7 +91,7 @@ def test_fast_path_matches_cvxpy_on_episode_states():
         values = ctl.parameters(obs)
         fast_status, fast_u = ctl.fast.solve(*values)
         ctl.problem.set(*values)
-        status, ref_u = ctl.problem.solve()
+        status, ref_u = ctl.problem.solve(**ctl.solver_opts)
         assert fast_status == "Solved" and status == "optimal"
         assert np.abs(fast_u - ref_u).max() <= 1e-5 * max(1.0, np.abs(ref_u).max())
         checked += 1

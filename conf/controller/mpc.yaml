@@ -6,7 +6,9 @@
 # rate) was kept; aim_distance {0,5,10} x weight_robot {0.2,0.5} x weight_smooth {1e-3,1e-2}:
 # aiming 5 px along the path was fastest, 10 px misses waypoints (2-3/30), a smoother 1e-2 loses
 # 3-7 episodes; the remaining losses were truncations orbiting a waypoint the cell had slid past,
-# which the going-back reference (return_gain {3,10,20}: 27, 30, 29/30... 60/60 at 10) removes.
+# which the going-back reference (return_gain {3,10,20}: 27, 30, 29/30; 60/60 at 10) removes.
+# Finally H = 6 with Clarabel tolerances 1e-6 (59/60 under flow, 60/60 without) was taken over
+# H = 10 at 1e-8 (60/60): the same within seed noise, and it halves the solve (0.5 vs 1.0 ms).
 defaults:
   - /schema/controller/mpc@_here_
   - _self_
@@ -17,7 +19,7 @@ cell_radius: ${simulator.cell_radius}     # px
 v_max: ${simulator.v_max}                 # px/s, the cone |u_t| <= v_max
 mobility_ratio: ${simulator.mobility_ratio}  # nominal push model: w_r = 0.2, w_c = 0.8
 dt: ${simulator.dt}                       # s, control step (fallback PID)
-horizon: 10               # H model steps
+horizon: 6                # H model steps (0.1 s)
 model_dt: 0.016666666666666666  # s per model step
 weight_cell: 1.0          # cell tracking of the reference, per px^2
 weight_robot: 0.5         # robot kept at p_c - (a_r + a_c) d (push) or at the way round, per px^2
@@ -40,4 +42,4 @@ channel_centreline_y: ${flow.centreline_y}  # px
 channel_axis_deg: ${flow.axis_deg}        # deg
 fast_path: true           # direct Clarabel on data extracted once from cvxpy (same solution, ~5x faster)
 solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
-solver_tol: 1.0e-8        # Clarabel gap and feasibility tolerances
+solver_tol: 1.0e-6        # Clarabel gap and feasibility tolerances

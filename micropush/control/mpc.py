@@ -82,7 +82,7 @@ class MPCController(Controller):
         cell_radius: float = 10.0,
         v_max: float = 50.0,
         mobility_ratio: float = 0.25,
-        horizon: int = 10,
+        horizon: int = 6,
         model_dt: float = 1.0 / 60.0,
         weight_cell: float = 1.0,
         weight_robot: float = 0.5,
@@ -105,7 +105,7 @@ class MPCController(Controller):
         channel_axis_deg: float = 0.0,
         fast_path: bool = True,
         solver_max_iter: int = 50,
-        solver_tol: float = 1e-8,
+        solver_tol: float = 1e-6,
         dt: float = 1.0 / 60.0,
     ):
         super().__init__()
@@ -130,9 +130,8 @@ class MPCController(Controller):
         self.problem = PushProblem(self.H, self.model_dt, self.v_max, self.w_r, self.w_c, weights)
         settings = {"max_iter": int(solver_max_iter), "tol_gap_abs": solver_tol, "tol_gap_rel": solver_tol,
                     "tol_feas": solver_tol}
+        self.solver_opts = settings
         self.fast = ConicFastPath(self.problem, settings) if fast_path else None
-        if not fast_path:
-            self._cvxpy_opts = settings
         self.pid = PIDController(robot_radius, cell_radius, v_max, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg, dt=dt)
         self.contact = False
@@ -196,15 +195,18 @@ class MPCController(Controller):
             d = unit(to_goal, fallback=obs.tangent)
         angle = misalignment(p_r, p_c, d)
         gap = float(np.hypot(*(p_c - p_r))) - self.R
-        zeros2, no_plane = np.zeros(2), np.full(H, -1e6)
+        # a bound no displacement within the horizon can reach: the half-plane is off
+        zeros2, no_plane = np.zeros(2), np.full(H, -(self.v_max * self.model_dt * H + 1.0))
         still = np.tile(p_c, (H, 1))
         if angle > self.orbit_angle:
             self.phase = "around"
             target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
             m = unit(p_r - p_c)
-            # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5)
-            b = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
-            return [p_r, p_c, zeros2, still, np.tile(target - p_c, (H, 1)), m, np.full(H, b),
+            # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5),
+            # as a bound on m . (own displacement) once the known start and drift are taken out
+            plane = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
+            b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * np.arange(1, H + 1)
+            return [p_r, p_c, zeros2, still, np.tile(target - p_c, (H, 1)), m, b,
                     self.u_prev, v_r, v_c]
         offset = np.tile(-self.R * d, (H, 1))
         if gap > self.contact_gap:
@@ -227,14 +229,7 @@ class MPCController(Controller):
         if self.fast is not None:
             return self.fast.solve(*values)
         self.problem.set(*values)
-        import cvxpy as cp
-
-        try:
-            self.problem.problem.solve(solver=cp.CLARABEL, **self._cvxpy_opts)
-        except cp.error.SolverError as e:
-            return f"error: {e}", None
-        ok = self.problem.problem.status == cp.OPTIMAL
-        return self.problem.problem.status, (self.problem.u.value.copy() if ok else None)
+        return self.problem.solve(**self.solver_opts)
 
     def act(self, obs: TaskObservation) -> np.ndarray:
         values = self.parameters(obs)

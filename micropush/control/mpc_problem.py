@@ -3,7 +3,8 @@
 Decision variables over a horizon of H model steps of length `dt` (s): commands u_t (px/s) and
 push speeds s_t = n.u_t (an auxiliary variable tied by an equality, so that every Parameter
 multiplies a Variable at most once, as DPP requires). With the contact normal n frozen over the
-horizon (n = 0 when not in contact) and drifts v_r, v_c (px/s), the predictions are affine:
+horizon (n = 0 when not in contact) and drifts v_r, v_c (px/s), the predictions are affine
+expressions:
 
     p_c,t+1 = p_c,t + dt (w_c n s_t + v_c)
     p_r,t+1 = p_r,t + dt (u_t - w_r n s_t + v_r)
@@ -16,9 +17,9 @@ gives w_r of its normal speed and the cell takes w_c. The cost is
 
 (r_t: the cell's reference, o_t: the robot's offset from the cell, i.e. behind it on the line
 to the goal when pushing, or toward a way point round it), subject to |u_t| <= v_max (second-order
-cones), s_t >= 0 (a push cannot pull) and m.p_r,t >= b_t (a half-plane that keeps an approaching
-robot off the cell; written on the free-robot prediction, which is p_r,t whenever n = 0, the only
-case in which the controller sets it).
+cones), s_t >= 0 (a push cannot pull) and m.(dt sum_k<=t u_k) >= b_t, the half-plane
+m.p_r,t >= m.p_c0 + c that keeps an approaching robot (n = 0) off the cell, with the known terms
+moved into b_t.
 
 `ConicFastPath` solves the same problem without cvxpy in the loop: the map from parameter values
 to Clarabel's data (q, A, b) is affine under DPP, so it is extracted once from cvxpy's own
@@ -51,8 +52,8 @@ class Weights:
 class PushProblem:
     """The parametric problem. Set `params[name].value`, then `solve()` (cvxpy) or use a fast path.
 
-    Parameters: p_r0, p_c0 (2,) px; n (2,); r, o (H, 2) px; m (2,); b (H,) px; u_prev (2,) px/s;
-    v_r, v_c (2,) px/s.
+    Parameters: p_r0, p_c0 (2,) px; n (2,); r, o (H, 2) px; m (2,); b (H,) px (bound on m times
+    the robot's own displacement); u_prev (2,) px/s; v_r, v_c (2,) px/s.
     """
 
     PARAMS = ("p_r0", "p_c0", "n", "r", "o", "m", "b", "u_prev", "v_r", "v_c")
@@ -70,16 +71,22 @@ class PushProblem:
         self.params = P
         u = self.u = cp.Variable((H, 2), name="u")
         s = cp.Variable(H, name="s")
-        pr = cp.Variable((H, 2), name="p_r")  # auxiliary: the half-plane multiplies it by m
-        cons = [s == u @ P["n"], s >= 0, cp.norm(u, 2, axis=1) <= self.v_max, pr @ P["m"] >= P["b"]]
-        pc_rows = []
-        pc_t = P["p_c0"]
+        cons = [s == u @ P["n"], s >= 0, cp.norm(u, 2, axis=1) <= self.v_max]
+        pc_rows, pr_rows, moved = [], [], []
+        pc_t, pr_t, moved_t = P["p_c0"], P["p_r0"], 0
         for t in range(H):
-            pc_t = pc_t + dt * (w_c * P["n"] * s[t] + P["v_c"])  # an expression: no extra variable
+            # predictions are expressions, not variables: each Parameter multiplies a Variable once
+            pc_t = pc_t + dt * (w_c * P["n"] * s[t] + P["v_c"])
+            pr_t = pr_t + dt * (u[t] - w_r * P["n"] * s[t] + P["v_r"])
+            moved_t = moved_t + dt * u[t]
             pc_rows.append(pc_t)
-            pr_prev = P["p_r0"] if t == 0 else pr[t - 1]
-            cons.append(pr[t] == pr_prev + dt * (u[t] - w_r * P["n"] * s[t] + P["v_r"]))
-        pc = cp.vstack(pc_rows)
+            pr_rows.append(pr_t)
+            moved.append(moved_t)
+        pc, pr = cp.vstack(pc_rows), cp.vstack(pr_rows)
+        # the half-plane m.p_r,t >= b_t on the robot's own displacement (m.(p_r0 + drift) is folded
+        # into b by the caller, as a Parameter product m.p_r0 would break DPP); it guards the
+        # approach, when n = 0 and the displacement is all the robot's own
+        cons.append(cp.vstack(moved) @ P["m"] >= P["b"])
         du = cp.vstack([u[0] - P["u_prev"], u[1:] - u[:-1]]) if H > 1 else u - P["u_prev"]
         cost = (
             weights.cell * cp.sum_squares(pc - P["r"])
@@ -99,10 +106,16 @@ class PushProblem:
     def values(self) -> list[np.ndarray]:
         return [self.params[k].value for k in self.PARAMS]
 
-    def solve(self) -> tuple[str, np.ndarray | None]:
-        """Solve through cvxpy (the reference path); returns (cvxpy status, u plan or None)."""
-        self.problem.solve(solver=cp.CLARABEL)
-        ok = self.problem.status in (cp.OPTIMAL,)
+    def solve(self, **solver_opts) -> tuple[str, np.ndarray | None]:
+        """Solve through cvxpy's `solve` (the reference path); returns (cvxpy status, u plan or None).
+
+        A Clarabel failure (error or inaccurate status) returns (status, None).
+        """
+        try:
+            self.problem.solve(solver=cp.CLARABEL, **solver_opts)
+        except cp.error.SolverError as e:
+            return f"error: {e}", None
+        ok = self.problem.status == cp.OPTIMAL
         return self.problem.status, (self.u.value.copy() if ok else None)
 
 

@@ -1,0 +1,62 @@
+"""The contact-gated residual of ResRL-MPC: composition and the policy's observation (numpy).
+
+The same two functions run in training (the TorchRL environment) and in evaluation (the
+`ResidualMPCController`), so what the policy learned on is what it is judged on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from micropush.sim.actuation import ENVELOPE_EPS, envelope
+from micropush.task.pushing import TaskObservation
+
+OBS_DIM = 16
+WORKSPACE_EXTENT = 400.0  # px, the scale of position-like observation terms
+
+
+def compose(u_mpc: np.ndarray, action: np.ndarray, alpha: float, v_max: float, contact: bool,
+            eps: float = ENVELOPE_EPS) -> tuple[np.ndarray, np.ndarray]:
+    """u = u_mpc + I_ct alpha v_max a (the simulator then applies the shared envelope).
+
+    Args:
+        u_mpc: nominal command (px/s).
+        action: policy action, clipped to [-1, 1]^2.
+        alpha: residual bound fraction; v_max: the envelope (px/s).
+        contact: the contact indicator I_ct gating the residual.
+
+    Returns:
+        (command u before the envelope in px/s, applied residual du = envelope(u) - u_mpc in px/s,
+        zero when the gate is off).
+    """
+    if not contact or alpha == 0.0:
+        return u_mpc, np.zeros(2)
+    du = alpha * v_max * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    u = u_mpc + du
+    return u, envelope(u, v_max, eps) - u_mpc
+
+
+def observation(obs: TaskObservation, u_mpc: np.ndarray, contact: bool, v_max: float) -> np.ndarray:
+    """The 16-d policy observation of model.md section 8, task-scale normalised (float32).
+
+    [p_c - p_r, g - p_c, v_r, v_c, cos th, sin th, u_mpc, I_ct, t, e]: positions and e divided by
+    the workspace extent, velocities and u_mpc by v_max, unit vectors clipped to [-1, 1]. e is
+    the signed CTE of the sensed cell position.
+    """
+    g, t = obs.goal, obs.tangent
+    rel = obs.p_c - g
+    cte = -rel[0] * t[1] + rel[1] * t[0]
+    s = 1.0 / WORKSPACE_EXTENT
+    v = 1.0 / v_max
+    return np.array((
+        (obs.p_c[0] - obs.p_r[0]) * s, (obs.p_c[1] - obs.p_r[1]) * s,
+        (g[0] - obs.p_c[0]) * s, (g[1] - obs.p_c[1]) * s,
+        obs.v_r[0] * v, obs.v_r[1] * v, obs.v_c[0] * v, obs.v_c[1] * v,
+        math.cos(obs.heading), math.sin(obs.heading),
+        u_mpc[0] * v, u_mpc[1] * v,
+        1.0 if contact else 0.0,
+        min(1.0, max(-1.0, t[0])), min(1.0, max(-1.0, t[1])),
+        cte * s,
+    ), dtype=np.float32)

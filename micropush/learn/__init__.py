@@ -1,0 +1,1 @@
+"""Learning: the TorchRL environment, networks, SAC training, checkpoints. Torch lives here."""

@@ -1,0 +1,41 @@
+"""The shaped reward of the paper's Sec. IV-C (model.md section 8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Coefficients [paper]: progress, waypoint, tracking (per px), time, residual magnitude and
+    smoothness (per (px/s / v_max)^2), success and failure terminals."""
+
+    progress: float = 5.0
+    waypoint: float = 3.0
+    track: float = 0.12
+    time: float = 0.002
+    residual: float = 0.005
+    residual_smooth: float = 0.002
+    success: float = 8.0
+    failure: float = 2.0
+
+
+def reward(w: RewardWeights, d_prev: float, d_now: float, advances: int, cte: float,
+           du: np.ndarray, du_prev: np.ndarray, outcome: str, v_max: float) -> float:
+    """r_k = w_prog (d_{k-1} - d_k) + w_wp dn - w_track |e| - w_time - w_du |du|^2 - w_dus |du - du_prev|^2 + terminal.
+
+    d: distance (px) of the cell to the active waypoint before / after the step; du, du_prev:
+    applied residuals (px/s), scaled by 1/v_max here; outcome "success" (+r_succ), "failure"
+    (-r_fail) or anything else (0, truncation included).
+    """
+    a = np.asarray(du) / v_max
+    b = np.asarray(du_prev) / v_max
+    r = (w.progress * (d_prev - d_now) + w.waypoint * advances - w.track * abs(cte) - w.time
+         - w.residual * float(a @ a) - w.residual_smooth * float((a - b) @ (a - b)))
+    if outcome == "success":
+        r += w.success
+    elif outcome == "failure":
+        r -= w.failure
+    return float(r)
