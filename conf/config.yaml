@@ -6,10 +6,12 @@ defaults:
   - task: default
   - controller: pid
   - eval: default
+  - train: sac            # used by mode=train
   - override hydra/launcher: joblib
   - _self_
 
-mode: eval                # eval: roll out eval.episodes seeded episodes and write the results
+mode: eval                # eval: roll out eval.episodes seeded episodes and write the results;
+                          # train: SAC for controller=resrl (writes to train.dir, resumable)
 
 hydra:
   run:

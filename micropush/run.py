@@ -23,7 +23,7 @@ from micropush.results import flatten, summary_table, write_atomic
 from micropush.schema import ConfigError, register, validate
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval")
+GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train")
 
 register()
 
@@ -74,12 +74,48 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(hc.runtime.output_dir)
     choices = dict(hc.runtime.choices)
     if cfg.mode == "eval":
+        try:
+            Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
+        except (FileNotFoundError, ValueError) as e:
+            fail(str(e))
         episodes = evaluate(cfg, out_dir, choices)
         table = summary_table(episodes, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
+    elif cfg.mode == "train":
+        train(cfg, choices)
     else:
-        fail(f"mode={cfg.mode!r} is not allowed: must be one of eval")
+        fail(f"mode={cfg.mode!r} is not allowed: must be one of eval, train")
+
+
+def train(cfg: DictConfig, choices: dict) -> None:
+    """SAC for the residual of controller=resrl; writes eval.csv, checkpoint/ and policy.pt to train.dir."""
+    import subprocess
+
+    from hydra.utils import instantiate
+
+    from micropush.learn.env import ResidualPushEnv
+    from micropush.learn.sac import SACConfig, SACTrainer
+    from micropush.build import build_task
+
+    if choices.get("controller") != "resrl":
+        fail(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
+    out = Path(cfg.train.dir)
+    if (out / "checkpoint").exists() and not cfg.train.resume:
+        fail(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, or set another train.dir")
+    alpha = cfg.controller.alpha
+    env = ResidualPushEnv(build_task(cfg, randomize=True), instantiate(cfg.controller.mpc), alpha)
+    eval_env = ResidualPushEnv(build_task(cfg, randomize=False), instantiate(cfg.controller.mpc), alpha)
+    sac_cfg = SACConfig(**{k: v for k, v in OmegaConf.to_container(cfg.train, resolve=True).items() if k != "dir"})
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=CONF_DIR).stdout.strip()
+    except OSError:
+        commit = ""
+    meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices, "commit": commit,
+            "command": "python -m micropush.run " + " ".join(sys.argv[1:])}
+    final = SACTrainer(env, eval_env, sac_cfg, out, meta).train()
+    print(f"final evaluation: {final}")
+    print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
 
 
 def _one_line(e: BaseException) -> str:

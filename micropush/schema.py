@@ -65,8 +65,8 @@ def validate(cfg: DictConfig, prefix: str = "") -> None:
         schema = OmegaConf.get_type(node)
         if dataclasses.is_dataclass(schema):
             for f in dataclasses.fields(schema):
-                if f.name.startswith("_"):
-                    continue
+                if f.name.startswith("_") or OmegaConf.is_interpolation(node, f.name):
+                    continue  # an interpolated value is checked where it is defined
                 _check_value(f"{key}.{f.name}", node[f.name], f.metadata)
             check = getattr(schema, "cross_check", None)
             if check is not None:
@@ -246,6 +246,39 @@ class MPCSchema:
     dt: float = _v(gt=0, unit="s")
 
 
+@dataclass
+class ResRLSchema:
+    _target_: str = "micropush.control.resrl.ResidualMPCController"
+    mpc: MPCSchema = MISSING
+    alpha: float = _v(ge=0, le=1)
+    policy: str = MISSING
+    v_max: float = _v(gt=0, unit="px/s")
+
+
+# --------------------------------------------------------------------------- training
+@dataclass
+class TrainSchema:
+    total_steps: int = _v(ge=1)
+    learning_starts: int = _v(ge=0)
+    batch_size: int = _v(ge=1)
+    buffer_size: int = _v(ge=1)
+    gamma: float = _v(ge=0, le=1)
+    tau: float = _v(gt=0, le=1)
+    lr: float = _v(gt=0)
+    updates_per_step: int = _v(ge=0)
+    hidden: List[int] = _v(ge=1)
+    eval_every: int = _v(ge=1)
+    eval_episodes: int = _v(ge=1)
+    eval_seed: int = _v(ge=0)
+    checkpoint_every: int = _v(ge=1)
+    reward_norm: bool = MISSING
+    threads: int = _v(ge=1)
+    seed: int = _v(ge=0)
+    resume: bool = MISSING
+    progress: bool = MISSING
+    dir: str = MISSING
+
+
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
@@ -272,6 +305,8 @@ def register() -> None:
         ("task", "default", TaskSchema),
         ("controller", "pid", PIDSchema),
         ("controller", "mpc", MPCSchema),
+        ("controller", "resrl", ResRLSchema),
+        ("train", "default", TrainSchema),
         ("eval", "default", EvalSchema),
     ):
         cs.store(group=f"schema/{group}", name=name, node=node)

@@ -1,0 +1,10 @@
+# ResRL-MPC [paper]: the nominal MPC plus a contact-gated residual, |du| <= alpha v_max per axis.
+defaults:
+  - /schema/controller/resrl@_here_
+  - mpc@mpc                 # the nominal backend: conf/controller/mpc.yaml, under controller.mpc
+  - _self_
+
+_target_: micropush.control.resrl.ResidualMPCController
+alpha: 0.15                 # residual bound fraction [paper]; 0 reproduces the MPC exactly
+policy: resrl_clover_a015   # a shipped policy (micropush/policies/<name>) or a path to a policy.pt
+v_max: ${simulator.v_max}   # px/s

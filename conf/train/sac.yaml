@@ -1,0 +1,24 @@
+# SAC for the residual policy: the paper's protocol [paper] (Tab. III).
+defaults:
+  - /schema/train/default@_here_
+  - _self_
+
+total_steps: 500000       # environment steps
+learning_starts: 5000     # uniform random actions before this step
+batch_size: 256
+buffer_size: 100000
+gamma: 0.99
+tau: 0.005                # target soft update
+lr: 3.0e-4                # Adam, actor, critics and entropy coefficient
+updates_per_step: 2       # gradient steps per environment step
+hidden: [256, 256]        # MLP of actor and both critics
+eval_every: 5000          # deterministic evaluation every this many steps ...
+eval_episodes: 10         # ... over this many episodes (clover, evaluation resets)
+eval_seed: 1000           # their seeds start here (apart from the 20 test seeds 0-19)
+checkpoint_every: 5000    # everything a resume needs, atomically
+reward_norm: true         # scale rewards by the running return std (training only)
+threads: 1                # torch threads
+seed: 0                   # the training seed
+resume: false             # true: continue from dir/checkpoint
+progress: true
+dir: runs/train/${hydra:runtime.choices.curve}_alpha${controller.alpha}_seed${train.seed}

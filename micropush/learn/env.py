@@ -1,0 +1,101 @@
+"""The TorchRL environment of ResRL-MPC: the simulator and task with the nominal MPC inside.
+
+Each step: the MPC computes u_mpc for the sensed state, the action a in [-1, 1]^2 becomes the
+contact-gated residual (`micropush.control.residual.compose`, shared with evaluation), the
+simulator applies the enveloped command, and the reward of model.md section 8 is computed on the
+true state. `terminated` (success or failure) is kept apart from `truncated` (the step budget),
+so the critic bootstraps through truncation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from micropush.control.mpc import MPCController
+from micropush.control.residual import OBS_DIM, compose, observation
+from micropush.evaluate import episode_rngs
+from micropush.learn.reward import RewardWeights, reward
+from micropush.task.pushing import PushingTask
+
+
+class ResidualPushEnv(EnvBase):
+    """Single (unbatched) environment; float32 observation of 16, action of 2.
+
+    Args:
+        task: the pushing task (training resets: `randomize=True`).
+        mpc: the nominal controller.
+        alpha: residual bound fraction.
+        weights: reward coefficients.
+        seed: seeds the sequence of episode seeds (see `episode_seed`).
+    """
+
+    def __init__(self, task: PushingTask, mpc: MPCController, alpha: float,
+                 weights: RewardWeights = RewardWeights(), seed: int = 0):
+        super().__init__(device="cpu", batch_size=torch.Size([]))
+        self.task, self.mpc = task, mpc
+        self.alpha = float(alpha)
+        self.v_max = task.sim.v_max
+        self.weights = weights
+        self.observation_spec = Composite(observation=Unbounded(shape=(OBS_DIM,), dtype=torch.float32))
+        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(2,), dtype=torch.float32)
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+        flag = lambda: Categorical(2, shape=(1,), dtype=torch.bool)  # noqa: E731
+        self.done_spec = Composite(done=flag(), terminated=flag(), truncated=flag())
+        self._seed_rng = np.random.default_rng(seed)
+        self.episode_seed = 0
+        self.info: dict = {}
+
+    # TorchRL's seeding hook: a new stream of episode seeds
+    def _set_seed(self, seed: int | None) -> None:
+        self._seed_rng = np.random.default_rng(seed)
+
+    def _observe(self) -> np.ndarray:
+        self._obs = self.task.observe()
+        self._u_mpc = self.mpc.act(self._obs)
+        return observation(self._obs, self._u_mpc, self.mpc.contact, self.v_max)
+
+    def reset_to(self, seed: int) -> TensorDict:
+        """Start the episode of a given seed (used by evaluation and by `_reset`)."""
+        self.episode_seed = int(seed)
+        task_rng, mpc_rng = episode_rngs(self.episode_seed)
+        self.task.reset(task_rng)
+        self.mpc.reset(mpc_rng)
+        self._du_prev = np.zeros(2)
+        self._d_prev = self.task.tracker.distance((self.task.sim.cx, self.task.sim.cy))
+        obs = self._observe()
+        return TensorDict({
+            "observation": torch.from_numpy(obs),
+            "done": torch.zeros(1, dtype=torch.bool),
+            "terminated": torch.zeros(1, dtype=torch.bool),
+            "truncated": torch.zeros(1, dtype=torch.bool),
+        }, batch_size=[])
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDict:
+        return self.reset_to(int(self._seed_rng.integers(2**31)))
+
+    def step_numpy(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
+        """One step with a numpy action; returns (observation, reward, terminated, truncated)."""
+        contact = self.mpc.contact
+        u, du = compose(self._u_mpc, action, self.alpha, self.v_max, contact)
+        res = self.task.step(u)
+        sim = self.task.sim
+        d_now = res.distance
+        r = reward(self.weights, self._d_prev, d_now, res.advances, res.cte, du, self._du_prev, res.outcome, self.v_max)
+        self._d_prev, self._du_prev = d_now, du
+        self.info = {"outcome": res.outcome, "contact": contact, "u": sim.u_applied, "du": du}
+        obs = self._observe() if not res.outcome else observation(self.task.observe(), self._u_mpc, contact, self.v_max)
+        return obs, r, res.terminated, res.truncated
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDict:
+        obs, r, term, trunc = self.step_numpy(tensordict["action"].detach().cpu().numpy().astype(float))
+        return TensorDict({
+            "observation": torch.from_numpy(obs),
+            "reward": torch.tensor([r], dtype=torch.float32),
+            "done": torch.tensor([term or trunc]),
+            "terminated": torch.tensor([term]),
+            "truncated": torch.tensor([trunc]),
+        }, batch_size=[])

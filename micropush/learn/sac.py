@@ -1,0 +1,257 @@
+"""SAC training of the residual policy (TorchRL's SACLoss), with evaluation, logs and resume.
+
+The loop, top to bottom (cleanrl / TorchRL sota-implementations style):
+
+    for each env step:
+        act (uniform before `learning_starts`, then the stochastic actor on normalised obs)
+        step the environment; store the raw transition; update the normalisers
+        after `learning_starts`: `updates_per_step` gradient steps on replay batches
+        every `eval_every` steps: deterministic evaluation, a row in eval.csv, a checkpoint
+
+Observations are stored raw and normalised with the running statistics when sampled; rewards are
+scaled by the running std of the discounted return (training only). At a checkpoint the
+running episode is cut as a time-limit truncation and a fresh one starts, so that a resumed run
+replays exactly what an uninterrupted run would have done.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.objectives import SACLoss, SoftUpdate
+from tqdm import tqdm
+
+from micropush.control.residual import OBS_DIM
+from micropush.learn import checkpoint
+from micropush.learn.env import ResidualPushEnv
+from micropush.learn.networks import ResidualPolicy, make_actor, make_qvalue
+from micropush.learn.normalize import ObservationNorm, RewardScale
+from micropush.results import write_atomic
+
+
+@dataclass
+class SACConfig:
+    """SAC hyperparameters [paper] and run bookkeeping (steps are env steps)."""
+
+    total_steps: int = 500_000
+    learning_starts: int = 5_000
+    batch_size: int = 256
+    buffer_size: int = 100_000
+    gamma: float = 0.99
+    tau: float = 0.005
+    lr: float = 3e-4
+    updates_per_step: int = 2
+    hidden: list = field(default_factory=lambda: [256, 256])
+    eval_every: int = 5_000
+    eval_episodes: int = 10
+    eval_seed: int = 0
+    checkpoint_every: int = 5_000
+    reward_norm: bool = True
+    threads: int = 1
+    seed: int = 0
+    resume: bool = False
+    progress: bool = True
+
+
+def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[int]) -> dict:
+    """Deterministic episodes with the frozen policy; mean return, success, progress, CTE, time."""
+    returns, succ, prog, ctes, times = [], [], [], [], []
+    for s in seeds:
+        td = env.reset_to(s)
+        obs, total, steps, cte_sum = td["observation"].numpy(), 0.0, 0, 0.0
+        while True:
+            a = policy(torch.from_numpy(obs)).numpy().astype(float)
+            obs, r, term, trunc = env.step_numpy(a)
+            total += r
+            steps += 1
+            cte_sum += abs(env.task.tracker.cross_track((env.task.sim.cx, env.task.sim.cy)))
+            if term or trunc:
+                break
+        ok = env.info["outcome"] == "success"
+        returns.append(total)
+        succ.append(ok)
+        prog.append(min(env.task.tracker.advances, env.task.tracker.target) / env.task.tracker.target)
+        ctes.append(cte_sum / steps)
+        times.append(steps * env.task.sim.dt if ok else math.nan)
+    return {
+        "eval_return": float(np.mean(returns)), "eval_success": float(np.mean(succ)),
+        "eval_progress": float(np.mean(prog)), "eval_cte": float(np.mean(ctes)),
+        "eval_time_succ": float(np.nanmean(times)) if any(succ) else math.nan,
+    }
+
+
+class SACTrainer:
+    """Builds the networks, loss, optimisers and buffer; `train()` runs (or resumes) the loop.
+
+    Args:
+        env: training environment (randomised resets); eval_env: deterministic evaluation one.
+        cfg: the hyperparameters; out_dir: where eval.csv, checkpoint/ and policy.pt go.
+        meta: config and provenance recorded in the policy's sidecar.
+    """
+
+    def __init__(self, env: ResidualPushEnv, eval_env: ResidualPushEnv, cfg: SACConfig, out_dir: Path, meta: dict | None = None):
+        self.env, self.eval_env, self.cfg = env, eval_env, cfg
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.meta = meta or {}
+        torch.set_num_threads(cfg.threads)
+        seeds = np.random.SeedSequence(cfg.seed).spawn(3)
+        self.rng = np.random.default_rng(seeds[0])  # warm-up actions
+        env._set_seed(int(seeds[1].generate_state(1)[0]))
+        torch.manual_seed(int(seeds[2].generate_state(1)[0]))  # network init and policy sampling
+        self.sample_gen = torch.Generator().manual_seed(int(seeds[2].generate_state(2)[1]))
+
+        self.actor = make_actor(OBS_DIM, 2, cfg.hidden)
+        self.qvalue = make_qvalue(OBS_DIM, 2, cfg.hidden)
+        self.loss = SACLoss(self.actor, self.qvalue, num_qvalue_nets=2, loss_function="l2",
+                            action_spec=env.action_spec, alpha_init=1.0, target_entropy="auto")
+        self.loss.make_value_estimator(gamma=cfg.gamma)
+        self.target = SoftUpdate(self.loss, tau=cfg.tau)
+        self.opt_actor = torch.optim.Adam(self.loss.actor_network_params.flatten_keys().values(), lr=cfg.lr)
+        self.opt_critic = torch.optim.Adam(self.loss.qvalue_network_params.flatten_keys().values(), lr=cfg.lr)
+        self.opt_alpha = torch.optim.Adam([self.loss.log_alpha], lr=cfg.lr)
+        self.buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size,
+                                   generator=self.sample_gen)
+        self.obs_norm = ObservationNorm(OBS_DIM)
+        self.rew_scale = RewardScale(cfg.gamma)
+        self.step = 0
+        self.episodes = 0
+        self.updates = 0
+        self.log: list[dict] = []
+
+    # ------------------------------------------------------------------ persistence
+    def state(self) -> dict:
+        return {
+            "step": self.step, "episodes": self.episodes, "updates": self.updates,
+            "loss": self.loss.state_dict(),
+            "opt_actor": self.opt_actor.state_dict(), "opt_critic": self.opt_critic.state_dict(),
+            "opt_alpha": self.opt_alpha.state_dict(),
+            "obs_norm": self.obs_norm.state_dict(), "rew_scale": self.rew_scale.state_dict(),
+            "rng": self.rng.bit_generator.state, "env_rng": self.env._seed_rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(), "sample_gen": self.sample_gen.get_state(),
+            "log": self.log,
+        }
+
+    def save_checkpoint(self) -> None:
+        checkpoint.save(self.out / "checkpoint", self.state(), extra=lambda d: self.buffer.dumps(d / "buffer"))
+
+    def restore(self) -> bool:
+        state = checkpoint.load(self.out / "checkpoint")
+        if state is None:
+            return False
+        self.step, self.episodes, self.updates = state["step"], state["episodes"], state["updates"]
+        self.loss.load_state_dict(state["loss"])
+        self.opt_actor.load_state_dict(state["opt_actor"])
+        self.opt_critic.load_state_dict(state["opt_critic"])
+        self.opt_alpha.load_state_dict(state["opt_alpha"])
+        self.obs_norm.load_state_dict(state["obs_norm"])
+        self.rew_scale.load_state_dict(state["rew_scale"])
+        self.rng.bit_generator.state = state["rng"]
+        self.env._seed_rng.bit_generator.state = state["env_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.sample_gen.set_state(state["sample_gen"])
+        self.buffer.loads(state["_dir"] / "buffer")
+        self.log = [row for row in state["log"] if row["step"] <= self.step]
+        self.write_log()
+        return True
+
+    def write_log(self) -> None:
+        if self.log:
+            write_atomic(pd.DataFrame(self.log), self.out / "eval.csv")
+
+    def policy(self) -> ResidualPolicy:
+        return ResidualPolicy.from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
+
+    def export(self, path: Path, final_eval: dict) -> None:
+        policy = self.policy()
+        torch.save({"state_dict": policy.state_dict(), "hidden": self.cfg.hidden, "obs_dim": OBS_DIM}, path)
+        sidecar = {**self.meta, "steps": self.step, "updates": self.updates, "episodes": self.episodes,
+                   "seed": self.cfg.seed, "final_eval": final_eval}
+        path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
+
+    # ------------------------------------------------------------------ learning
+    def update(self) -> dict:
+        batch = self.buffer.sample()
+        norm = lambda x: torch.as_tensor(self.obs_norm(x.numpy()), dtype=torch.float32)  # noqa: E731
+        r = batch["next", "reward"]
+        if self.cfg.reward_norm:
+            r = torch.as_tensor(self.rew_scale(r.numpy()), dtype=torch.float32)
+        td = TensorDict({
+            "observation": norm(batch["observation"]), "action": batch["action"],
+            "next": {"observation": norm(batch["next", "observation"]), "reward": r,
+                     "done": batch["next", "terminated"], "terminated": batch["next", "terminated"]},
+        }, batch_size=[len(r)])
+        losses = self.loss(td)
+        # SACLoss detaches what each term must not train, so one backward serves all three
+        for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
+            opt.zero_grad(set_to_none=True)
+        (losses["loss_actor"] + losses["loss_qvalue"] + losses["loss_alpha"]).backward()
+        for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
+            opt.step()
+        self.target.step()
+        self.updates += 1
+        return {k: float(v.detach()) for k, v in losses.items() if k.startswith("loss")} | {"alpha": float(losses["alpha"].detach())}
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self.step < self.cfg.learning_starts:
+            return self.rng.uniform(-1.0, 1.0, size=2).astype(np.float32)
+        with torch.no_grad():
+            td = TensorDict({"observation": torch.as_tensor(self.obs_norm(obs), dtype=torch.float32)}, [])
+            return self.actor(td)["action"].numpy()
+
+    def train(self) -> dict:
+        cfg = self.cfg
+        resumed = cfg.resume and self.restore()
+        start_wall = time.perf_counter()
+        start_step = self.step
+        obs = self.env.reset()["observation"].numpy()
+        bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
+        if resumed:
+            bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
+        last_losses: dict = {}
+        while self.step < cfg.total_steps:
+            action = self.act(obs)
+            next_obs, r, term, trunc = self.env.step_numpy(action.astype(float))
+            self.obs_norm.update(obs)
+            self.rew_scale.observe(r, term or trunc)
+            self.buffer.add(TensorDict({
+                "observation": torch.from_numpy(obs), "action": torch.as_tensor(action),
+                "next": {"observation": torch.from_numpy(next_obs), "reward": torch.tensor([r], dtype=torch.float32),
+                         "terminated": torch.tensor([term])},
+            }, batch_size=[]))
+            self.step += 1
+            obs = next_obs
+            if term or trunc:
+                self.episodes += 1
+                obs = self.env.reset()["observation"].numpy()
+            if self.step >= cfg.learning_starts:
+                for _ in range(cfg.updates_per_step):
+                    last_losses = self.update()
+            bar.update(1)
+            if self.step % cfg.eval_every == 0 or self.step == cfg.total_steps:
+                row = {"step": self.step, "episodes": self.episodes, "updates": self.updates,
+                       **evaluate_policy(self.eval_env, self.policy(), list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))),
+                       **last_losses,
+                       "steps_per_s": (self.step - start_step) / (time.perf_counter() - start_wall)}
+                self.log.append(row)
+                self.write_log()
+                bar.set_postfix(eval_success=f"{row['eval_success']:.2f}", eval_return=f"{row['eval_return']:.1f}")
+            if self.step % cfg.checkpoint_every == 0 or self.step == cfg.total_steps:
+                self.save_checkpoint()
+                if self.step < cfg.total_steps:
+                    # cut the episode here (a time-limit truncation) so resume replays this run exactly
+                    self.episodes += 1
+                    obs = self.env.reset()["observation"].numpy()
+        bar.close()
+        final = self.log[-1] if self.log else {}
+        self.export(self.out / "policy.pt", final)
+        return final
