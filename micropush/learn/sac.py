@@ -246,10 +246,11 @@ class SACTrainer:
                 self.write_log()
                 bar.set_postfix(eval_success=f"{row['eval_success']:.2f}", eval_return=f"{row['eval_return']:.1f}")
             if self.step % cfg.checkpoint_every == 0 or self.step == cfg.total_steps:
+                # cut the episode here (a time-limit truncation), so that a resumed run, which starts
+                # with a fresh episode, replays this run exactly; the reset comes after the save
+                self.episodes += 1
                 self.save_checkpoint()
                 if self.step < cfg.total_steps:
-                    # cut the episode here (a time-limit truncation) so resume replays this run exactly
-                    self.episodes += 1
                     obs = self.env.reset()["observation"].numpy()
         bar.close()
         final = self.log[-1] if self.log else {}

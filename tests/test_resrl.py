@@ -1,0 +1,149 @@
+"""ResRL-MPC: environment specs, gating, alpha = 0 equivalence, the residual bound, reward terms,
+the frozen normaliser, and the policy file round trip."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from micropush.control.mpc import MPCController
+from micropush.control.residual import OBS_DIM, compose, observation
+from micropush.control.resrl import ResidualMPCController, load_policy, resolve_policy
+from micropush.evaluate import run_episode
+from micropush.learn.env import ResidualPushEnv
+from micropush.learn.networks import ResidualPolicy, make_actor
+from micropush.learn.normalize import ObservationNorm
+from micropush.learn.reward import RewardWeights, reward
+from micropush.sim.flow import PoiseuilleFlow
+from micropush.sim.simulator import Simulator
+from micropush.task import curves
+from micropush.task.pushing import PushingTask
+
+
+def make_env(alpha=0.15, randomize=True, max_steps=3000):
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=randomize, max_steps=max_steps)
+    return ResidualPushEnv(task, MPCController(), alpha, seed=0)
+
+
+def test_env_specs():
+    env = make_env()
+    check_env_specs(env)
+    td = env.rollout(20)
+    assert td["observation"].shape == (20, OBS_DIM)
+    assert td["next", "reward"].shape == (20, 1)
+
+
+def test_terminated_and_truncated_are_apart():
+    env = make_env(max_steps=5)
+    td = env.rollout(10, break_when_any_done=True)
+    last = td[-1]["next"]
+    assert bool(last["truncated"]) and not bool(last["terminated"]) and bool(last["done"])
+
+
+def test_gate_blocks_the_residual_without_contact():
+    u_mpc = np.array([10.0, -5.0])
+    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False)
+    assert np.array_equal(u, u_mpc) and np.all(du == 0.0)
+    env = make_env(randomize=False)
+    env.reset_to(0)
+    gated = 0
+    for _ in range(600):
+        contact = env.mpc.contact
+        _, _, term, trunc = env.step_numpy(np.array([1.0, -1.0]))
+        if not contact:
+            gated += 1
+            assert np.all(env.info["du"] == 0.0)
+        if term or trunc:
+            break
+    assert gated > 0  # the first steps approach the cell (2 px gap > contact gap)
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.15, 0.3])
+def test_residual_bound_before_the_envelope(alpha):
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        u_mpc = rng.uniform(-50, 50, 2)
+        a = rng.uniform(-3, 3, 2)  # out-of-range actions are clipped to [-1, 1]
+        u, du = compose(u_mpc, a, alpha, 50.0, contact=True)
+        assert np.linalg.norm(u - u_mpc) <= alpha * 50.0 * math.sqrt(2) + 1e-12
+        assert np.linalg.norm(u_mpc + du) <= 50.0 + 1e-9  # du is what survives the envelope
+
+
+def test_alpha_zero_reproduces_the_mpc_exactly():
+    def trace(controller):
+        task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.square(), max_steps=600)
+        return run_episode(task, controller, seed=4)[1]
+
+    mpc = trace(MPCController())
+    res = trace(ResidualMPCController(MPCController(), alpha=0.0))
+    for key in ("u_x", "u_y", "cell_x", "cell_y"):
+        assert np.array_equal(mpc[key], res[key])
+
+
+def test_reward_terms_on_hand_made_transitions():
+    w, z = RewardWeights(), np.zeros(2)
+    base = -w.time
+    # 1 px closer to the waypoint, on the curve, no residual
+    assert reward(w, 3.0, 2.0, 0, 0.0, z, z, "", 50.0) == pytest.approx(base + 5.0)
+    # two advances and 2 px off the curve
+    assert reward(w, 2.0, 2.0, 2, -2.0, z, z, "", 50.0) == pytest.approx(base + 6.0 - 0.24)
+    # a residual of v_max/2 after a zero one: magnitude and smoothness, in units of v_max
+    du = np.array([25.0, 0.0])
+    assert reward(w, 2.0, 2.0, 0, 0.0, du, z, "", 50.0) == pytest.approx(base - 0.005 * 0.25 - 0.002 * 0.25)
+    # terminals: success +8, failure -2, truncation 0
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "success", 50.0) == pytest.approx(base + 8.0)
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "failure", 50.0) == pytest.approx(base - 2.0)
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "truncated", 50.0) == pytest.approx(base)
+
+
+def test_observation_layout_and_scaling():
+    env = make_env(randomize=False)
+    env.reset()
+    o, obs = env._observe(), env._obs
+    assert o.shape == (OBS_DIM,) and o.dtype == np.float32
+    assert np.allclose(o[0:2], (obs.p_c - obs.p_r) / 400.0, atol=1e-6)
+    assert np.allclose(o[10:12], env._u_mpc / 50.0, atol=1e-6)
+    assert o[12] in (0.0, 1.0)
+    assert np.allclose(o[13:15], obs.tangent, atol=1e-6)
+
+
+def test_normaliser_is_frozen_in_the_exported_policy(tmp_path):
+    norm = ObservationNorm(OBS_DIM)
+    norm.update(np.random.default_rng(0).normal(3.0, 2.0, size=(500, OBS_DIM)))
+    actor = make_actor(OBS_DIM, 2, [32, 32])
+    policy = ResidualPolicy.from_actor(actor, norm.mean, norm.var, [32, 32])
+    x = torch.randn(OBS_DIM)
+    before = policy(x).clone()
+    for _ in range(50):
+        policy(torch.randn(OBS_DIM) * 100)  # evaluation never updates the statistics
+    assert torch.equal(policy(x), before)
+    assert np.allclose(policy.obs_mean.numpy(), norm.mean)
+    path = tmp_path / "policy.pt"
+    torch.save({"state_dict": policy.state_dict(), "hidden": [32, 32], "obs_dim": OBS_DIM}, path)
+    loaded = load_policy(path)
+    assert torch.equal(loaded(x), before)
+
+
+def test_unknown_policy_is_a_clear_error():
+    with pytest.raises(FileNotFoundError, match="controller.policy='nope' is not allowed"):
+        resolve_policy("nope")
+
+
+def test_residual_controller_uses_policy_only_in_contact(tmp_path):
+    actor = make_actor(OBS_DIM, 2, [32, 32])
+    policy = ResidualPolicy.from_actor(actor, np.zeros(OBS_DIM), np.ones(OBS_DIM), [32, 32])
+    with torch.no_grad():
+        policy.mlp[-1].bias[:2] = 5.0  # a policy that always pushes +x, +y
+    path = tmp_path / "p.pt"
+    torch.save({"state_dict": policy.state_dict(), "hidden": [32, 32], "obs_dim": OBS_DIM}, path)
+    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(path))
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.circle(), max_steps=300)
+    _, tr = run_episode(task, ctl, seed=0)
+    du = np.stack([tr["u_x"] - tr["u_nom_x"], tr["u_y"] - tr["u_nom_y"]], axis=1)
+    pushing = tr["phase"] == "push"
+    assert pushing.any() and (~pushing).any()
+    assert np.allclose(du[~pushing], 0.0, atol=1e-6)
+    # the residual acts in contact (partly eaten by the envelope when the MPC pushes at full speed)
+    assert np.median(np.linalg.norm(du[pushing], axis=1)) > 1.0

@@ -1,0 +1,69 @@
+"""Training end to end: a smoke run, the refusal to overwrite, and kill-and-resume."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from micropush.control.mpc import MPCController
+from micropush.control.resrl import ResidualMPCController
+from micropush.evaluate import run_episode
+from micropush.sim.flow import PoiseuilleFlow
+from micropush.sim.simulator import Simulator
+from micropush.task import curves
+from micropush.task.pushing import PushingTask
+
+ROOT = Path(__file__).resolve().parent.parent
+METRICS = ["step", "episodes", "updates", "eval_return", "eval_success", "eval_progress", "eval_cte", "loss_qvalue", "alpha"]
+
+
+def cmd(out, *extra):
+    return [sys.executable, "-m", "micropush.run", "mode=train", "controller=resrl", "train=smoke",
+            "task.max_steps=250", "train.progress=false", f"train.dir={out}", f"hydra.run.dir={out}/hydra", *extra]
+
+
+def test_smoke_training_writes_a_loadable_policy(tmp_path):
+    out = tmp_path / "smoke"
+    p = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    log = pd.read_csv(out / "eval.csv")
+    assert list(log.step) == [100, 200, 300]
+    assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()
+    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(out / "policy.pt"))
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=100)
+    row, _ = run_episode(task, ctl, seed=0, trace=False)
+    assert row["steps"] > 0
+
+    again = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert again.returncode != 0 and "already holds a checkpoint" in again.stderr
+
+
+def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
+    steps = ["train.total_steps=600"]
+    ref = tmp_path / "uninterrupted"
+    p = subprocess.run(cmd(ref, *steps), capture_output=True, text=True, cwd=ROOT, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(cmd(out, *steps), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        log = out / "eval.csv"
+        if (out / "checkpoint" / "state.pt").exists() and log.exists() and len(pd.read_csv(log)) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / "policy.pt").exists(), "the run finished before it could be killed"
+    killed_at = len(pd.read_csv(out / "eval.csv"))
+    assert 2 <= killed_at < 6
+
+    p = subprocess.run(cmd(out, *steps, "train.resume=true"), capture_output=True, text=True, cwd=ROOT, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    resumed, full = pd.read_csv(out / "eval.csv"), pd.read_csv(ref / "eval.csv")
+    assert list(resumed.step) == [100, 200, 300, 400, 500, 600]
+    # a resumed run replays the uninterrupted one exactly
+    pd.testing.assert_frame_equal(resumed[METRICS], full[METRICS])
