@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench clean
+.PHONY: help setup run test test-slow bench baselines train clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -37,6 +37,16 @@ test-slow: $(STAMP) ## run only the slow tests
 bench: $(STAMP) ## benchmarks: simulator steps/s (and the baselines they compare against)
 	$(BIN)/python bench/sim_step.py
 	$(BIN)/python bench/mpc_step.py
+
+baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, still and paper's flow, plus the flow-aware MPC
+	$(BIN)/python -m micropush.run -m controller=pid,mpc curve=circle,clover,square flow=none eval.progress=false hydra.sweep.dir=runs/baselines_none
+	$(BIN)/python -m micropush.run -m controller=pid,mpc curve=circle,clover,square flow=poiseuille eval.progress=false hydra.sweep.dir=runs/baselines_poiseuille
+	$(BIN)/python -m micropush.run -m controller=mpc_measured curve=circle,clover,square flow=poiseuille eval.progress=false hydra.sweep.dir=runs/baselines_measured
+	$(BIN)/python -m analysis.baseline_table runs/baselines_none runs/baselines_poiseuille runs/baselines_measured
+
+train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's protocol; rerun to resume
+	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 \
+		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
 
 clean: ## remove caches (keeps runs/ and .venv)
 	rm -rf .pytest_cache build *.egg-info

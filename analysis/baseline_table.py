@@ -26,7 +26,10 @@ def main() -> None:
             by.append(extra)
     table = summary_table(df, by)
     fmt = lambda x: f"{x:.3f}"  # noqa: E731
-    print(table.to_markdown(floatfmt=".3f") if args.markdown else table.to_string(float_format=fmt))
+    if args.markdown:
+        print(table.reset_index().to_markdown(index=False, floatfmt=".3f"))
+    else:
+        print(table.to_string(float_format=fmt))
 
 
 if __name__ == "__main__":

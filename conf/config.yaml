@@ -4,7 +4,7 @@ defaults:
   - flow: poiseuille      # the paper's time-varying flow; flow=none for still fluid
   - curve: clover
   - task: default
-  - controller: pid
+  - controller: mpc        # pid, mpc, mpc_measured, resrl (needs a policy: see the README)
   - eval: default
   - train: sac            # used by mode=train
   - override hydra/launcher: joblib

@@ -19,12 +19,27 @@ def options(group):
     return sorted(p.stem for p in (Path(CONF_DIR) / group).glob("*.yaml"))
 
 
-COMBOS = list(itertools.product(*(options(g) for g in ("simulator", "flow", "curve", "task", "controller", "eval"))))
+GROUP_NAMES = ("simulator", "flow", "curve", "task", "controller", "eval", "train")
+COMBOS = list(itertools.product(*(options(g) for g in GROUP_NAMES)))
 
 
-@pytest.mark.parametrize("sim,flow,curve,task,controller,ev", COMBOS)
-def test_every_config_composes_and_builds(sim, flow, curve, task, controller, ev):
-    overrides = [f"simulator={sim}", f"flow={flow}", f"curve={curve}", f"task={task}", f"controller={controller}", f"eval={ev}"]
+@pytest.fixture(scope="module")
+def tiny_policy(tmp_path_factory):
+    import torch
+
+    from micropush.control.residual import OBS_DIM
+    from micropush.learn.networks import ResidualPolicy
+
+    path = tmp_path_factory.mktemp("policy") / "policy.pt"
+    torch.save({"state_dict": ResidualPolicy(OBS_DIM, 2, [8]).state_dict(), "hidden": [8], "obs_dim": OBS_DIM}, path)
+    return path
+
+
+@pytest.mark.parametrize("sim,flow,curve,task,controller,ev,train", COMBOS)
+def test_every_config_composes_and_builds(sim, flow, curve, task, controller, ev, train, tiny_policy):
+    overrides = [f"{g}={o}" for g, o in zip(GROUP_NAMES, (sim, flow, curve, task, controller, ev, train))]
+    if controller == "resrl":
+        overrides.append(f"controller.policy={tiny_policy}")
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)
     validate(cfg)
@@ -48,7 +63,7 @@ def test_validate_names_key_value_and_range():
 
 
 BAD = [
-    ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, pid"),
+    ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, pid, resrl"),
     ("curve=spiral", "curve=spiral", "circle, clover, square"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),
@@ -56,7 +71,8 @@ BAD = [
     ("curve.n_waypoints=2", "curve.n_waypoints=2", ">= 3"),
     ("flow.u_min=11 flow.u_max=10", "flow.u_min=11.0", "<= flow.u_max=10.0"),
     ("simulator.mu_static=nan", "simulator.mu_static=nan", ">= 0"),
-    ("controller.kp=fast", "controller.kp=fast", "Float"),
+    ("controller=pid controller.kp=fast", "controller.kp=fast", "Float"),
+    ("controller=mpc controller.flow_model=psychic", "controller.flow_model='psychic'", "none, measured"),
     ("-m curve=circle,spiral", "curve=spiral", "circle, clover, square"),
 ]
 

@@ -21,4 +21,4 @@ threads: 1                # torch threads
 seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint
 progress: true
-dir: runs/train/${hydra:runtime.choices.curve}_alpha${controller.alpha}_seed${train.seed}
+dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_seed${train.seed}

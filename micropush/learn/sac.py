@@ -127,6 +127,12 @@ class SACTrainer:
         self.episodes = 0
         self.updates = 0
         self.log: list[dict] = []
+        try:  # TensorBoard when installed; eval.csv always
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(str(self.out / "tensorboard"))
+        except ImportError:
+            self.tb = None
 
     # ------------------------------------------------------------------ persistence
     def state(self) -> dict:
@@ -167,6 +173,12 @@ class SACTrainer:
     def write_log(self) -> None:
         if self.log:
             write_atomic(pd.DataFrame(self.log), self.out / "eval.csv")
+            if self.tb is not None:
+                row = self.log[-1]
+                for k, v in row.items():
+                    if k != "step" and isinstance(v, (int, float)):
+                        self.tb.add_scalar(k, v, row["step"])
+                self.tb.flush()
 
     def policy(self) -> ResidualPolicy:
         return ResidualPolicy.from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
