@@ -166,17 +166,23 @@ class MPCController(Controller):
         u = obs.flow_speed
         return self.c_r * u * profile(obs.p_r) * d, self.c_c * u * profile(obs.p_c) * d
 
-    def path_point(self, obs: TaskObservation, s: np.ndarray | float) -> np.ndarray:
-        """Point(s) at arc length s (px) along p_c -> g_k -> g_k+1 -> ... (clipped at its end)."""
-        pts = np.vstack([obs.p_c] + [obs.lookahead(k) for k in range(self.path_points)])
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+    def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
+        """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
+        idx = (obs.index + np.arange(self.path_points)) % len(obs.waypoints)
+        pts = np.empty((self.path_points + 1, 2))
+        pts[0] = obs.p_c
+        pts[1:] = obs.waypoints[idx]
+        d = pts[1:] - pts[:-1]
+        cum = np.zeros(len(pts))
+        np.cumsum(np.hypot(d[:, 0], d[:, 1]), out=cum[1:])
+        return pts, cum
+
+    @staticmethod
+    def path_point(path: tuple[np.ndarray, np.ndarray], s: np.ndarray | float) -> np.ndarray:
+        """Point(s) at arc length s (px) along a `path` (clipped at its end)."""
+        pts, cum = path
         s = np.minimum(s, cum[-1])
         return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
-
-    def cell_reference(self, obs: TaskObservation, speed: float) -> np.ndarray:
-        """H points along the path from the cell, spaced speed * model_dt (px)."""
-        return self.path_point(obs, speed * self.model_dt * np.arange(1, self.H + 1))
 
     def parameters(self, obs: TaskObservation) -> list[np.ndarray]:
         """Choose the phase and fill the problem's parameters (order of PushProblem.PARAMS)."""
@@ -187,8 +193,9 @@ class MPCController(Controller):
         # straight back to it, slowly; otherwise aim along the path a little beyond the waypoint:
         # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways
         going_back = float(to_goal @ (obs.lookahead(1) - obs.goal)) < 0.0
+        path = self.path(obs)
         if self.aim_distance > 0 and not going_back:
-            to_goal = self.path_point(obs, self.aim_distance) - p_c
+            to_goal = self.path_point(path, self.aim_distance) - p_c
         if self.flow_model == "measured":
             d = flow_aware_direction(to_goal, v_c, self.w_c * self.v_max)
         else:
@@ -197,7 +204,7 @@ class MPCController(Controller):
         gap = float(np.hypot(*(p_c - p_r))) - self.R
         # a bound no displacement within the horizon can reach: the half-plane is off
         zeros2, no_plane = np.zeros(2), np.full(H, -(self.v_max * self.model_dt * H + 1.0))
-        still = np.tile(p_c, (H, 1))
+        still = np.broadcast_to(p_c, (H, 2))
         if angle > self.orbit_angle:
             self.phase = "around"
             target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
@@ -206,9 +213,9 @@ class MPCController(Controller):
             # as a bound on m . (own displacement) once the known start and drift are taken out
             plane = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
             b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * np.arange(1, H + 1)
-            return [p_r, p_c, zeros2, still, np.tile(target - p_c, (H, 1)), m, b,
+            return [p_r, p_c, zeros2, still, np.broadcast_to(target - p_c, (H, 2)), m, b,
                     self.u_prev, v_r, v_c]
-        offset = np.tile(-self.R * d, (H, 1))
+        offset = np.broadcast_to(-self.R * d, (H, 2))
         if gap > self.contact_gap:
             self.phase = "approach"
             return [p_r, p_c, zeros2, still, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
@@ -221,7 +228,7 @@ class MPCController(Controller):
             s = np.minimum(speed * self.model_dt * np.arange(1, H + 1), dist)
             ref = p_c + s[:, None] * unit(back)
         else:
-            ref = self.cell_reference(obs, self.v_ref * gate)
+            ref = self.path_point(path, self.v_ref * gate * self.model_dt * np.arange(1, H + 1))
         return [p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
 
     # ------------------------------------------------------------------ step

@@ -1,0 +1,105 @@
+"""Training throughput: our SAC loop against Stable-Baselines3 SAC on the same environment.
+
+Both run the paper's update ratio (one environment step, then 2 gradient steps of batch 256 on
+[256, 256] actor and twin critics, buffer 1e5) on the clover training environment with the MPC
+inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each and
+their ratio, and where our loop's time goes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from tempfile import TemporaryDirectory
+
+import numpy as np
+import torch
+
+from micropush.control.mpc import MPCController
+from micropush.learn.env import ResidualPushEnv
+from micropush.learn.sac import SACConfig, SACTrainer
+from micropush.sim.flow import PoiseuilleFlow
+from micropush.sim.simulator import Simulator
+from micropush.task import curves
+from micropush.task.pushing import PushingTask
+
+WARMUP = 1000
+
+
+def make_env(seed: int = 0) -> ResidualPushEnv:
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
+    return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
+
+
+def ours(steps: int) -> tuple[float, dict]:
+    cfg = SACConfig(total_steps=WARMUP + steps, learning_starts=WARMUP, eval_every=10**9, checkpoint_every=10**9,
+                    progress=False)
+    with TemporaryDirectory() as d:
+        trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
+        # profile one representative stretch by parts, then time the real loop
+        env = trainer.env
+        obs = env.reset()["observation"].numpy()
+        for _ in range(WARMUP):
+            a = trainer.act(obs)
+            nxt, r, term, trunc = env.step_numpy(a.astype(float))
+            trainer.obs_norm.update(obs)
+            from tensordict import TensorDict
+
+            trainer.buffer.add(TensorDict({"observation": torch.from_numpy(obs), "action": torch.as_tensor(a),
+                                           "next": {"observation": torch.from_numpy(nxt),
+                                                    "reward": torch.tensor([r], dtype=torch.float32),
+                                                    "terminated": torch.tensor([term])}}, batch_size=[]))
+            obs = env.reset()["observation"].numpy() if term or trunc else nxt
+        parts = {"env step (MPC + sim)": 0.0, "2 SAC updates": 0.0}
+        n = 200
+        for _ in range(n):
+            t0 = time.perf_counter()
+            obs2, *_ = env.step_numpy(np.zeros(2))
+            t1 = time.perf_counter()
+            trainer.update()
+            trainer.update()
+            t2 = time.perf_counter()
+            parts["env step (MPC + sim)"] += t1 - t0
+            parts["2 SAC updates"] += t2 - t1
+        parts = {k: 1e3 * v / n for k, v in parts.items()}
+        trainer.step = 0
+        t0 = time.perf_counter()
+        trainer.train()
+        elapsed = time.perf_counter() - t0
+    # the timed loop includes the warm-up steps; subtract them at their measured env-step cost
+    warm = WARMUP * parts["env step (MPC + sim)"] / 1e3
+    return steps / max(elapsed - warm, 1e-9), parts
+
+
+def sb3(steps: int) -> float:
+    from stable_baselines3 import SAC
+
+    from micropush.learn.gym_env import GymResidualPushEnv
+
+    env = GymResidualPushEnv(make_env())
+    model = SAC("MlpPolicy", env, learning_rate=3e-4, buffer_size=100_000, learning_starts=WARMUP, batch_size=256,
+                tau=0.005, gamma=0.99, train_freq=1, gradient_steps=2, policy_kwargs={"net_arch": [256, 256]},
+                seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=WARMUP)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    rate, parts = ours(args.steps)
+    ref = sb3(args.steps)
+    print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")
+    print(f"  micropush SAC (TorchRL SACLoss)  {rate:6.1f} env steps/s")
+    print(f"  Stable-Baselines3 SAC            {ref:6.1f} env steps/s")
+    print(f"  ratio {rate / ref:.2f}x (target 1.5x)")
+    print("  where one of our steps goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()))
+
+
+if __name__ == "__main__":
+    main()
