@@ -34,9 +34,10 @@ test-slow: $(STAMP) ## run only the slow tests
 	@$(PYTEST) -m slow -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no slow tests"; exit 1; fi; exit $$rc
 
-bench: $(STAMP) ## benchmarks: simulator steps/s (and the baselines they compare against)
+bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, SAC training vs SB3 (about 4 min)
 	$(BIN)/python bench/sim_step.py
 	$(BIN)/python bench/mpc_step.py
+	$(BIN)/python bench/train_throughput.py
 
 baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, still and paper's flow, plus the flow-aware MPC
 	$(BIN)/python -m micropush.run -m controller=pid,mpc curve=circle,clover,square flow=none eval.progress=false hydra.sweep.dir=runs/baselines_none

@@ -14,8 +14,7 @@ def collect(*roots: str | Path) -> pd.DataFrame:
     for root in roots:
         for f in sorted(Path(root).rglob("episodes.csv")):
             df = pd.read_csv(f)
-            df.insert(0, "run_dir", str(f.parent))
-            frames.append(df)
+            frames.append(pd.concat([pd.DataFrame({"run_dir": [str(f.parent)] * len(df)}), df], axis=1))
     if not frames:
         raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")
     return pd.concat(frames, ignore_index=True)

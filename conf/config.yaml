@@ -23,3 +23,6 @@ hydra:
     chdir: false
   launcher:
     n_jobs: 2             # one job per core on the 2-core reference machine
+  callbacks:
+    sweep_report:         # names the failed jobs of a multirun (each keeps an error.txt)
+      _target_: micropush.sweep_report.SweepReport

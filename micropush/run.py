@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import re
 import sys
+import traceback
 from pathlib import Path
 
 import hydra
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from hydra.errors import InstantiationException
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
@@ -21,6 +24,7 @@ from micropush.build import Builder
 from micropush.evaluate import iter_episodes
 from micropush.results import flatten, summary_table, write_atomic
 from micropush.schema import ConfigError, register, validate
+from micropush.sweep_report import SweepReport
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train")
@@ -60,24 +64,45 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
 
 
 def fail(message: str) -> None:
+    """Print the one-line error and exit 2 (the message also goes to a job's error.txt)."""
     print(f"micropush: error: {message}", file=sys.stderr)
-    sys.exit(2)
+    exit_ = SystemExit(2)
+    exit_.micropush_message = f"micropush: error: {message}\n"
+    raise exit_
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    hc = HydraConfig.get()
+    out_dir = Path(hc.runtime.output_dir)
+    try:
+        run_job(cfg, out_dir, dict(hc.runtime.choices))
+    except BaseException as e:
+        if isinstance(e, KeyboardInterrupt) or (isinstance(e, SystemExit) and e.code in (0, None)):
+            raise
+        # a failed job leaves its reason beside its config; in a sweep the other jobs go on
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "error.txt").write_text(getattr(e, "micropush_message", None) or traceback.format_exc())
+        if hc.mode != RunMode.MULTIRUN:
+            raise
+        if not isinstance(e, SystemExit):
+            print(f"micropush: error: job {hc.job.num} failed: {type(e).__name__}: {e} (see {out_dir / 'error.txt'})",
+                  file=sys.stderr)
+
+
+def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
     try:
         validate(cfg)
     except ConfigError as e:
         fail(str(e))
-    hc = HydraConfig.get()
-    out_dir = Path(hc.runtime.output_dir)
-    choices = dict(hc.runtime.choices)
     if cfg.mode == "eval":
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
-        except (FileNotFoundError, ValueError) as e:
-            fail(str(e))
+        except InstantiationException as e:
+            cause = e.__cause__ if e.__cause__ is not None else e
+            if isinstance(cause, (FileNotFoundError, ValueError)):
+                fail(str(cause).strip('"'))
+            raise
         episodes = evaluate(cfg, out_dir, choices)
         table = summary_table(episodes, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
@@ -169,6 +194,8 @@ def precheck(args: list[str]) -> None:
 def cli() -> None:
     precheck(sys.argv[1:])
     main()
+    if SweepReport.failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

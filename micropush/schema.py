@@ -208,7 +208,6 @@ class PIDSchema:
     clearance: float = _v(ge=0, unit="px")
     orbit_gain: float = _v(gt=0, unit="1/s")
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
-    slow_radius: float = _v(ge=0, unit="px")
     dt: float = _v(gt=0, unit="s")
 
 

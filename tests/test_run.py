@@ -61,3 +61,24 @@ def test_mpc_run_reports_fallbacks_in_episodes_csv(tmp_path):
     ep = pd.read_csv(out / "episodes.csv")
     assert ep.fallbacks.iloc[0] == ep.steps.iloc[0] == 60
     assert ep["controller.solver_max_iter"].iloc[0] == 1
+
+
+def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
+    import torch
+
+    from micropush.control.residual import OBS_DIM
+    from micropush.learn.networks import ResidualPolicy
+
+    good = tmp_path / "good.pt"
+    torch.save({"state_dict": ResidualPolicy(OBS_DIM, 2, [8]).state_dict(), "hidden": [8], "obs_dim": OBS_DIM}, good)
+    missing = tmp_path / "missing.pt"
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "micropush.run", "-m", "controller=resrl", f"controller.policy={good},{missing}",
+           "eval.episodes=1", "task.max_steps=50", "eval.progress=false", f"hydra.sweep.dir={out}"]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode != 0  # the sweep reports its failed job
+    jobs = sorted(p for p in out.iterdir() if p.is_dir())
+    assert len(jobs) == 2
+    assert (jobs[0] / "episodes.csv").exists() and not (jobs[0] / "error.txt").exists()
+    assert not (jobs[1] / "episodes.csv").exists()
+    assert "missing.pt" in (jobs[1] / "error.txt").read_text()

@@ -34,7 +34,6 @@ class PIDController(Controller):
         orbit_angle_deg: misalignment beyond which the robot goes round the cell (deg).
         clearance: surface gap of the way round (px).
         orbit_gain: proportional gain toward the next point on the way round (1/s).
-        slow_radius: distance to the goal inside which the push slows linearly (px); 0 disables.
     """
 
     name = "pid"
@@ -54,7 +53,6 @@ class PIDController(Controller):
         clearance: float = 4.0,
         orbit_gain: float = 10.0,
         orbit_step_deg: float = 40.0,
-        slow_radius: float = 0.0,
         dt: float = 1.0 / 60.0,
     ):
         super().__init__()
@@ -67,7 +65,6 @@ class PIDController(Controller):
         self.clearance = float(clearance)
         self.orbit_gain = float(orbit_gain)
         self.orbit_step = math.radians(orbit_step_deg)
-        self.slow_radius = float(slow_radius)
         self.dt = float(dt)
         self.integral = np.zeros(2)
 
@@ -91,8 +88,6 @@ class PIDController(Controller):
             self.integral = np.clip(self.integral + err * self.dt, -self.integral_limit, self.integral_limit)
             gate = min(1.0, max(0.0, 2.0 - 2.0 * angle / self.gate))
             speed = self.v_push * gate
-            if self.slow_radius > 0:
-                speed *= min(1.0, float(np.hypot(*to_goal)) / self.slow_radius)
             u = speed * d + self.kp * err + self.ki * self.integral + self.kd * (obs.v_c - obs.v_r)
         n = math.hypot(u[0], u[1])
         if n > self.v_max:
