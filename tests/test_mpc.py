@@ -82,9 +82,11 @@ def test_goes_round_a_cell_approached_from_the_wrong_side():
     assert task.tracker.advances >= 3
 
 
-def test_fast_path_matches_cvxpy_on_episode_states():
+@pytest.mark.parametrize("flow_model", ["none", "measured"])
+def test_fast_path_matches_cvxpy_on_episode_states(flow_model):
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.square())
-    ctl = MPCController(flow_model="measured")
+    # tight tolerances: both paths then sit on the optimum, not on two nearby stopping iterates
+    ctl = MPCController(flow_model=flow_model, solver_tol=1e-10)
     log = rollout(task, ctl, seed=2, steps=400)
     checked = 0
     for obs, _, _ in log[::10]:
@@ -93,7 +95,7 @@ def test_fast_path_matches_cvxpy_on_episode_states():
         ctl.problem.set(*values)
         status, ref_u = ctl.problem.solve(**ctl.solver_opts)
         assert fast_status == "Solved" and status == "optimal"
-        assert np.abs(fast_u - ref_u).max() <= 1e-5 * max(1.0, np.abs(ref_u).max())
+        assert np.abs(fast_u - ref_u).max() <= 1e-5  # px/s
         checked += 1
     assert checked >= 30
 
