@@ -7,8 +7,9 @@ defaults:
   - controller: mpc        # pid, mpc, mpc_measured, resrl (needs a policy: see the README)
   - eval: default
   - train: sac            # used by mode=train
-  - override hydra/launcher: joblib
   - _self_
+  - experiment: null      # experiment=alpha_sweep | main_table: the paper's sweeps
+  - override hydra/launcher: local   # hydra/launcher=slurm for a SLURM cluster
 
 mode: eval                # eval: roll out eval.episodes seeded episodes and write the results;
                           # train: SAC for controller=resrl (writes to train.dir, resumable)
@@ -21,8 +22,6 @@ hydra:
     subdir: ${hydra.job.num}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
   job:
     chdir: false
-  launcher:
-    n_jobs: 2             # one job per core on the 2-core reference machine
   callbacks:
     sweep_report:         # names the failed jobs of a multirun (each keeps an error.txt)
       _target_: micropush.sweep_report.SweepReport

@@ -108,12 +108,12 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
     elif cfg.mode == "train":
-        train(cfg, choices)
+        train(cfg, out_dir, choices)
     else:
         fail(f"mode={cfg.mode!r} is not allowed: must be one of eval, train")
 
 
-def train(cfg: DictConfig, choices: dict) -> None:
+def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
     """SAC for the residual of controller=resrl; writes eval.csv, checkpoint/ and policy.pt to train.dir."""
     import subprocess
 
@@ -131,7 +131,8 @@ def train(cfg: DictConfig, choices: dict) -> None:
     alpha = cfg.controller.alpha
     env = ResidualPushEnv(build_task(cfg, randomize=True), instantiate(cfg.controller.mpc), alpha)
     eval_env = ResidualPushEnv(build_task(cfg, randomize=False), instantiate(cfg.controller.mpc), alpha)
-    sac_cfg = SACConfig(**{k: v for k, v in OmegaConf.to_container(cfg.train, resolve=True).items() if k != "dir"})
+    sac_cfg = SACConfig(**{k: v for k, v in OmegaConf.to_container(cfg.train, resolve=True).items()
+                           if k not in ("dir", "final_eval")})
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=CONF_DIR).stdout.strip()
     except OSError:
@@ -141,6 +142,11 @@ def train(cfg: DictConfig, choices: dict) -> None:
     final = SACTrainer(env, eval_env, sac_cfg, out, meta).train()
     print(f"final evaluation: {final}")
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
+    if cfg.train.final_eval:
+        # the trained policy on the test seeds, through the same path as mode=eval
+        cfg.controller.policy = str((out / "policy.pt").resolve())
+        episodes = evaluate(cfg, out_dir, choices)
+        print(summary_table(episodes, ["controller", "curve", "flow"]).to_string(float_format=lambda x: f"{x:.3f}"))
 
 
 def _one_line(e: BaseException) -> str:
@@ -165,8 +171,10 @@ def precheck(args: list[str]) -> None:
     from hydra import compose, initialize_config_dir
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    if any(a.startswith(("--config", "-c", "--info", "--help", "-h", "--hydra-help", "--shell")) for a in args):
-        return
+    inspecting = ("--cfg", "-c", "--config", "-cn", "-cp", "-cd", "--package", "-p", "--info", "-i", "--help", "-h",
+                  "--hydra-help", "--shell-completion", "-sc", "--experimental-rerun", "--resolve")
+    if any(a.split("=")[0] in inspecting or a.startswith("--config") for a in args):
+        return  # Hydra's own inspection flags: let Hydra answer
     plain = [a for a in args if not a.startswith("-")]
     try:
         parsed = OverridesParser.create().parse_overrides(plain)

@@ -275,6 +275,7 @@ class TrainSchema:
     seed: int = _v(ge=0)
     resume: bool = MISSING
     progress: bool = MISSING
+    final_eval: bool = MISSING
     dir: str = MISSING
 
 

@@ -87,3 +87,28 @@ def test_bad_input_fails_in_one_line_and_writes_nothing(tmp_path, args, names, a
     assert len(lines) == 1, p.stderr
     assert names in lines[0] and allowed in lines[0], lines[0]
     assert not list(tmp_path.rglob("episodes.csv"))
+
+
+@pytest.mark.parametrize("experiment", ["alpha_sweep", "main_table"])
+def test_experiments_compose(experiment):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"experiment={experiment}"], return_hydra_config=True)
+    assert cfg.hydra.mode.name == "MULTIRUN"
+    params = cfg.hydra.sweeper.params
+    if experiment == "alpha_sweep":
+        assert cfg.mode == "train" and cfg.train.final_eval
+        assert [float(a) for a in params["controller.alpha"].split(",")] == [0.05, 0.15, 0.30]
+    else:
+        assert set(params["controller"].split(",")) == {"pid", "mpc", "mpc_measured", "resrl"}
+        assert set(params["curve"].split(",")) == {"circle", "clover", "square"}
+
+
+def test_slurm_launcher_composes_and_instantiates():
+    from hydra.utils import instantiate
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=alpha_sweep", "hydra/launcher=slurm",
+                                                        "hydra.sweep.dir=/tmp/sweep"], return_hydra_config=True)
+    launcher = instantiate(cfg.hydra.launcher)
+    assert type(launcher).__name__ == "SlurmLauncher"
+    assert cfg.hydra.launcher.timeout_min >= 240

@@ -27,8 +27,12 @@ def cmd(out, *extra):
 
 def test_smoke_training_writes_a_loadable_policy(tmp_path):
     out = tmp_path / "smoke"
-    p = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
+    p = subprocess.run(cmd(out, "train.final_eval=true", "eval.episodes=2"), capture_output=True, text=True,
+                       cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
+    episodes = pd.read_csv(out / "hydra" / "episodes.csv")  # the trained policy on the test seeds
+    assert list(episodes.seed) == [0, 1] and set(episodes.controller) == {"resrl"}
+    assert episodes["controller.policy"].iloc[0].endswith("policy.pt")
     log = pd.read_csv(out / "eval.csv")
     assert list(log.step) == [100, 200, 300]
     assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()

@@ -21,4 +21,5 @@ threads: 1                # torch threads
 seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint
 progress: true
+final_eval: false         # after training, evaluate the policy on eval.episodes seeds (episodes.csv)
 dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_seed${train.seed}

@@ -1,0 +1,15 @@
+# @package _global_
+# The main comparison (Sec. VI-A): PID, MPC and ResRL-MPC (alpha = 0.15, the shipped policy) on
+# circle, clover and square under the paper's flow, 20 seeds each, plus the flow-aware MPC.
+#   python -m micropush.run experiment=main_table
+defaults:
+  - override /flow: poiseuille
+
+mode: eval
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      controller: pid,mpc,mpc_measured,resrl
+      curve: circle,clover,square
