@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train clean
+.PHONY: help setup run test test-slow bench baselines train alpha-sweep main-table tables figures clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -48,6 +48,18 @@ baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, s
 train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's protocol; rerun to resume
 	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 \
 		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
+
+alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours)
+	$(BIN)/python -m micropush.run experiment=alpha_sweep
+
+main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds
+	$(BIN)/python -m micropush.run experiment=main_table
+
+tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, into tables/
+	$(BIN)/python -m analysis.tables runs/main_table $$(test -d runs/alpha_sweep && echo runs/alpha_sweep) --out tables
+
+figures: $(STAMP) ## every figure (PNG + PDF) from runs/main_table and the training logs, into figures/
+	$(BIN)/python -m analysis.figures --runs runs/main_table --train runs/train --out figures
 
 clean: ## remove caches (keeps runs/ and .venv)
 	rm -rf .pytest_cache build *.egg-info

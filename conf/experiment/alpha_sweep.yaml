@@ -14,6 +14,8 @@ train:
 
 hydra:
   mode: MULTIRUN
+  sweep:
+    dir: runs/alpha_sweep      # a fixed place for make tables / make figures; a rerun replaces its jobs
   sweeper:
     params:
       controller.alpha: 0.05,0.15,0.30

@@ -9,6 +9,8 @@ mode: eval
 
 hydra:
   mode: MULTIRUN
+  sweep:
+    dir: runs/main_table      # a fixed place for make tables / make figures; a rerun replaces its jobs
   sweeper:
     params:
       controller: pid,mpc,mpc_measured,resrl

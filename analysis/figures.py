@@ -1,0 +1,179 @@
+"""The paper's figures from run files (PNG and PDF): seaborn / matplotlib, seconds to redraw.
+
+    python -m analysis.figures --runs <eval sweep dirs> --train <training dirs> --out figures/
+
+- alpha_training: eval return and success vs steps per alpha (raw light, smoothed dark), from
+  the training dirs' eval.csv;
+- quantitative: success, completion time, CTE and progress per curve and controller, 95% CIs;
+- rollouts: per curve, reference (dashed) and executed cell paths per controller; tracking error
+  with the failure threshold, flow speed and cell speed over time (one seed);
+- snapshot: cell, robot, reference, active waypoint with its reach region, trails;
+- poiseuille: the flow profile across the channel at the bounds of the centreline speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from analysis.collect import collect  # noqa: E402
+
+ORDER = ["pid", "mpc", "mpc_measured", "resrl"]
+CURVES = ["circle", "clover", "square"]
+
+
+def save(fig, out: Path, name: str) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    for ext in ("png", "pdf"):
+        fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight")
+    plt.close(fig)
+
+
+def traces(roots) -> pd.DataFrame:
+    frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def quantitative(ep: pd.DataFrame, out: Path) -> None:
+    order = [c for c in ORDER if c in set(ep.controller)]
+    panels = [("success", "success rate", ep), ("completion_time_s", "completion time (s)", ep[ep.success == 1]),
+              ("cte_mean", "CTE (px)", ep[ep.success == 1]), ("progress", "progress ratio", ep)]
+    curves = [c for c in CURVES if c in set(ep.curve)]
+    fig, axes = plt.subplots(len(curves), 4, figsize=(14, 3 * len(curves)), squeeze=False)
+    for i, curve in enumerate(curves):
+        for j, (col, label, data) in enumerate(panels):
+            ax = axes[i, j]
+            sns.barplot(data=data[data.curve == curve], x="controller", y=col, order=order, errorbar=("ci", 95),
+                        hue="controller", hue_order=order, legend=False, ax=ax)
+            ax.set_title(f"{curve}: {label}", fontsize=9)
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+    fig.tight_layout()
+    save(fig, out, "quantitative")
+
+
+def reference(tr: pd.DataFrame) -> np.ndarray:
+    wp = tr.drop_duplicates("waypoint").sort_values("waypoint")
+    pts = wp[["goal_x", "goal_y"]].to_numpy()
+    return np.vstack([pts, pts[:1]])
+
+
+def rollouts(tr: pd.DataFrame, out: Path, seed: int = 0, e_max: float = 10.0) -> None:
+    tr = tr[tr.seed == seed]
+    curves = [c for c in CURVES if c in set(tr.curve)]
+    if not curves:
+        return
+    fig, axes = plt.subplots(4, len(curves), figsize=(4.5 * len(curves), 12), squeeze=False)
+    for j, curve in enumerate(curves):
+        sub = tr[tr.curve == curve]
+        ref = reference(sub)
+        ax = axes[0, j]
+        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="reference")
+        for ctl, g in sub.groupby("controller"):
+            ax.plot(g.cell_x, g.cell_y, lw=1, label=ctl)
+            axes[1, j].plot(g.t, g.cte.abs(), lw=0.8, label=ctl)
+            axes[2, j].plot(g.t, g.flow_speed, lw=0.8, label=ctl)
+            speed = np.hypot(np.diff(g.cell_x), np.diff(g.cell_y)) / np.diff(g.t)
+            axes[3, j].plot(g.t.to_numpy()[1:], pd.Series(speed).rolling(15, min_periods=1).mean(), lw=0.8)
+        ax.set_aspect("equal")
+        ax.set_title(f"{curve} (seed {seed})")
+        ax.legend(fontsize=7)
+        axes[1, j].axhline(e_max, color="r", ls=":", lw=1, label="failure threshold")
+        axes[1, j].set_ylabel("|CTE| (px)")
+        axes[2, j].set_ylabel("centreline flow (px/s)")
+        axes[3, j].set_ylabel("cell speed (px/s)")
+        axes[3, j].set_xlabel("t (s)")
+    fig.tight_layout()
+    save(fig, out, "rollouts")
+
+
+def snapshot(tr: pd.DataFrame, out: Path, curve: str = "clover", step: int = 600, r_wp: float = 2.0,
+             a_r: float = 7.0, a_c: float = 10.0) -> None:
+    if curve not in set(tr.curve):
+        curve = tr.curve.iloc[0]
+    sub = tr[(tr.curve == curve) & (tr.seed == tr.seed.min())]
+    g = sub[sub.controller == sub.controller.iloc[0]]
+    now = g[g.step == min(step, g.step.max())].iloc[0]
+    ref = reference(g)
+    past = g[g.step <= now.step]
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.plot(ref[:, 0], ref[:, 1], color="orange", ls="--", lw=1, label="reference")
+    ax.plot(past.cell_x, past.cell_y, color="green", lw=0.8, alpha=0.6, label="cell trail")
+    ax.plot(past.robot_x, past.robot_y, color="blue", lw=0.8, alpha=0.6, label="robot trail")
+    ax.add_patch(plt.Circle((now.cell_x, now.cell_y), a_c, color="green", alpha=0.5))
+    ax.add_patch(plt.Circle((now.robot_x, now.robot_y), a_r, color="blue", alpha=0.5))
+    ax.add_patch(plt.Circle((now.goal_x, now.goal_y), r_wp, fill=False, color="red", lw=1))
+    ax.plot([now.goal_x], [now.goal_y], "r+", label="active waypoint")
+    ax.set_aspect("equal")
+    ax.set_title(f"{curve}, {now.controller}, t = {now.t:.1f} s, flow {now.flow_speed:+.1f} px/s")
+    ax.legend(fontsize=7, loc="upper right")
+    save(fig, out, "snapshot")
+
+
+def poiseuille(ep: pd.DataFrame, out: Path) -> None:
+    half = float(ep["flow.half_width"].iloc[0]) if "flow.half_width" in ep else 200.0
+    u_max = float(ep["flow.u_max"].dropna().iloc[0]) if "flow.u_max" in ep and ep["flow.u_max"].notna().any() else 10.8
+    y = np.linspace(-half, half, 201)
+    fig, ax = plt.subplots(figsize=(4, 4))
+    for u in (u_max, u_max / 2, -u_max):
+        ax.plot(u * (1 - (y / half) ** 2), y, label=f"u_k = {u:+.1f} px/s")
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set_xlabel("flow speed along the channel (px/s)")
+    ax.set_ylabel("y (px)")
+    ax.set_title("Poiseuille profile")
+    ax.legend(fontsize=7)
+    save(fig, out, "poiseuille")
+
+
+def alpha_training(train_roots, out: Path, window: int = 5) -> None:
+    logs = []
+    for root in train_roots:
+        for f in sorted(Path(root).rglob("eval.csv")):
+            log = pd.read_csv(f)
+            name = f.parent.name
+            alpha = name.split("alpha")[1].split("_")[0] if "alpha" in name else name
+            logs.append(log.assign(alpha=alpha))
+    if not logs:
+        return
+    df = pd.concat(logs)
+    fig, axes = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
+    for (alpha, g), color in zip(df.groupby("alpha"), sns.color_palette()):
+        for ax, col in zip(axes, ("eval_return", "eval_success")):
+            ax.plot(g.step, g[col], color=color, alpha=0.25, lw=0.8)
+            ax.plot(g.step, g[col].rolling(window, min_periods=1).mean(), color=color, lw=1.8, label=f"alpha = {alpha}")
+    axes[0].set_ylabel("eval mean return")
+    axes[1].set_ylabel("eval success rate")
+    axes[1].set_xlabel("environment steps")
+    axes[0].legend(fontsize=8)
+    save(fig, out, "alpha_training")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--runs", nargs="+", required=True, help="evaluation run or sweep directories")
+    p.add_argument("--train", nargs="*", default=[], help="training directories (eval.csv)")
+    p.add_argument("--out", default="figures")
+    args = p.parse_args()
+    out = Path(args.out)
+    sns.set_theme(style="whitegrid", context="paper")
+    ep = collect(*args.runs)
+    tr = traces(args.runs)
+    quantitative(ep, out)
+    poiseuille(ep, out)
+    if not tr.empty:
+        rollouts(tr, out)
+        snapshot(tr, out)
+    alpha_training(args.train, out)
+    print(f"wrote {sorted(p.name for p in out.glob('*.png'))} to {out}")
+
+
+if __name__ == "__main__":
+    main()

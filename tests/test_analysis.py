@@ -1,0 +1,48 @@
+"""The analysis reads run files only: tables with CIs and missing cells, and every figure."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.tables import bootstrap_ci, paired_win_probability
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_bootstrap_ci_brackets_the_mean():
+    rng = np.random.default_rng(0)
+    m, lo, hi = bootstrap_ci(np.array([0.0, 1.0] * 10), rng)
+    assert lo < m == 0.5 < hi
+    assert np.isnan(bootstrap_ci(np.array([]), rng)[0])
+
+
+def test_paired_win_probability():
+    rng = np.random.default_rng(0)
+    a = pd.DataFrame({"seed": range(20), "x": np.ones(20)})
+    b = pd.DataFrame({"seed": range(20), "x": np.zeros(20)})
+    assert paired_win_probability(a, b, "x", True, rng) == 1.0
+    assert paired_win_probability(a, b, "x", False, rng) == 0.0
+    assert paired_win_probability(a, a, "x", True, rng) == 0.5
+
+
+def test_tables_and_figures_from_a_small_multirun(tmp_path):
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "micropush.run", "-m", "controller=pid,mpc", "curve=circle", "eval.episodes=2",
+           "task.max_steps=120", "eval.progress=false", f"hydra.sweep.dir={sweep}"]
+    assert subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300).returncode == 0
+    out = tmp_path / "tables"
+    p = subprocess.run([sys.executable, "-m", "analysis.tables", str(sweep), "--out", str(out), "--method", "mpc",
+                        "--curves", "circle,square"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    md = (out / "comparison.md").read_text()
+    assert "missing" in md  # square was never run: reported, not averaged away
+    assert "\\toprule" in (out / "comparison.tex").read_text()
+    figs = tmp_path / "figs"
+    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(sweep), "--out", str(figs)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    for name in ("quantitative", "rollouts", "snapshot", "poiseuille"):
+        assert (figs / f"{name}.png").exists() and (figs / f"{name}.pdf").exists()
