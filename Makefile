@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train alpha-sweep main-table tables figures clean
+.PHONY: help setup run test test-slow bench baselines train alpha-sweep main-table tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -60,6 +60,11 @@ tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bo
 
 figures: $(STAMP) ## every figure (PNG + PDF) from runs/main_table and the training logs, into figures/
 	$(BIN)/python -m analysis.figures --runs runs/main_table --train runs/train --out figures
+
+RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)
+SEED ?= 0
+video: $(STAMP) ## GIF of one episode: make video RUN=<run dir> SEED=0 (default: the latest single run)
+	$(BIN)/python -m analysis.video $(RUN) --seed $(SEED) --out $(RUN)/episode_$(SEED).gif
 
 clean: ## remove caches (keeps runs/ and .venv)
 	rm -rf .pytest_cache build *.egg-info

@@ -46,3 +46,8 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
     assert p.returncode == 0, p.stderr
     for name in ("quantitative", "rollouts", "snapshot", "poiseuille"):
         assert (figs / f"{name}.png").exists() and (figs / f"{name}.pdf").exists()
+    job = next(d for d in sweep.iterdir() if (d / "trace.parquet").exists())
+    p = subprocess.run([sys.executable, "-m", "analysis.video", str(job), "--every", "20", "--out", str(tmp_path / "ep.gif")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "ep.gif").stat().st_size > 10_000
