@@ -33,43 +33,28 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
 
 
 def ours(steps: int) -> tuple[float, dict]:
-    cfg = SACConfig(total_steps=WARMUP + steps, learning_starts=WARMUP, eval_every=10**9, checkpoint_every=10**9,
-                    progress=False)
+    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
-        # profile one representative stretch by parts, then time the real loop
+        trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
         env = trainer.env
-        obs = env.reset()["observation"].numpy()
-        for _ in range(WARMUP):
-            a = trainer.act(obs)
-            nxt, r, term, trunc = env.step_numpy(a.astype(float))
-            trainer.obs_norm.update(obs)
-            from tensordict import TensorDict
-
-            trainer.buffer.add(TensorDict({"observation": torch.from_numpy(obs), "action": torch.as_tensor(a),
-                                           "next": {"observation": torch.from_numpy(nxt),
-                                                    "reward": torch.tensor([r], dtype=torch.float32),
-                                                    "terminated": torch.tensor([term])}}, batch_size=[]))
-            obs = env.reset()["observation"].numpy() if term or trunc else nxt
         parts = {"env step (MPC + sim)": 0.0, "2 SAC updates": 0.0}
-        n = 200
+        n = 100
         for _ in range(n):
             t0 = time.perf_counter()
-            obs2, *_ = env.step_numpy(np.zeros(2))
+            env.step_numpy(np.zeros(2))
             t1 = time.perf_counter()
             trainer.update()
             trainer.update()
-            t2 = time.perf_counter()
             parts["env step (MPC + sim)"] += t1 - t0
-            parts["2 SAC updates"] += t2 - t1
+            parts["2 SAC updates"] += time.perf_counter() - t1
         parts = {k: 1e3 * v / n for k, v in parts.items()}
-        trainer.step = 0
+        trainer.cfg.total_steps = trainer.step + steps
         t0 = time.perf_counter()
-        trainer.train()
-        elapsed = time.perf_counter() - t0
-    # the timed loop includes the warm-up steps; subtract them at their measured env-step cost
-    warm = WARMUP * parts["env step (MPC + sim)"] / 1e3
-    return steps / max(elapsed - warm, 1e-9), parts
+        trainer.train(evaluate=False)  # the real loop: act, step, store, normalise, 2 updates
+        rate = steps / (time.perf_counter() - t0)
+    parts["loop total"] = 1e3 / rate
+    return rate, parts
 
 
 def sb3(steps: int) -> float:

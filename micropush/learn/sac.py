@@ -220,7 +220,9 @@ class SACTrainer:
             td = TensorDict({"observation": torch.as_tensor(self.obs_norm(obs), dtype=torch.float32)}, [])
             return self.actor(td)["action"].numpy()
 
-    def train(self) -> dict:
+    def train(self, evaluate: bool = True) -> dict:
+        """Run (or resume) to `total_steps`; `evaluate=False` skips evaluation, checkpoints and the
+        export (for the throughput benchmark)."""
         cfg = self.cfg
         resumed = cfg.resume and self.restore()
         start_wall = time.perf_counter()
@@ -249,6 +251,8 @@ class SACTrainer:
                 for _ in range(cfg.updates_per_step):
                     last_losses = self.update()
             bar.update(1)
+            if not evaluate:
+                continue
             if self.step % cfg.eval_every == 0 or self.step == cfg.total_steps:
                 row = {"step": self.step, "episodes": self.episodes, "updates": self.updates,
                        **evaluate_policy(self.eval_env, self.policy(), list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))),
@@ -266,5 +270,6 @@ class SACTrainer:
                     obs = self.env.reset()["observation"].numpy()
         bar.close()
         final = self.log[-1] if self.log else {}
-        self.export(self.out / "policy.pt", final)
+        if evaluate:
+            self.export(self.out / "policy.pt", final)
         return final
