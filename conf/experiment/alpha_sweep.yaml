@@ -11,6 +11,7 @@ defaults:
 mode: train
 train:
   final_eval: true        # after training, evaluate the policy on eval.episodes seeds
+  resume: true            # a rerun continues each training from its checkpoint (or starts it)
 
 hydra:
   mode: MULTIRUN
