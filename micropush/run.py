@@ -2,7 +2,9 @@
 
 Composes the Hydra config, validates it against the schemas (one-line errors, nothing written),
 builds the task and controller from their `_target_`s and, in `mode=eval`, rolls out
-`eval.episodes` seeded episodes, writing `episodes.csv` and `trace.parquet` to the run directory.
+`eval.episodes` seeded episodes, writing `episodes.csv` and `trace.parquet` to the run directory;
+in `mode=train` (controller=resrl) trains the residual policy with SAC into `train.dir`. A job
+that fails leaves `error.txt` in its directory; in a multirun the other jobs go on.
 """
 
 from __future__ import annotations
@@ -15,8 +17,8 @@ from pathlib import Path
 import hydra
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
-from hydra.types import RunMode
 from hydra.errors import InstantiationException
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
@@ -119,9 +121,9 @@ def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
 
     from hydra.utils import instantiate
 
+    from micropush.build import build_task
     from micropush.learn.env import ResidualPushEnv
     from micropush.learn.sac import SACConfig, SACTrainer
-    from micropush.build import build_task
 
     if choices.get("controller") != "resrl":
         fail(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
