@@ -147,3 +147,17 @@ def test_residual_controller_uses_policy_only_in_contact(tmp_path):
     assert np.allclose(du[~pushing], 0.0, atol=1e-6)
     # the residual acts in contact (partly eaten by the envelope when the MPC pushes at full speed)
     assert np.median(np.linalg.norm(du[pushing], axis=1)) > 1.0
+
+
+def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):
+    from micropush.learn.sac import SACConfig, SACTrainer
+
+    trainer = SACTrainer(make_env(), make_env(randomize=False), SACConfig(learning_starts=0, hidden=[16, 16],
+                                                                          progress=False), tmp_path)
+    obs = np.zeros(OBS_DIM, dtype=np.float32)
+    actions = np.stack([trainer.act(obs) for _ in range(20)])
+    assert actions.std(axis=0).min() > 0.05  # SAC samples its actions while collecting
+    assert np.all(np.abs(actions) <= 1.0)
+    policy = trainer.policy()
+    x = torch.from_numpy(obs)
+    assert torch.equal(policy(x), policy(x))  # evaluation is deterministic

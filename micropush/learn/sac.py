@@ -27,6 +27,7 @@ import pandas as pd
 import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SACLoss, SoftUpdate
 from tqdm import tqdm
 
@@ -216,7 +217,8 @@ class SACTrainer:
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.step < self.cfg.learning_starts:
             return self.rng.uniform(-1.0, 1.0, size=2).astype(np.float32)
-        with torch.no_grad():
+        # the actor's default is its deterministic mode: collection must sample from the policy
+        with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
             td = TensorDict({"observation": torch.as_tensor(self.obs_norm(obs), dtype=torch.float32)}, [])
             return self.actor(td)["action"].numpy()
 
