@@ -161,3 +161,22 @@ def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):
     policy = trainer.policy()
     x = torch.from_numpy(obs)
     assert torch.equal(policy(x), policy(x))  # evaluation is deterministic
+
+
+def test_updates_train_the_actor_that_is_exported(tmp_path):
+    from tensordict import TensorDict
+
+    from micropush.learn.sac import SACConfig, SACTrainer
+
+    trainer = SACTrainer(make_env(), make_env(randomize=False), SACConfig(hidden=[16, 16], batch_size=8,
+                                                                          progress=False), tmp_path)
+    for _ in range(50):
+        trainer.buffer.add(TensorDict({"observation": torch.randn(OBS_DIM), "action": torch.rand(2) * 2 - 1,
+                                       "next": {"observation": torch.randn(OBS_DIM), "reward": torch.randn(1),
+                                                "terminated": torch.tensor([False])}}, []))
+    before = trainer.policy().mlp[0].weight.clone()
+    for _ in range(10):
+        trainer.update()
+    after = trainer.policy().mlp[0].weight
+    assert (after - before).abs().max() > 1e-4
+    assert trainer.updates == 10
