@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from micropush.control.mpc import MPCController, flow_aware_direction
-from micropush.control.mpc_problem import ConicFastPath, PushProblem, Weights
+from micropush.control.mpc_problem import PushProblem, Weights
 from micropush.evaluate import episode_rngs, run_episode
 from micropush.sim.flow import NoFlow, PoiseuilleFlow
 from micropush.sim.simulator import Simulator

@@ -43,8 +43,7 @@ def test_goes_round_a_cell_that_slid_past_its_waypoint():
     phases, moved_while_around = [], 0.0
     for _ in range(600):
         u = pid.act(obs)
-        before = task.sim.cell
-        res = task.step(u)
+        task.step(u)
         phases.append(pid.phase)
         if pid.phase == "around":
             moved_while_around = max(moved_while_around, np.linalg.norm(task.sim.cell - start))

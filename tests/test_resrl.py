@@ -9,7 +9,7 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from micropush.control.mpc import MPCController
-from micropush.control.residual import OBS_DIM, compose, observation
+from micropush.control.residual import OBS_DIM, compose
 from micropush.control.resrl import ResidualMPCController, load_policy, resolve_policy
 from micropush.evaluate import run_episode
 from micropush.learn.env import ResidualPushEnv

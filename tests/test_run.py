@@ -5,7 +5,6 @@ import sys
 from pathlib import Path
 
 import pandas as pd
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["eval.episodes=2", "task.max_steps=150", "eval.progress=false"]

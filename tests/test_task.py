@@ -1,6 +1,5 @@
 """Curves, waypoint progression, CTE and the three termination kinds."""
 
-import math
 
 import numpy as np
 import pytest
