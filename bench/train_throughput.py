@@ -32,8 +32,8 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
     return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
 
 
-def ours(steps: int) -> tuple[float, dict]:
-    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False)
+def ours(steps: int, loss: str) -> tuple[float, dict]:
+    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
@@ -77,13 +77,17 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
     args = p.parse_args()
     torch.set_num_threads(1)
-    rate, parts = ours(args.steps)
+    rates = {}
+    for loss in ("fused", "torchrl"):
+        rates[loss], parts = ours(args.steps, loss)
+        print(f"  where one step of ours (train.loss={loss}) goes (ms): "
+              + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()), flush=True)
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")
-    print(f"  micropush SAC (TorchRL SACLoss)  {rate:6.1f} env steps/s")
-    print(f"  Stable-Baselines3 SAC            {ref:6.1f} env steps/s")
-    print(f"  ratio {rate / ref:.2f}x (target 1.5x)")
-    print("  where one of our steps goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()))
+    print(f"  micropush SAC, train.loss=fused (default)  {rates['fused']:6.1f} env steps/s")
+    print(f"  micropush SAC, train.loss=torchrl          {rates['torchrl']:6.1f} env steps/s")
+    print(f"  Stable-Baselines3 SAC (baseline)           {ref:6.1f} env steps/s")
+    print(f"  ratio fused / SB3 {rates['fused'] / ref:.2f}x (target 1.5x), torchrl / SB3 {rates['torchrl'] / ref:.2f}x")
 
 
 if __name__ == "__main__":

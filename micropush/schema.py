@@ -271,6 +271,7 @@ class TrainSchema:
     eval_seed: int = _v(ge=0)
     checkpoint_every: int = _v(ge=1)
     reward_norm: bool = MISSING
+    loss: str = _v(choices=["fused", "torchrl"])
     threads: int = _v(ge=1)
     seed: int = _v(ge=0)
     resume: bool = MISSING

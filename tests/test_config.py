@@ -74,6 +74,7 @@ BAD = [
     ("controller=pid controller.kp=fast", "controller.kp=fast", "Float"),
     ("controller=mpc controller.flow_model=psychic", "controller.flow_model='psychic'", "none, measured"),
     ("-m curve=circle,spiral", "curve=spiral", "circle, clover, square"),
+    ("mode=train controller=resrl train.loss=jax", "train.loss='jax'", "fused, torchrl"),
 ]
 
 

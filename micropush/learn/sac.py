@@ -1,5 +1,9 @@
 """SAC training of the residual policy (TorchRL's SACLoss), with evaluation, logs and resume.
 
+The losses are TorchRL's `SACLoss`; by default (`loss="fused"`) they are evaluated by
+`FusedSACLoss`, which computes the same numbers from the same parameters on plain tensors
+(see fused_loss.py), because SACLoss's TensorDict machinery was most of the update's time.
+
 The loop, top to bottom (cleanrl / TorchRL sota-implementations style):
 
     for each env step:
@@ -34,6 +38,7 @@ from tqdm import tqdm
 from micropush.control.residual import OBS_DIM
 from micropush.learn import checkpoint
 from micropush.learn.env import ResidualPushEnv
+from micropush.learn.fused_loss import FusedSACLoss
 from micropush.learn.networks import ResidualPolicy, make_actor, make_qvalue
 from micropush.learn.normalize import ObservationNorm, RewardScale
 from micropush.results import write_atomic
@@ -57,6 +62,7 @@ class SACConfig:
     eval_seed: int = 0
     checkpoint_every: int = 5_000
     reward_norm: bool = True
+    loss: str = "fused"
     threads: int = 1
     seed: int = 0
     resume: bool = False
@@ -116,10 +122,15 @@ class SACTrainer:
         self.loss = SACLoss(self.actor, self.qvalue, num_qvalue_nets=2, loss_function="l2",
                             action_spec=env.action_spec, alpha_init=1.0, target_entropy="auto")
         self.loss.make_value_estimator(gamma=cfg.gamma)
+        if cfg.loss not in ("fused", "torchrl"):
+            raise ValueError(f"train.loss={cfg.loss!r}: allowed are 'fused' (default, the same losses on plain tensors) or 'torchrl'")
+        # SACLoss owns every parameter either way; the fused path only computes its losses faster
+        self.fused = FusedSACLoss(self.loss, cfg.gamma) if cfg.loss == "fused" else None
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
-        self.opt_actor = torch.optim.Adam(self.loss.actor_network_params.flatten_keys().values(), lr=cfg.lr)
-        self.opt_critic = torch.optim.Adam(self.loss.qvalue_network_params.flatten_keys().values(), lr=cfg.lr)
-        self.opt_alpha = torch.optim.Adam([self.loss.log_alpha], lr=cfg.lr)
+        # fused (single-kernel) Adam: the same update rule, a third of the foreach version's time here
+        self.opt_actor = torch.optim.Adam(self.loss.actor_network_params.flatten_keys().values(), lr=cfg.lr, fused=True)
+        self.opt_critic = torch.optim.Adam(self.loss.qvalue_network_params.flatten_keys().values(), lr=cfg.lr, fused=True)
+        self.opt_alpha = torch.optim.Adam([self.loss.log_alpha], lr=cfg.lr, fused=True)
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size,
                                    generator=self.sample_gen)
         self.obs_norm = ObservationNorm(OBS_DIM)
@@ -160,6 +171,9 @@ class SACTrainer:
         self.opt_actor.load_state_dict(state["opt_actor"])
         self.opt_critic.load_state_dict(state["opt_critic"])
         self.opt_alpha.load_state_dict(state["opt_alpha"])
+        for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
+            for group in opt.param_groups:  # checkpoints written before fused Adam carry fused=None
+                group["fused"], group["foreach"] = True, None
         self.obs_norm.load_state_dict(state["obs_norm"])
         self.rew_scale.load_state_dict(state["rew_scale"])
         self.rng.bit_generator.state = state["rng"]
@@ -198,12 +212,14 @@ class SACTrainer:
         r = batch["next", "reward"]
         if self.cfg.reward_norm:
             r = torch.as_tensor(self.rew_scale(r.numpy()), dtype=torch.float32)
-        td = TensorDict({
-            "observation": norm(batch["observation"]), "action": batch["action"],
-            "next": {"observation": norm(batch["next", "observation"]), "reward": r,
-                     "done": batch["next", "terminated"], "terminated": batch["next", "terminated"]},
-        }, batch_size=[len(r)])
-        losses = self.loss(td)
+        obs, next_obs, term = norm(batch["observation"]), norm(batch["next", "observation"]), batch["next", "terminated"]
+        if self.fused is not None:
+            losses = self.fused(obs, batch["action"], r, next_obs, term)
+        else:
+            losses = self.loss(TensorDict({
+                "observation": obs, "action": batch["action"],
+                "next": {"observation": next_obs, "reward": r, "done": term, "terminated": term},
+            }, batch_size=[len(r)]))
         # SACLoss detaches what each term must not train, so one backward serves all three
         for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
             opt.zero_grad(set_to_none=True)

@@ -1,0 +1,88 @@
+"""The SAC losses of TorchRL's `SACLoss`, computed on plain tensors from the same parameters.
+
+TorchRL's `SACLoss` is the reference: it owns the parameters (the actor's, the twin critics'
+stacked along a leading dimension of 2, their targets, log alpha), `SoftUpdate` moves the targets,
+and the optimisers hold its tensors. What it costs on a CPU is not the arithmetic but the
+machinery around it (TensorDict copies, vmap, parameter swapping): its forward pass took 11 ms of
+a 16 ms update here. `FusedSACLoss` evaluates the same three losses (SAC v2, TD(0) target,
+clipped double Q, automatic entropy tuning) with batched matrix products on the stacked critic
+weights and returns the same keys, so the training loop can use either (`train.loss`);
+tests/test_fused_loss.py checks that both give the same losses and gradients for the same
+parameters, batch and random draws.
+
+Shapes: B the batch, 2 the critics; observations [B, obs_dim], actions [B, act_dim] in [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+from torchrl.objectives import SACLoss
+
+_LOG2 = math.log(2.0)
+
+
+class FusedSACLoss:
+    """Same losses as `loss` (a TorchRL `SACLoss` over a Tanh-Normal actor and MLP critics).
+
+    Reads the parameters from `loss` at every call, so that `SoftUpdate`, the optimisers and the
+    checkpoints keep working on the `SACLoss` alone.
+    """
+
+    def __init__(self, loss: SACLoss, gamma: float):
+        if loss.loss_function != "l2" or loss._version != 2:
+            raise ValueError(f"FusedSACLoss supports SAC v2 with an l2 critic loss, got {loss.loss_function!r} v{loss._version}")
+        self.loss, self.gamma = loss, gamma
+        actor_seq = loss.actor_network.module[0].module  # Sequential(MLP, NormalParamExtractor)
+        self.actor_mlp, self.extract = actor_seq[0], actor_seq[1]
+        q = loss.qvalue_network_params.flatten_keys()
+        self.q_keys = sorted({k.rsplit(".", 1)[0] for k in q.keys()}, key=lambda k: int(k.rsplit(".", 1)[1]))
+        self.target_entropy = float(loss.target_entropy)
+
+    # ------------------------------------------------------------------ pieces
+    def _policy(self, obs: Tensor) -> tuple[Tensor, Tensor]:
+        """A reparameterised Tanh-Normal draw and its log-probability (summed over the action)."""
+        loc, scale = self.extract(self.actor_mlp(obs))
+        u = torch.distributions.Normal(loc, scale, validate_args=False).rsample()  # SACLoss's draw
+        action = torch.tanh(u)
+        # log N(u) - log|d tanh(u)/du|, the Jacobian in its overflow-free form (as torch's TanhTransform)
+        log_prob = (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
+                    - 2.0 * (_LOG2 - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
+        return action, log_prob
+
+    def _critics(self, params, obs: Tensor, action: Tensor, detach: bool = False) -> Tensor:
+        """Both critics' Q(s, a): [2, B]."""
+        x = torch.cat([obs, action], dim=-1).expand(2, -1, -1)
+        last = len(self.q_keys) - 1
+        for i, key in enumerate(self.q_keys):
+            w, b = params[f"{key}.weight"], params[f"{key}.bias"]
+            if detach:
+                w, b = w.detach(), b.detach()
+            x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+            if i < last:
+                x = torch.relu(x)
+        return x.squeeze(-1)
+
+    # ------------------------------------------------------------------ the losses
+    def __call__(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor, terminated: Tensor) -> dict[str, Tensor]:
+        """Losses for one batch; `reward` and `terminated` are [B] or [B, 1]."""
+        loss = self.loss
+        alpha = loss.log_alpha.detach().exp()
+        q_params = loss.qvalue_network_params.flatten_keys()
+        reward, terminated = reward.reshape(-1), terminated.reshape(-1)
+        # the draws in SACLoss's order: the next action (target) first, then the actor's
+        with torch.no_grad():
+            next_action, next_log_prob = self._policy(next_obs)
+            q_next = self._critics(loss.target_qvalue_network_params.flatten_keys(), next_obs, next_action)
+            next_value = (q_next - alpha * next_log_prob).min(0).values
+            target = reward + self.gamma * (~terminated).to(reward.dtype) * next_value
+        pred = self._critics(q_params, obs, action)
+        loss_qvalue = ((pred - target) ** 2).sum(0).mean()
+        new_action, log_prob = self._policy(obs)
+        min_q = self._critics(q_params, obs, new_action, detach=True).min(0).values
+        loss_actor = (alpha * log_prob - min_q).mean()
+        loss_alpha = (-loss.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
+        return {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
+                "alpha": alpha, "entropy": -log_prob.detach().mean()}
