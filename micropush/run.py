@@ -137,6 +137,9 @@ def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
                            if k not in ("dir", "final_eval")})
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=CONF_DIR).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
+                               cwd=CONF_DIR).stdout.strip()
+        commit += "-dirty" if commit and dirty else ""
     except OSError:
         commit = ""
     meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices, "commit": commit,

@@ -1,5 +1,6 @@
 """Training end to end: a smoke run, the refusal to overwrite, and kill-and-resume."""
 
+import json
 import signal
 import subprocess
 import sys
@@ -71,3 +72,8 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     assert list(resumed.step) == [100, 200, 300, 400, 500, 600]
     # a resumed run replays the uninterrupted one exactly
     pd.testing.assert_frame_equal(resumed[METRICS], full[METRICS])
+    # the sidecar records both segments and the wall time of all 600 steps
+    sidecar = json.loads((out / "policy.json").read_text())
+    assert [s["from_step"] for s in sidecar["segments"]][0] == 0 and len(sidecar["segments"]) == 2
+    assert sidecar["segments"][1]["from_step"] in (200, 300, 400, 500)
+    assert sidecar["wall_from_step"] == 0 and sidecar["wall_s"] > 0 and sidecar["steps"] == 600

@@ -138,6 +138,10 @@ class SACTrainer:
         self.step = 0
         self.episodes = 0
         self.updates = 0
+        self.wall_s = 0.0  # training wall time up to the last checkpoint, over all resumed segments (s) ...
+        self.wall_from_step = 0  # ... counted from this step (later than 0 for runs begun before the record)
+        # one entry per start or resume: from which step, with which code and loss implementation
+        self.segments: list[dict] = []
         self.log: list[dict] = []
         try:  # TensorBoard when installed; eval.csv always
             from torch.utils.tensorboard import SummaryWriter
@@ -156,7 +160,8 @@ class SACTrainer:
             "obs_norm": self.obs_norm.state_dict(), "rew_scale": self.rew_scale.state_dict(),
             "rng": self.rng.bit_generator.state, "env_rng": self.env._seed_rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(), "sample_gen": self.sample_gen.get_state(),
-            "log": self.log,
+            "log": self.log, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step,
+            "segments": self.segments,
         }
 
     def save_checkpoint(self) -> None:
@@ -182,6 +187,10 @@ class SACTrainer:
         self.sample_gen.set_state(state["sample_gen"])
         self.buffer.loads(state["_dir"] / "buffer")
         self.log = [row for row in state["log"] if row["step"] <= self.step]
+        # checkpoints from before these records: the wall time and code of those steps are unknown
+        self.wall_s = state.get("wall_s", 0.0)
+        self.wall_from_step = state.get("wall_from_step", self.step)
+        self.segments = state.get("segments", [{"from_step": 0, "commit": "unrecorded", "loss": "unrecorded"}])
         self.write_log()
         return True
 
@@ -202,7 +211,8 @@ class SACTrainer:
         policy = self.policy()
         torch.save({"state_dict": policy.state_dict(), "hidden": self.cfg.hidden, "obs_dim": OBS_DIM}, path)
         sidecar = {**self.meta, "steps": self.step, "updates": self.updates, "episodes": self.episodes,
-                   "seed": self.cfg.seed, "final_eval": final_eval}
+                   "seed": self.cfg.seed, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
+                   "final_eval": final_eval}
         path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
 
     # ------------------------------------------------------------------ learning
@@ -243,8 +253,10 @@ class SACTrainer:
         export (for the throughput benchmark)."""
         cfg = self.cfg
         resumed = cfg.resume and self.restore()
-        start_wall = time.perf_counter()
+        start_wall = last_save = time.perf_counter()
         start_step = self.step
+        self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
+                              "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         obs = self.env.reset()["observation"].numpy()
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
         if resumed:
@@ -283,6 +295,9 @@ class SACTrainer:
                 # cut the episode here (a time-limit truncation), so that a resumed run, which starts
                 # with a fresh episode, replays this run exactly; the reset comes after the save
                 self.episodes += 1
+                now = time.perf_counter()
+                self.wall_s += now - last_save
+                last_save = now
                 self.save_checkpoint()
                 if self.step < cfg.total_steps:
                     obs = self.env.reset()["observation"].numpy()
