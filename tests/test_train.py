@@ -8,9 +8,10 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import torch
 
 from micropush.control.mpc import MPCController
-from micropush.control.resrl import ResidualMPCController
+from micropush.control.resrl import ResidualMPCController, load_policy
 from micropush.evaluate import run_episode
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
@@ -41,6 +42,15 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=100)
     row, _ = run_episode(task, ctl, seed=0, trace=False)
     assert row["steps"] > 0
+
+    # the checkpoint's export is the finished run's policy (the last checkpoint is at the last step)
+    snap = tmp_path / "snap.pt"
+    p = subprocess.run([sys.executable, "-m", "micropush.learn.export", str(out), "--out", str(snap)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0 and "step 300" in p.stdout, p.stderr[-2000:]
+    obs = torch.randn(50, 16, dtype=torch.float64) * 3
+    assert torch.equal(load_policy(snap)(obs), load_policy(out / "policy.pt")(obs))
+    assert json.loads(snap.with_suffix(".json").read_text())["last_eval"]["step"] == 300
 
     again = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert again.returncode != 0 and "already holds a checkpoint" in again.stderr
