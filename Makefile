@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train alpha-sweep main-table tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train ship-policy alpha-sweep main-table tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -48,6 +48,13 @@ baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, s
 train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's protocol; rerun to resume
 	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 \
 		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
+
+TRAINED := runs/train/clover_alpha0.15_seed0
+SHIPPED := micropush/policies/resrl_clover_a015
+ship-policy: ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
+	@test -f $(TRAINED)/policy.pt || { echo "ship-policy: $(TRAINED)/policy.pt does not exist: finish make train first"; exit 1; }
+	mkdir -p $(SHIPPED)
+	cp $(TRAINED)/policy.pt $(TRAINED)/policy.json $(SHIPPED)/
 
 alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours)
 	$(BIN)/python -m micropush.run experiment=alpha_sweep
