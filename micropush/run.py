@@ -9,6 +9,7 @@ that fails leaves `error.txt` in its directory; in a multirun the other jobs go 
 
 from __future__ import annotations
 
+import json
 import re
 import sys
 import traceback
@@ -151,7 +152,16 @@ def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         # the trained policy on the test seeds, through the same path as mode=eval
         cfg.controller.policy = str((out / "policy.pt").resolve())
         episodes = evaluate(cfg, out_dir, choices)
-        print(summary_table(episodes, ["controller", "curve", "flow"]).to_string(float_format=lambda x: f"{x:.3f}"))
+        table = summary_table(episodes, ["controller", "curve", "flow"])
+        print(table.to_string(float_format=lambda x: f"{x:.3f}"))
+        # the test-seed result travels with the policy, beside the last training evaluation
+        sidecar_path = out / "policy.json"
+        sidecar = json.loads(sidecar_path.read_text())
+        sidecar["test_eval"] = {"seeds": [int(s) for s in episodes.seed],
+                                **{k: (None if pd.isna(v) else float(v)) for k, v in table.iloc[0].items()}}
+        tmp = sidecar_path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(sidecar, indent=2, default=str))
+        tmp.replace(sidecar_path)
 
 
 def _one_line(e: BaseException) -> str:

@@ -38,6 +38,8 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     log = pd.read_csv(out / "eval.csv")
     assert list(log.step) == [100, 200, 300]
     assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()
+    test_eval = json.loads((out / "policy.json").read_text())["test_eval"]
+    assert test_eval["seeds"] == [0, 1] and test_eval["n"] == 2 and 0.0 <= test_eval["progress"] <= 1.0
     ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(out / "policy.pt"))
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=100)
     row, _ = run_episode(task, ctl, seed=0, trace=False)

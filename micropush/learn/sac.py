@@ -255,8 +255,9 @@ class SACTrainer:
         resumed = cfg.resume and self.restore()
         start_wall = last_save = time.perf_counter()
         start_step = self.step
-        self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
-                              "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
+            self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
+                                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         obs = self.env.reset()["observation"].numpy()
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
         if resumed:
