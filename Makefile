@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train ship-policy alpha-sweep main-table tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep main-table tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -48,6 +48,13 @@ baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, s
 train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's protocol; rerun to resume
 	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 \
 		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
+
+ALPHA ?= 0.15
+train-bg: $(STAMP) ## start or resume a training in the background: make train-bg ALPHA=0.3 (1 thread, log in runs/train/)
+	@mkdir -p runs/train
+	OMP_NUM_THREADS=1 nohup $(BIN)/python -m micropush.run mode=train controller=resrl curve=clover \
+		controller.alpha=$(ALPHA) train.resume=true train.progress=false >> runs/train/clover_alpha$(ALPHA).log 2>&1 &
+	@echo "training alpha=$(ALPHA) in the background; log: runs/train/clover_alpha$(ALPHA).log"
 
 TRAINED := runs/train/clover_alpha0.15_seed0
 SHIPPED := micropush/policies/resrl_clover_a015
