@@ -50,10 +50,11 @@ train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's proto
 		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
 
 ALPHA ?= 0.15
-train-bg: $(STAMP) ## start or resume a training in the background: make train-bg ALPHA=0.3 (1 thread, log in runs/train/)
+ARGS  ?=
+train-bg: $(STAMP) ## start or resume a training in the background: make train-bg ALPHA=0.3 [ARGS=overrides] (log in runs/train/)
 	@mkdir -p runs/train
 	OMP_NUM_THREADS=1 nohup $(BIN)/python -m micropush.run mode=train controller=resrl curve=clover \
-		controller.alpha=$(ALPHA) train.resume=true train.progress=false >> runs/train/clover_alpha$(ALPHA).log 2>&1 &
+		controller.alpha=$(ALPHA) train.resume=true train.progress=false $(ARGS) >> runs/train/clover_alpha$(ALPHA).log 2>&1 &
 	@echo "training alpha=$(ALPHA) in the background; log: runs/train/clover_alpha$(ALPHA).log"
 
 TRAINED := runs/train/clover_alpha0.15_seed0
