@@ -17,7 +17,7 @@ eval_episodes: 10         # ... over this many episodes (clover, evaluation rese
 eval_seed: 1000           # their seeds start here (apart from the 20 test seeds 0-19)
 checkpoint_every: 5000    # everything a resume needs, atomically
 reward_norm: true         # scale rewards by the running return std (training only)
-loss: fused               # fused: SACLoss's losses on plain tensors (same numbers, ~1.5x faster); torchrl: SACLoss itself
+loss: fused               # fused: SACLoss's losses on plain tensors (same numbers, about 1.25x the loop's steps/s here); torchrl: SACLoss itself
 threads: 1                # torch threads
 seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint

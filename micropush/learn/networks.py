@@ -46,12 +46,21 @@ class ResidualPolicy(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.mlp(self.normalize(obs))[..., : self.act_dim])
 
+    def save(self, path) -> None:
+        """The policy.pt format that `micropush.control.resrl.load_policy` reads."""
+        torch.save({"state_dict": self.state_dict(), "hidden": self.hidden, "obs_dim": len(self.obs_mean)}, path)
+
     @classmethod
-    def from_actor(cls, actor: ProbabilisticActor, obs_mean, obs_var, hidden: Sequence[int]) -> "ResidualPolicy":
-        obs_dim = len(obs_mean)
-        mlp = actor.module[0].module[0]  # TensorDictModule(Sequential(MLP, NormalParamExtractor))
-        policy = cls(obs_dim, mlp[-1].out_features // 2, hidden)
-        policy.mlp.load_state_dict(mlp.state_dict())
+    def from_mlp_state(cls, mlp_state: dict, obs_mean, obs_var, hidden: Sequence[int]) -> "ResidualPolicy":
+        """From the actor MLP's state dict (loc and scale heads) and the normaliser's statistics."""
+        last = max(mlp_state, key=lambda k: int(k.split(".")[0]) if k.endswith("weight") else -1)
+        policy = cls(len(obs_mean), mlp_state[last].shape[0] // 2, hidden)
+        policy.mlp.load_state_dict(mlp_state)
         policy.obs_mean.copy_(torch.as_tensor(obs_mean, dtype=torch.float64))
         policy.obs_var.copy_(torch.as_tensor(obs_var, dtype=torch.float64))
         return policy
+
+    @classmethod
+    def from_actor(cls, actor: ProbabilisticActor, obs_mean, obs_var, hidden: Sequence[int]) -> "ResidualPolicy":
+        mlp = actor.module[0].module[0]  # TensorDictModule(Sequential(MLP, NormalParamExtractor))
+        return cls.from_mlp_state(mlp.state_dict(), obs_mean, obs_var, hidden)

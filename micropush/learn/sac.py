@@ -208,8 +208,7 @@ class SACTrainer:
         return ResidualPolicy.from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
 
     def export(self, path: Path, final_eval: dict) -> None:
-        policy = self.policy()
-        torch.save({"state_dict": policy.state_dict(), "hidden": self.cfg.hidden, "obs_dim": OBS_DIM}, path)
+        self.policy().save(path)
         sidecar = {**self.meta, "steps": self.step, "updates": self.updates, "episodes": self.episodes,
                    "seed": self.cfg.seed, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
                    "final_eval": final_eval}
