@@ -117,10 +117,28 @@ def fmt(table: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def write(table: pd.DataFrame, stem: Path) -> None:
+def legend(method: str | None = None) -> str:
+    """What the columns mean; written under the Markdown table and as the LaTeX caption."""
+    text = (f"Mean [95% percentile-bootstrap CI over seeds, {N_BOOT} resamples]. time_succ (s) and "
+            "cte_succ (px, mean |CTE| over the episode) over successful episodes only; progress is the "
+            "fraction of waypoints reached.")
+    if method:
+        text += (f" p_success_method_better / p_cte_method_better: the probability, over bootstrap resamples of the "
+                 f"paired seeds, that {method}'s mean success is higher (mean CTE lower, every episode counted) than "
+                 "the row's; ties count one half, so 0.50 when both succeed on every seed.")
+    return text
+
+
+def _latex_escape(text: str) -> str:
+    return "".join({"%": r"\%", "_": r"\_", "&": r"\&", "#": r"\#", "$": r"\$"}.get(ch, ch) for ch in text)
+
+
+def write(table: pd.DataFrame, stem: Path, note: str = "") -> None:
     stem.parent.mkdir(parents=True, exist_ok=True)
-    stem.with_suffix(".md").write_text(table.to_markdown(index=False) + "\n")
-    latex = table.style.hide(axis="index").to_latex(hrules=True)  # booktabs rules
+    stem.with_suffix(".md").write_text(table.to_markdown(index=False) + "\n" + (f"\n{note}\n" if note else ""))
+    # booktabs rules; cells, headers and caption escaped so that the file compiles (_ and % abound)
+    style = table.style.hide(axis="index").format(escape="latex").format_index(escape="latex", axis=1)
+    latex = style.to_latex(hrules=True, caption=_latex_escape(note) if note else None)
     stem.with_suffix(".tex").write_text(latex)
 
 
@@ -135,11 +153,11 @@ def main() -> None:
     df = collect(*args.roots)
     out = Path(args.out)
     comp = fmt(comparison(df, args.method, args.controllers.split(","), args.curves.split(","), failed_jobs(args.roots)))
-    write(comp, out / "comparison")
+    write(comp, out / "comparison", legend(args.method))
     print(comp.to_markdown(index=False))
     if "controller.alpha" in df and ((df.controller == "resrl") & (df.curve == "clover")).any():
         sweep = fmt(alpha_sweep(df))
-        write(sweep, out / "alpha_sweep")
+        write(sweep, out / "alpha_sweep", legend())
         print()
         print(sweep.to_markdown(index=False))
 

@@ -39,7 +39,9 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
     assert p.returncode == 0, p.stderr
     md = (out / "comparison.md").read_text()
     assert "missing" in md  # square was never run: reported, not averaged away
-    assert "\\toprule" in (out / "comparison.tex").read_text()
+    assert "ties count one half" in md and "mpc's mean success" in md  # the legend says what p_* means
+    tex = (out / "comparison.tex").read_text()
+    assert "\\toprule" in tex and "\\caption{" in tex and "time\\_succ" in tex and "95\\%" in tex  # compiles
     figs = tmp_path / "figs"
     p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(sweep), "--out", str(figs)],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
