@@ -57,6 +57,17 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     again = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert again.returncode != 0 and "already holds a checkpoint" in again.stderr
 
+    # rerunning the finished run only exports and evaluates: no new segment, the training's commit
+    # and command stay on top, the rerun's go to exported_by
+    trained = json.loads((out / "policy.json").read_text())
+    p = subprocess.run(cmd(out, "train.resume=true", "train.final_eval=true", "eval.episodes=1"),
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    rerun = json.loads((out / "policy.json").read_text())
+    assert rerun["segments"] == trained["segments"] and len(rerun["segments"]) == 1
+    assert rerun["commit"] == trained["segments"][0]["commit"] and "eval.episodes=2" in rerun["command"]
+    assert "eval.episodes=1" in rerun["exported_by"]["command"] and rerun["test_eval"]["n"] == 1
+
 
 def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     steps = ["train.total_steps=600"]
