@@ -98,5 +98,6 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     # the sidecar records both segments and the wall time of all 600 steps
     sidecar = json.loads((out / "policy.json").read_text())
     assert [s["from_step"] for s in sidecar["segments"]][0] == 0 and len(sidecar["segments"]) == 2
-    assert sidecar["segments"][1]["from_step"] in (200, 300, 400, 500)
+    # the kill can land between the eval row of step 200 and its checkpoint: then it resumes from 100
+    assert sidecar["segments"][1]["from_step"] in (100, 200, 300, 400, 500)
     assert sidecar["wall_from_step"] == 0 and sidecar["wall_s"] > 0 and sidecar["steps"] == 600

@@ -211,11 +211,11 @@ class SACTrainer:
         self.policy().save(path)
         # the top-level commit and command are the training's (its last segment's); a rerun that
         # only exports and evaluates a finished run is recorded apart, as exported_by
-        last = self.segments[-1] if self.segments else {}
         exported_by = {"commit": self.meta.get("commit", ""), "command": self.meta.get("command", "")}
-        trained = {"commit": last.get("commit", exported_by["commit"]), "command": last.get("command", exported_by["command"])}
-        sidecar = {**self.meta, **trained, "exported_by": exported_by, "steps": self.step, "updates": self.updates, "episodes": self.episodes,
-                   "seed": self.cfg.seed, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
+        last = self.segments[-1] if self.segments else exported_by
+        trained = {"commit": last.get("commit", exported_by["commit"]), "command": last.get("command", "unrecorded")}
+        sidecar = {**self.meta, **trained, "exported_by": exported_by,
+                   "steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
                    "final_eval": final_eval}
         path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
 
