@@ -71,7 +71,7 @@ main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC
 	$(BIN)/python -m micropush.run experiment=main_table
 
 tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, into tables/
-	$(BIN)/python -m analysis.tables runs/main_table $$(test -d runs/alpha_sweep && echo runs/alpha_sweep) --out tables
+	$(BIN)/python -m analysis.tables runs/main_table --sweep runs/alpha_sweep --out tables
 
 figures: $(STAMP) ## every figure (PNG + PDF) from runs/main_table and the training logs, into figures/
 	$(BIN)/python -m analysis.figures --runs runs/main_table --train runs/train --out figures

@@ -2,7 +2,7 @@
 confidence intervals over seeds and, for success and CTE, the probability that a method beats
 each baseline on paired seeds. Missing or failed cells of the expected grid are reported as such.
 
-    python -m analysis.tables runs/<sweep dirs> --out tables/ [--method resrl]
+    python -m analysis.tables runs/main_table [--sweep runs/alpha_sweep] --out tables/ [--method resrl]
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: li
         for ctl in controllers:
             cell = df[(df.curve == curve) & (df.controller == ctl)]
             row = {"curve": curve, "controller": ctl}
-            if (ctl, curve) in failed:
+            if any(f[:2] == (ctl, curve) for f in failed):
                 row["status"] = "failed"
             elif cell.empty:
                 row["status"] = "missing"
@@ -77,21 +77,38 @@ def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: li
     return pd.DataFrame(rows)
 
 
-def alpha_sweep(df: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+def alpha_sweep(df: pd.DataFrame, alphas: list[float], failed: set, seed: int = 0) -> pd.DataFrame:
+    """One row per expected alpha (ResRL-MPC on clover); alphas with no episodes are missing or failed."""
     rng = np.random.default_rng(seed)
-    sub = df[(df.controller == "resrl") & (df.curve == "clover")]
-    rows = [{"alpha": a, **cell_stats(g, rng)} for a, g in sub.groupby("controller.alpha")]
+    sub = df[(df.controller == "resrl") & (df.curve == "clover")] if "controller.alpha" in df else df.iloc[:0]
+    failed_alphas = [a for ctl, curve, a in failed if ctl == "resrl" and curve == "clover" and a is not None]
+    rows = []
+    for alpha in sorted(set(alphas) | set(sub.get("controller.alpha", pd.Series(dtype=float)).dropna())):
+        cell = sub[np.isclose(sub["controller.alpha"], alpha)] if len(sub) else sub
+        if not cell.empty:
+            rows.append({"alpha": alpha, "status": "ok", **cell_stats(cell, rng)})
+        else:
+            rows.append({"alpha": alpha, "status": "failed" if np.isclose(failed_alphas, alpha).any() else "missing"})
     return pd.DataFrame(rows)
 
 
 def failed_jobs(roots) -> set:
-    """(controller, curve) of jobs that left an error.txt (from their .hydra/overrides or dir name)."""
+    """(controller, curve, alpha or None) of the jobs that left an error.txt, from their .hydra files
+    (or, without those, from the job directory's name N_controller_curve)."""
+    from omegaconf import OmegaConf
+
     out = set()
     for root in roots:
         for err in Path(root).rglob("error.txt"):
+            hydra_dir = err.parent / ".hydra"
+            if (hydra_dir / "hydra.yaml").exists() and (hydra_dir / "config.yaml").exists():
+                choices = OmegaConf.load(hydra_dir / "hydra.yaml").hydra.runtime.choices
+                alpha = OmegaConf.select(OmegaConf.load(hydra_dir / "config.yaml"), "controller.alpha")
+                out.add((choices.controller, choices.curve, None if alpha is None else float(alpha)))
+                continue
             parts = err.parent.name.split("_")
             if len(parts) >= 3:
-                out.add(("_".join(parts[1:-1]), parts[-1]))
+                out.add(("_".join(parts[1:-1]), parts[-1], None))
     return out
 
 
@@ -144,19 +161,24 @@ def write(table: pd.DataFrame, stem: Path, note: str = "") -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+")
+    p.add_argument("roots", nargs="+", help="run or sweep directories of the per-curve comparison")
+    p.add_argument("--sweep", nargs="*", default=[], help="the alpha sweep's directories (its table comes from these only)")
+    p.add_argument("--alphas", default="0.05,0.15,0.30", help="the alpha sweep's expected grid")
     p.add_argument("--out", default="tables")
     p.add_argument("--method", default="resrl")
     p.add_argument("--controllers", default="pid,mpc,mpc_measured,resrl")
     p.add_argument("--curves", default="circle,clover,square")
     args = p.parse_args()
-    df = collect(*args.roots)
     out = Path(args.out)
+    df = collect(*args.roots)
     comp = fmt(comparison(df, args.method, args.controllers.split(","), args.curves.split(","), failed_jobs(args.roots)))
     write(comp, out / "comparison", legend(args.method))
     print(comp.to_markdown(index=False))
-    if "controller.alpha" in df and ((df.controller == "resrl") & (df.curve == "clover")).any():
-        sweep = fmt(alpha_sweep(df))
+    sweep_roots = [r for r in args.sweep if Path(r).exists()]
+    if args.sweep:
+        # a sweep whose jobs have not written yet still gets its grid, every cell missing
+        sdf = collect(*sweep_roots) if any(Path(r).rglob("episodes.csv") for r in sweep_roots) else df.iloc[:0]
+        sweep = fmt(alpha_sweep(sdf, [float(a) for a in args.alphas.split(",")], failed_jobs(sweep_roots)))
         write(sweep, out / "alpha_sweep", legend())
         print()
         print(sweep.to_markdown(index=False))

@@ -4,7 +4,7 @@ defaults:
   - flow: poiseuille      # the paper's time-varying flow; flow=none for still fluid
   - curve: clover
   - task: default
-  - controller: mpc        # pid, mpc, mpc_measured, resrl (needs a policy: see the README)
+  - controller: resrl      # resrl (the shipped alpha = 0.15 clover policy), mpc, mpc_measured, pid
   - eval: default
   - train: sac            # used by mode=train
   - _self_

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.tables import bootstrap_ci, paired_win_probability
+from analysis.tables import alpha_sweep, bootstrap_ci, failed_jobs, fmt, paired_win_probability
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -26,6 +26,26 @@ def test_paired_win_probability():
     assert paired_win_probability(a, b, "x", True, rng) == 1.0
     assert paired_win_probability(a, b, "x", False, rng) == 0.0
     assert paired_win_probability(a, a, "x", True, rng) == 0.5
+
+
+def test_alpha_sweep_table_reports_every_expected_alpha(tmp_path):
+    episodes = pd.DataFrame({"controller": "resrl", "curve": "clover", "controller.alpha": 0.15, "seed": range(4),
+                             "success": [1, 1, 0, 1], "completion_time_s": [20.0, 22.0, np.nan, 24.0],
+                             "cte_mean": [1.0, 1.2, 3.0, 1.4], "progress": [1.0, 1.0, 0.4, 1.0]})
+    # a job that failed leaves error.txt beside its .hydra files; the table names its alpha as failed
+    job = tmp_path / "2_resrl_clover"
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "hydra.yaml").write_text("hydra:\n  runtime:\n    choices:\n      controller: resrl\n      curve: clover\n")
+    (job / ".hydra" / "config.yaml").write_text("controller:\n  alpha: 0.3\n")
+    (job / "error.txt").write_text("Traceback ...")
+    failed = failed_jobs([tmp_path])
+    assert failed == {("resrl", "clover", 0.3)}
+    table = alpha_sweep(episodes, [0.05, 0.15, 0.30], failed)
+    assert list(table.alpha) == [0.05, 0.15, 0.30] and list(table.status) == ["missing", "ok", "failed"]
+    row = table.iloc[1]
+    assert row.n == 4 and row.success == 0.75 and row.time_succ == 22.0  # time over successes only
+    shown = fmt(table)
+    assert shown.success[0] == "missing" and shown.success[1].startswith("0.750 [") and shown.success[2] == "failed"
 
 
 def test_tables_and_figures_from_a_small_multirun(tmp_path):

@@ -75,6 +75,7 @@ BAD = [
     ("controller=mpc controller.flow_model=psychic", "controller.flow_model='psychic'", "none, measured"),
     ("-m curve=circle,spiral", "curve=spiral", "circle, clover, square"),
     ("mode=train controller=resrl train.loss=jax", "train.loss='jax'", "fused, torchrl"),
+    ("controller=resrl controller.alpha=0.3", "controller.alpha=0.3", "trained with alpha=0.15"),
 ]
 
 

@@ -6,6 +6,7 @@ u = u_mpc + I_ct alpha v_max pi(o), then the shared envelope (in the simulator).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,15 @@ def resolve_policy(policy: str) -> Path:
             f"(shipped: {', '.join(shipped) or 'none yet'}; or pass a policy.pt written by mode=train)"
         )
     return path
+
+
+def trained_alpha(path: Path) -> float | None:
+    """The alpha a policy was trained with, from the sidecar mode=train writes beside it (None without one)."""
+    sidecar = path.with_suffix(".json")
+    if not sidecar.exists():
+        return None
+    alpha = json.loads(sidecar.read_text()).get("config", {}).get("controller", {}).get("alpha")
+    return None if alpha is None else float(alpha)
 
 
 def load_policy(path: Path):
@@ -59,6 +69,11 @@ class ResidualMPCController(Controller):
         super().__init__()
         self.mpc, self.alpha, self.v_max = mpc, float(alpha), float(v_max)
         self.policy_path = resolve_policy(policy) if self.alpha > 0 else None
+        trained = trained_alpha(self.policy_path) if self.policy_path else None
+        if trained is not None and not np.isclose(trained, self.alpha):
+            # the policy's actions are fractions of its training bound: another alpha rescales them silently
+            raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
+                             f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
         self.policy = load_policy(self.policy_path) if self.policy_path else None
         self.residual = np.zeros(2)
 
