@@ -118,6 +118,21 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
 
 def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
     """SAC for the residual of controller=resrl; writes eval.csv, checkpoint/ and policy.pt to train.dir."""
+    from micropush.learn import checkpoint
+
+    if choices.get("controller") != "resrl":
+        fail(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
+    out = Path(cfg.train.dir)
+    if (out / "checkpoint").exists() and not cfg.train.resume:
+        fail(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, or set another train.dir")
+    try:
+        with checkpoint.exclusive(out):
+            _train(cfg, out, out_dir, choices)
+    except checkpoint.InUseError as e:
+        fail(str(e))
+
+
+def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     import subprocess
 
     from hydra.utils import instantiate
@@ -126,11 +141,6 @@ def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
     from micropush.learn.env import ResidualPushEnv
     from micropush.learn.sac import SACConfig, SACTrainer
 
-    if choices.get("controller") != "resrl":
-        fail(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
-    out = Path(cfg.train.dir)
-    if (out / "checkpoint").exists() and not cfg.train.resume:
-        fail(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, or set another train.dir")
     alpha = cfg.controller.alpha
     env = ResidualPushEnv(build_task(cfg, randomize=True), instantiate(cfg.controller.mpc), alpha)
     eval_env = ResidualPushEnv(build_task(cfg, randomize=False), instantiate(cfg.controller.mpc), alpha)

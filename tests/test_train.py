@@ -1,6 +1,7 @@
 """Training end to end: a smoke run, the refusal to overwrite, and kill-and-resume."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -101,3 +102,19 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     # the kill can land between the eval row of step 200 and its checkpoint: then it resumes from 100
     assert sidecar["segments"][1]["from_step"] in (100, 200, 300, 400, 500)
     assert sidecar["wall_from_step"] == 0 and sidecar["wall_s"] > 0 and sidecar["steps"] == 600
+
+
+def test_a_second_training_in_the_same_directory_is_refused(tmp_path):
+    from micropush.learn.checkpoint import exclusive
+
+    out = tmp_path / "busy"
+    with exclusive(out):  # as a running training holds it
+        p = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode != 0
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "is in use by another training" in lines[0] and f"pid {os.getpid()}" in lines[0], p.stderr
+    assert not (out / "checkpoint").exists() and not (out / "eval.csv").exists()
+    # the lock goes with its holder: the same command now runs
+    p = subprocess.run(cmd(out, "train.total_steps=120", "train.learning_starts=100"), capture_output=True, text=True,
+                       cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]

@@ -2,13 +2,43 @@
 
 from __future__ import annotations
 
+import fcntl
+import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
 
 STATE_FILE = "state.pt"
+LOCK_FILE = "train.lock"
+
+
+class InUseError(RuntimeError):
+    """Another process holds the training directory."""
+
+
+@contextmanager
+def exclusive(directory: Path) -> Iterator[None]:
+    """Hold `directory`/train.lock for the block: two trainings in one directory would overwrite
+    each other's checkpoints. The OS drops the lock when its process ends, killed or not."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    with open(directory / LOCK_FILE, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            raise InUseError(f"train.dir={str(directory)!r} is in use by another training (pid {f.read().strip() or '?'}): "
+                             "wait for it to end or stop it, or set another train.dir") from None
+        f.truncate(0)
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def save(directory: Path, state: dict, extra: Callable[[Path], None] | None = None) -> None:
