@@ -33,7 +33,9 @@ CURVES = ["circle", "clover", "square"]
 def save(fig, out: Path, name: str) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for ext in ("png", "pdf"):
-        fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight")
+        # no creation date in the PDF: the same runs give byte-identical figures
+        fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight",
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
     plt.close(fig)
 
 
@@ -52,7 +54,7 @@ def quantitative(ep: pd.DataFrame, out: Path) -> None:
         for j, (col, label, data) in enumerate(panels):
             ax = axes[i, j]
             sns.barplot(data=data[data.curve == curve], x="controller", y=col, order=order, errorbar=("ci", 95),
-                        hue="controller", hue_order=order, legend=False, ax=ax)
+                        n_boot=2000, seed=0, hue="controller", hue_order=order, legend=False, ax=ax)
             ax.set_title(f"{curve}: {label}", fontsize=9)
             ax.set_xlabel("")
             ax.set_ylabel("")

@@ -68,6 +68,12 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
     assert p.returncode == 0, p.stderr
     for name in ("quantitative", "rollouts", "snapshot", "poiseuille"):
         assert (figs / f"{name}.png").exists() and (figs / f"{name}.pdf").exists()
+    again = tmp_path / "figs_again"  # the same runs give the same bytes (seeded CIs, no PDF date)
+    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(sweep), "--out", str(again)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    for f in ("quantitative.png", "quantitative.pdf", "rollouts.pdf"):
+        assert (figs / f).read_bytes() == (again / f).read_bytes(), f
     job = next(d for d in sweep.iterdir() if (d / "trace.parquet").exists())
     p = subprocess.run([sys.executable, "-m", "analysis.video", str(job), "--every", "20", "--out", str(tmp_path / "ep.gif")],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
