@@ -2,8 +2,9 @@
 
 Both run the paper's update ratio (one environment step, then 2 gradient steps of batch 256 on
 [256, 256] actor and twin critics, buffer 1e5) on the clover training environment with the MPC
-inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each and
-their ratio, and where our loop's time goes.
+inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each of
+ours (the default float32 fused loss, its opt-in bfloat16 variant, TorchRL's SACLoss) and SB3's,
+the ratios, and where our loop's time goes.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
     return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
 
 
-def ours(steps: int, loss: str) -> tuple[float, dict]:
-    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss)
+def ours(steps: int, loss: str, precision: str = "fp32") -> tuple[float, dict]:
+    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
@@ -77,18 +78,18 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
     args = p.parse_args()
     torch.set_num_threads(1)
+    variants = {"train.loss=fused (default)": ("fused", "fp32"), "train.loss=fused train.precision=bf16": ("fused", "bf16"),
+                "train.loss=torchrl": ("torchrl", "fp32")}
     rates = {}
-    for loss in ("fused", "torchrl"):
-        rates[loss], parts = ours(args.steps, loss)
-        print(f"  where one step of ours (train.loss={loss}) goes (ms): "
-              + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()), flush=True)
+    for name, (loss, precision) in variants.items():
+        rates[name], parts = ours(args.steps, loss, precision)
+        print(f"  where one step of ours ({name}) goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()),
+              flush=True)
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")
-    print(f"  micropush SAC, train.loss=fused (default)  {rates['fused']:6.1f} env steps/s")
-    print(f"  micropush SAC, train.loss=torchrl          {rates['torchrl']:6.1f} env steps/s")
-    print(f"  Stable-Baselines3 SAC (baseline)           {ref:6.1f} env steps/s")
-    print(f"  ratio fused / SB3 {rates['fused'] / ref:.2f}x (target 1.5x), torchrl / SB3 {rates['torchrl'] / ref:.2f}x")
-
+    for name, rate in rates.items():
+        print(f"  micropush SAC, {name:40s} {rate:6.1f} env steps/s   {rate / ref:.2f}x SB3 (target 1.5x)")
+    print(f"  Stable-Baselines3 SAC (baseline){'':23s} {ref:6.1f} env steps/s")
 
 if __name__ == "__main__":
     main()

@@ -272,6 +272,7 @@ class TrainSchema:
     checkpoint_every: int = _v(ge=1)
     reward_norm: bool = MISSING
     loss: str = _v(choices=["fused", "torchrl"])
+    precision: str = _v(choices=["fp32", "bf16"])
     threads: int = _v(ge=1)
     seed: int = _v(ge=0)
     resume: bool = MISSING

@@ -1,5 +1,6 @@
 """The fused SAC losses equal TorchRL's SACLoss: same parameters, batch and random draws."""
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -82,3 +83,23 @@ def test_fused_loss_refuses_what_it_does_not_implement():
                    action_spec=Bounded(-1.0, 1.0, (2,)))
     with pytest.raises(ValueError, match="smooth_l1"):
         FusedSACLoss(loss, gamma=0.99)
+
+
+def test_bf16_hidden_products_stay_close_to_float32():
+    # the [256, 256] layers of the real networks, where bfloat16 is used
+    torch.manual_seed(0)
+    loss = SACLoss(make_actor(16, 2, [256, 256]), make_qvalue(16, 2, [256, 256]), num_qvalue_nets=2,
+                   loss_function="l2", action_spec=Bounded(-1.0, 1.0, (2,)), alpha_init=1.0, target_entropy="auto")
+    loss.make_value_estimator(gamma=0.99)
+    obs, action, reward, next_obs, terminated = batch(256)
+    results = {}
+    for precision in ("fp32", "bf16"):
+        torch.manual_seed(7)
+        results[precision] = losses_and_grads(loss, FusedSACLoss(loss, 0.99, precision)(obs, action, reward, next_obs, terminated))
+    (ref, ref_grads), (got, got_grads) = results["fp32"], results["bf16"]
+    for k in KEYS:
+        assert got[k] == pytest.approx(ref[k], rel=1e-2, abs=1e-3), k
+    errors = [float((g - r).norm() / r.norm()) for r, g in zip(ref_grads, got_grads) if r.norm() > 0]
+    assert max(errors) < 0.1 and 0 < np.median(errors) < 0.05, errors  # close, and really computed in bf16
+    with pytest.raises(ValueError, match="train.precision='fp16' is not allowed"):
+        FusedSACLoss(loss, 0.99, "fp16")

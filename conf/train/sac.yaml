@@ -18,6 +18,7 @@ eval_seed: 1000           # their seeds start here (apart from the 20 test seeds
 checkpoint_every: 5000    # everything a resume needs, atomically
 reward_norm: true         # scale rewards by the running return std (training only)
 loss: fused               # fused: SACLoss's losses on plain tensors (same numbers, about 1.25x the loop's steps/s here); torchrl: SACLoss itself
+precision: fp32           # bf16: the fused loss's hidden-to-hidden products in bfloat16 (opt-in, faster; see fused_loss.py)
 threads: 1                # torch threads
 seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint

@@ -10,6 +10,12 @@ weights and returns the same keys, so the training loop can use either (`train.l
 tests/test_fused_loss.py checks that both give the same losses and gradients for the same
 parameters, batch and random draws.
 
+`precision="bf16"` (opt-in, `train.precision`) runs the hidden-to-hidden products, where nearly
+all the arithmetic is, in bfloat16 (about twice as fast on CPUs with AVX512-BF16); the input and
+output layers, the Q values, the log-probabilities and the losses stay float32, as do the
+parameters and the optimisers. Gradients then differ from float32 by a few per cent (a test
+bounds them); the shipped policies were trained in float32.
+
 Shapes: B the batch, 2 the critics; observations [B, obs_dim], actions [B, act_dim] in [-1, 1].
 """
 
@@ -31,12 +37,16 @@ class FusedSACLoss:
     checkpoints keep working on the `SACLoss` alone.
     """
 
-    def __init__(self, loss: SACLoss, gamma: float):
+    def __init__(self, loss: SACLoss, gamma: float, precision: str = "fp32"):
         if loss.loss_function != "l2" or loss._version != 2:
             raise ValueError(f"FusedSACLoss supports SAC v2 with an l2 critic loss, got {loss.loss_function!r} v{loss._version}")
+        if precision not in ("fp32", "bf16"):
+            raise ValueError(f"train.precision={precision!r} is not allowed: must be one of fp32, bf16")
         self.loss, self.gamma = loss, gamma
+        self.low = torch.bfloat16 if precision == "bf16" else None  # dtype of the hidden-to-hidden products
         actor_seq = loss.actor_network.module[0].module  # Sequential(MLP, NormalParamExtractor)
         self.actor_mlp, self.extract = actor_seq[0], actor_seq[1]
+        self.actor_linears = [m for m in self.actor_mlp.modules() if isinstance(m, torch.nn.Linear)]
         q = loss.qvalue_network_params.flatten_keys()
         self.q_keys = sorted({k.rsplit(".", 1)[0] for k in q.keys()}, key=lambda k: int(k.rsplit(".", 1)[1]))
         self.target_entropy = float(loss.target_entropy)
@@ -44,13 +54,30 @@ class FusedSACLoss:
     # ------------------------------------------------------------------ pieces
     def _policy(self, obs: Tensor) -> tuple[Tensor, Tensor]:
         """A reparameterised Tanh-Normal draw and its log-probability (summed over the action)."""
-        loc, scale = self.extract(self.actor_mlp(obs))
+        loc, scale = self.extract(self._actor_mlp(obs))
         u = torch.distributions.Normal(loc, scale, validate_args=False).rsample()  # SACLoss's draw
         action = torch.tanh(u)
         # log N(u) - log|d tanh(u)/du|, the Jacobian in its overflow-free form (as torch's TanhTransform)
         log_prob = (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
                     - 2.0 * (_LOG2 - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
         return action, log_prob
+
+    def _hidden(self, i: int, last: int) -> bool:
+        """Whether layer i of 0..last runs in the low precision (hidden to hidden only)."""
+        return self.low is not None and 0 < i < last
+
+    def _actor_mlp(self, obs: Tensor) -> Tensor:
+        if self.low is None:
+            return self.actor_mlp(obs)
+        x, last = obs, len(self.actor_linears) - 1
+        for i, layer in enumerate(self.actor_linears):
+            w, b = layer.weight, layer.bias
+            if self._hidden(i, last):
+                w, b = w.to(self.low), b.to(self.low)
+            x = torch.nn.functional.linear(x.to(w.dtype), w, b)
+            if i < last:
+                x = torch.relu(x)
+        return x
 
     def _critics(self, params, obs: Tensor, action: Tensor, detach: bool = False) -> Tensor:
         """Both critics' Q(s, a): [2, B]."""
@@ -60,7 +87,9 @@ class FusedSACLoss:
             w, b = params[f"{key}.weight"], params[f"{key}.bias"]
             if detach:
                 w, b = w.detach(), b.detach()
-            x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+            if self._hidden(i, last):
+                w, b = w.to(self.low), b.to(self.low)
+            x = torch.baddbmm(b.unsqueeze(1), x.to(w.dtype), w.transpose(1, 2))
             if i < last:
                 x = torch.relu(x)
         return x.squeeze(-1)

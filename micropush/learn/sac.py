@@ -63,6 +63,7 @@ class SACConfig:
     checkpoint_every: int = 5_000
     reward_norm: bool = True
     loss: str = "fused"
+    precision: str = "fp32"
     threads: int = 1
     seed: int = 0
     resume: bool = False
@@ -125,7 +126,9 @@ class SACTrainer:
         if cfg.loss not in ("fused", "torchrl"):
             raise ValueError(f"train.loss={cfg.loss!r}: allowed are 'fused' (default, the same losses on plain tensors) or 'torchrl'")
         # SACLoss owns every parameter either way; the fused path only computes its losses faster
-        self.fused = FusedSACLoss(self.loss, cfg.gamma) if cfg.loss == "fused" else None
+        if cfg.precision != "fp32" and cfg.loss != "fused":
+            raise ValueError(f"train.precision={cfg.precision!r} is not allowed with train.loss={cfg.loss!r}: only the fused loss has it")
+        self.fused = FusedSACLoss(self.loss, cfg.gamma, cfg.precision) if cfg.loss == "fused" else None
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
         # fused (single-kernel) Adam: the same update rule, a third of the foreach version's time here
         self.opt_actor = torch.optim.Adam(self.loss.actor_network_params.flatten_keys().values(), lr=cfg.lr, fused=True)
@@ -261,7 +264,7 @@ class SACTrainer:
         start_step = self.step
         if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
             self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
-                                  "command": self.meta.get("command", ""), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+                                  "precision": cfg.precision, "command": self.meta.get("command", ""), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         obs = self.env.reset()["observation"].numpy()
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
         if resumed:
