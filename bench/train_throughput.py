@@ -91,5 +91,6 @@ def main() -> None:
         print(f"  micropush SAC, {name:40s} {rate:6.1f} env steps/s   {rate / ref:.2f}x SB3 (target 1.5x)")
     print(f"  Stable-Baselines3 SAC (baseline){'':23s} {ref:6.1f} env steps/s")
 
+
 if __name__ == "__main__":
     main()

@@ -218,7 +218,8 @@ class SACTrainer:
         last = self.segments[-1] if self.segments else exported_by
         trained = {"commit": last.get("commit", exported_by["commit"]), "command": last.get("command", "unrecorded")}
         sidecar = {**self.meta, **trained, "exported_by": exported_by,
-                   "steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
+                   "steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
+                   "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
                    "final_eval": final_eval}
         path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
 
@@ -264,7 +265,8 @@ class SACTrainer:
         start_step = self.step
         if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
             self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
-                                  "precision": cfg.precision, "command": self.meta.get("command", ""), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+                                  "precision": cfg.precision, "command": self.meta.get("command", ""),
+                                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         obs = self.env.reset()["observation"].numpy()
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
         if resumed:
