@@ -5,11 +5,17 @@ Both run the paper's update ratio (one environment step, then 2 gradient steps o
 inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each of
 ours (the default float32 fused loss, its opt-in bfloat16 variant, TorchRL's SACLoss) and SB3's,
 the ratios, and where our loop's time goes.
+
+It also times the bare-update floor: one SAC update written in plain PyTorch (cleanrl style: two
+`nn.Linear` critics, their targets, the actor, fused Adam, Polyak targets) on random batches of the
+same shapes. Twice that floor is what 2 updates per env step cost at least in float32, so it says
+how far any loop on this machine could go.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
@@ -58,6 +64,68 @@ def ours(steps: int, loss: str, precision: str = "fp32") -> tuple[float, dict]:
     return rate, parts
 
 
+def bare_update_ms(n: int = 300, hidden: int = 256, batch: int = 256, obs_dim: int = 16, act_dim: int = 2) -> float:
+    """Mean time of one plain-PyTorch SAC update (ms), after 20 warm-up updates."""
+    gen = torch.Generator().manual_seed(0)
+
+    def mlp(i: int, o: int) -> torch.nn.Sequential:
+        return torch.nn.Sequential(torch.nn.Linear(i, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, hidden),
+                                   torch.nn.ReLU(), torch.nn.Linear(hidden, o))
+
+    actor, q1, q2 = mlp(obs_dim, 2 * act_dim), mlp(obs_dim + act_dim, 1), mlp(obs_dim + act_dim, 1)
+    t1, t2 = mlp(obs_dim + act_dim, 1), mlp(obs_dim + act_dim, 1)
+    t1.load_state_dict(q1.state_dict())
+    t2.load_state_dict(q2.state_dict())
+    log_alpha = torch.zeros(1, requires_grad=True)
+    q_params = list(q1.parameters()) + list(q2.parameters())
+    t_params = list(t1.parameters()) + list(t2.parameters())
+    opt_q = torch.optim.Adam(q_params, lr=3e-4, fused=True)
+    opt_a = torch.optim.Adam(actor.parameters(), lr=3e-4, fused=True)
+    opt_alpha = torch.optim.Adam([log_alpha], lr=3e-4, fused=True)
+    obs, next_obs = torch.randn(batch, obs_dim, generator=gen), torch.randn(batch, obs_dim, generator=gen)
+    action = torch.rand(batch, act_dim, generator=gen) * 2 - 1
+    reward, done = torch.randn(batch, generator=gen), torch.zeros(batch)
+
+    def policy(x):
+        loc, log_scale = actor(x).chunk(2, -1)
+        scale = torch.nn.functional.softplus(log_scale) + 1e-4
+        u = loc + scale * torch.randn(loc.shape, generator=gen)
+        log_prob = (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
+                    - 2.0 * (math.log(2.0) - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
+        return torch.tanh(u), log_prob
+
+    def update() -> None:
+        alpha = log_alpha.detach().exp()
+        with torch.no_grad():
+            a_next, lp_next = policy(next_obs)
+            x = torch.cat([next_obs, a_next], -1)
+            target = reward + 0.99 * (1 - done) * (torch.min(t1(x), t2(x)).squeeze(-1) - alpha * lp_next)
+        x = torch.cat([obs, action], -1)
+        loss_q = ((q1(x).squeeze(-1) - target) ** 2).mean() + ((q2(x).squeeze(-1) - target) ** 2).mean()
+        opt_q.zero_grad()
+        loss_q.backward()
+        opt_q.step()
+        a, lp = policy(obs)
+        x = torch.cat([obs, a], -1)
+        loss_a = (alpha * lp - torch.min(q1(x), q2(x)).squeeze(-1)).mean()
+        opt_a.zero_grad()
+        loss_a.backward()
+        opt_a.step()
+        loss_alpha = (-log_alpha * (lp.detach() - act_dim)).mean()
+        opt_alpha.zero_grad()
+        loss_alpha.backward()
+        opt_alpha.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(t_params, q_params, 0.005)
+
+    for _ in range(20):
+        update()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        update()
+    return 1e3 * (time.perf_counter() - t0) / n
+
+
 def sb3(steps: int) -> float:
     from stable_baselines3 import SAC
 
@@ -85,11 +153,15 @@ def main() -> None:
         rates[name], parts = ours(args.steps, loss, precision)
         print(f"  where one step of ours ({name}) goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()),
               flush=True)
+    floor = bare_update_ms()
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")
     for name, rate in rates.items():
         print(f"  micropush SAC, {name:40s} {rate:6.1f} env steps/s   {rate / ref:.2f}x SB3 (target 1.5x)")
     print(f"  Stable-Baselines3 SAC (baseline){'':23s} {ref:6.1f} env steps/s")
+    budget = 1e3 / (1.5 * ref)
+    print(f"  bare-update floor (plain PyTorch, float32): {floor:.2f} ms per update; 1.5x SB3 allows {budget:.2f} ms "
+          f"per env step, of which 2 bare updates take {2 * floor:.2f} ms ({2 * floor / budget:.0%})")
 
 
 if __name__ == "__main__":
