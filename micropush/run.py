@@ -47,7 +47,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
     seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
     rows, traces = [], []
     bar = tqdm(total=len(seeds), desc=f"{choices.get('controller')} on {choices.get('curve')}",
-               unit="ep", disable=not cfg.eval.progress, file=sys.stderr)
+               unit="ep", file=sys.stderr,
+               disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs, multiruns)
     for row, trace in iter_episodes(Builder(cfg), seeds, cfg.eval.workers, cfg.eval.trace):
         rows.append(row)
         if trace is not None:

@@ -7,4 +7,4 @@ episodes: 20              # the paper's n = 20
 seed: 0                   # first episode seed
 workers: 1                # parallel processes for the episodes (results identical to serial)
 trace: true               # write the per-step trace file
-progress: true            # show a progress bar
+progress: true            # show a progress bar (where stderr is a terminal: none in log files)

@@ -22,6 +22,6 @@ precision: fp32           # bf16: the fused loss's hidden-to-hidden products in 
 threads: 1                # torch threads
 seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint
-progress: true
+progress: true            # tqdm bar with steps/s and the latest eval (where stderr is a terminal)
 final_eval: false         # after training, evaluate the policy on eval.episodes seeds (episodes.csv)
 dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_seed${train.seed}

@@ -268,7 +268,8 @@ class SACTrainer:
                                   "precision": cfg.precision, "command": self.meta.get("command", ""),
                                   "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
         obs = self.env.reset()["observation"].numpy()
-        bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step", disable=not cfg.progress)
+        bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step",
+                   disable=None if cfg.progress else True)  # None: no bar where stderr is not a terminal (logs)
         if resumed:
             bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
         last_losses: dict = {}
