@@ -5,7 +5,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
-from torchrl.objectives import SACLoss
+from torchrl.objectives import SACLoss, SoftUpdate
 
 from micropush.learn.fused_loss import FusedSACLoss
 from micropush.learn.networks import make_actor, make_qvalue
@@ -18,6 +18,7 @@ def make_loss(log_alpha: float) -> SACLoss:
     loss = SACLoss(make_actor(16, 2, [64, 64]), make_qvalue(16, 2, [64, 64]), num_qvalue_nets=2,
                    loss_function="l2", action_spec=Bounded(-1.0, 1.0, (2,)), alpha_init=1.0, target_entropy="auto")
     loss.make_value_estimator(gamma=0.99)
+    SoftUpdate(loss, tau=0.005)  # as in training (SACLoss warns about targets without an updater)
     with torch.no_grad():
         loss.log_alpha.fill_(log_alpha)
         # targets apart from the online critics, as they are after training starts
@@ -41,7 +42,7 @@ def losses_and_grads(loss: SACLoss, out: dict):
     for p in params:
         p.grad = None
     (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
-    return {k: float(out[k]) for k in KEYS}, [p.grad.clone() for p in params]
+    return {k: float(out[k].detach()) for k in KEYS}, [p.grad.clone() for p in params]
 
 
 @pytest.mark.parametrize("log_alpha", [0.0, -2.0])
@@ -72,10 +73,10 @@ def test_fused_loss_bootstraps_only_through_non_terminal_transitions():
     # with every transition terminal the target is the reward alone, whatever the next state
     torch.manual_seed(3)
     moved = fused(obs, action, reward, next_obs + 5.0, all_terminal)
-    assert float(out["loss_qvalue"]) == pytest.approx(float(moved["loss_qvalue"]), rel=1e-6)
+    assert float(out["loss_qvalue"].detach()) == pytest.approx(float(moved["loss_qvalue"].detach()), rel=1e-6)
     torch.manual_seed(3)
     live = fused(obs, action, reward, next_obs + 5.0, ~all_terminal)
-    assert float(live["loss_qvalue"]) != pytest.approx(float(out["loss_qvalue"]), rel=1e-3)
+    assert float(live["loss_qvalue"].detach()) != pytest.approx(float(out["loss_qvalue"].detach()), rel=1e-3)
 
 
 def test_fused_loss_refuses_what_it_does_not_implement():
@@ -91,6 +92,7 @@ def test_bf16_hidden_products_stay_close_to_float32():
     loss = SACLoss(make_actor(16, 2, [256, 256]), make_qvalue(16, 2, [256, 256]), num_qvalue_nets=2,
                    loss_function="l2", action_spec=Bounded(-1.0, 1.0, (2,)), alpha_init=1.0, target_entropy="auto")
     loss.make_value_estimator(gamma=0.99)
+    SoftUpdate(loss, tau=0.005)
     obs, action, reward, next_obs, terminated = batch(256)
     results = {}
     for precision in ("fp32", "bf16"):
