@@ -8,6 +8,7 @@ each baseline on paired seeds. Missing or failed cells of the expected grid are 
 from __future__ import annotations
 
 import argparse
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,15 @@ from analysis.collect import collect
 METRICS = {"success": "success", "time_succ": "completion_time_s", "cte_succ": "cte_mean", "progress": "progress"}
 SUCCESS_ONLY = ("time_succ", "cte_succ")
 N_BOOT = 2000
+
+
+def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
+    """The bootstrap stream of one cell, from the seed and what the cell is (curve, controller and,
+    where it has one, alpha): a cell's intervals do not move when other cells come, go or reorder,
+    and the same episodes get the same intervals in every table."""
+    alphas = cell["controller.alpha"].dropna().unique() if "controller.alpha" in cell else []
+    key = (str(cell.curve.iloc[0]), str(cell.controller.iloc[0]), round(float(alphas[0]), 6) if len(alphas) == 1 else None)
+    return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(repr(key).encode())]))
 
 
 def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_BOOT) -> tuple[float, float, float]:
@@ -32,6 +42,7 @@ def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_B
 
 def cell_stats(episodes: pd.DataFrame, rng: np.random.Generator) -> dict:
     """n and each metric with its CI for one cell (time and CTE over successful episodes)."""
+    episodes = episodes.sort_values("seed", kind="stable") if "seed" in episodes else episodes  # resamples index rows
     out = {"n": len(episodes)}
     ok = episodes[episodes.success == 1]
     for name, col in METRICS.items():
@@ -57,7 +68,6 @@ def paired_win_probability(method: pd.DataFrame, base: pd.DataFrame, col: str, h
 
 
 def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: list[str], failed: set, seed: int = 0) -> pd.DataFrame:
-    rng = np.random.default_rng(seed)
     rows = []
     for curve in curves:
         for ctl in controllers:
@@ -68,6 +78,7 @@ def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: li
             elif cell.empty:
                 row["status"] = "missing"
             else:
+                rng = cell_rng(seed, cell)
                 row |= {"status": "ok", **cell_stats(cell, rng)}
                 base_rows = df[(df.curve == curve) & (df.controller == method)]
                 if ctl != method and not base_rows.empty:
@@ -79,14 +90,13 @@ def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: li
 
 def alpha_sweep(df: pd.DataFrame, alphas: list[float], failed: set, seed: int = 0) -> pd.DataFrame:
     """One row per expected alpha (ResRL-MPC on clover); alphas with no episodes are missing or failed."""
-    rng = np.random.default_rng(seed)
     sub = df[(df.controller == "resrl") & (df.curve == "clover")] if "controller.alpha" in df else df.iloc[:0]
     failed_alphas = [a for ctl, curve, a in failed if ctl == "resrl" and curve == "clover" and a is not None]
     rows = []
     for alpha in sorted(set(alphas) | set(sub.get("controller.alpha", pd.Series(dtype=float)).dropna())):
         cell = sub[np.isclose(sub["controller.alpha"], alpha)] if len(sub) else sub
         if not cell.empty:
-            rows.append({"alpha": alpha, "status": "ok", **cell_stats(cell, rng)})
+            rows.append({"alpha": alpha, "status": "ok", **cell_stats(cell, cell_rng(seed, cell))})
         else:
             rows.append({"alpha": alpha, "status": "failed" if np.isclose(failed_alphas, alpha).any() else "missing"})
     return pd.DataFrame(rows)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.tables import alpha_sweep, bootstrap_ci, failed_jobs, fmt, paired_win_probability
+from analysis.tables import alpha_sweep, bootstrap_ci, comparison, failed_jobs, fmt, paired_win_probability
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -46,6 +46,28 @@ def test_alpha_sweep_table_reports_every_expected_alpha(tmp_path):
     assert row.n == 4 and row.success == 0.75 and row.time_succ == 22.0  # time over successes only
     shown = fmt(table)
     assert shown.success[0] == "missing" and shown.success[1].startswith("0.750 [") and shown.success[2] == "failed"
+
+
+def test_a_cells_intervals_do_not_depend_on_the_other_cells():
+    rng = np.random.default_rng(3)
+
+    def episodes(controller, curve, alpha=0.15):
+        return pd.DataFrame({"controller": controller, "curve": curve, "controller.alpha": alpha, "seed": range(20),
+                             "success": 1, "completion_time_s": rng.normal(25, 2, 20),
+                             "cte_mean": rng.normal(1.2, 0.2, 20), "progress": 1.0})
+
+    mpc, resrl, pid = episodes("mpc", "clover"), episodes("resrl", "clover"), episodes("pid", "clover")
+    both = comparison(pd.concat([mpc, resrl]), "resrl", ["mpc", "resrl"], ["clover"], set())
+    three = comparison(pd.concat([pid, mpc, resrl]), "resrl", ["pid", "mpc", "resrl"], ["clover"], set())
+    cols = ["time_succ_lo", "time_succ_hi", "cte_succ_lo", "p_cte_method_better"]
+    assert both.iloc[0][cols].tolist() == three.iloc[1][cols].tolist()
+    assert both.iloc[0].time_succ_lo != three.iloc[0].time_succ_lo  # cells do not share one stream either
+    low = episodes("resrl", "clover", alpha=0.05)
+    one = alpha_sweep(resrl, [0.05, 0.15], set())
+    two = alpha_sweep(pd.concat([low, resrl]), [0.05, 0.15], set())
+    assert one.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist() == two.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist()
+    # the same episodes, the same intervals, in either table
+    assert two.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist() == three.iloc[2][["time_succ_lo", "cte_succ_hi"]].tolist()
 
 
 def test_tables_and_figures_from_a_small_multirun(tmp_path):
