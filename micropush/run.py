@@ -48,7 +48,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
     rows, traces = [], []
     bar = tqdm(total=len(seeds), desc=f"{choices.get('controller')} on {choices.get('curve')}",
                unit="ep", file=sys.stderr,
-               disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs, multiruns)
+               disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs)
     for row, trace in iter_episodes(Builder(cfg), seeds, cfg.eval.workers, cfg.eval.trace):
         rows.append(row)
         if trace is not None:

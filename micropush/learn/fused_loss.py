@@ -45,16 +45,33 @@ class FusedSACLoss:
         self.loss, self.gamma = loss, gamma
         self.low = torch.bfloat16 if precision == "bf16" else None  # dtype of the hidden-to-hidden products
         actor_seq = loss.actor_network.module[0].module  # Sequential(MLP, NormalParamExtractor)
-        self.actor_mlp, self.extract = actor_seq[0], actor_seq[1]
-        self.actor_linears = [m for m in self.actor_mlp.modules() if isinstance(m, torch.nn.Linear)]
+        self.extract = actor_seq[1]
+        self.actor_linears = [m for m in actor_seq[0].modules() if isinstance(m, torch.nn.Linear)]
         q = loss.qvalue_network_params.flatten_keys()
         self.q_keys = sorted({k.rsplit(".", 1)[0] for k in q.keys()}, key=lambda k: int(k.rsplit(".", 1)[1]))
         self.target_entropy = float(loss.target_entropy)
 
     # ------------------------------------------------------------------ pieces
-    def _policy(self, obs: Tensor) -> tuple[Tensor, Tensor]:
+    def _layers(self, pairs: list[tuple[Tensor, Tensor]]) -> list[tuple[Tensor, Tensor]]:
+        """(weight, bias) per layer, the hidden-to-hidden ones cast to the low precision (once per
+        call of the loss, however many passes use them)."""
+        last = len(pairs) - 1
+        return [(w.to(self.low), b.to(self.low)) if self.low is not None and 0 < i < last else (w, b)
+                for i, (w, b) in enumerate(pairs)]
+
+    @staticmethod
+    def _mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, affine) -> Tensor:
+        """ReLU MLP; `affine(x, w, b)` is one layer's product (linear for the actor, batched for the critics)."""
+        last = len(layers) - 1
+        for i, (w, b) in enumerate(layers):
+            x = affine(x.to(w.dtype), w, b)
+            if i < last:
+                x = torch.relu(x)
+        return x
+
+    def _policy(self, actor: list[tuple[Tensor, Tensor]], obs: Tensor) -> tuple[Tensor, Tensor]:
         """A reparameterised Tanh-Normal draw and its log-probability (summed over the action)."""
-        loc, scale = self.extract(self._actor_mlp(obs))
+        loc, scale = self.extract(self._mlp(actor, obs, torch.nn.functional.linear))
         u = torch.distributions.Normal(loc, scale, validate_args=False).rsample()  # SACLoss's draw
         action = torch.tanh(u)
         # log N(u) - log|d tanh(u)/du|, the Jacobian in its overflow-free form (as torch's TanhTransform)
@@ -62,37 +79,13 @@ class FusedSACLoss:
                     - 2.0 * (_LOG2 - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
         return action, log_prob
 
-    def _hidden(self, i: int, last: int) -> bool:
-        """Whether layer i of 0..last runs in the low precision (hidden to hidden only)."""
-        return self.low is not None and 0 < i < last
+    def _critic_layers(self, params) -> list[tuple[Tensor, Tensor]]:
+        return self._layers([(params[f"{k}.weight"], params[f"{k}.bias"]) for k in self.q_keys])
 
-    def _actor_mlp(self, obs: Tensor) -> Tensor:
-        if self.low is None:
-            return self.actor_mlp(obs)
-        x, last = obs, len(self.actor_linears) - 1
-        for i, layer in enumerate(self.actor_linears):
-            w, b = layer.weight, layer.bias
-            if self._hidden(i, last):
-                w, b = w.to(self.low), b.to(self.low)
-            x = torch.nn.functional.linear(x.to(w.dtype), w, b)
-            if i < last:
-                x = torch.relu(x)
-        return x
-
-    def _critics(self, params, obs: Tensor, action: Tensor, detach: bool = False) -> Tensor:
+    def _critics(self, layers: list[tuple[Tensor, Tensor]], obs: Tensor, action: Tensor) -> Tensor:
         """Both critics' Q(s, a): [2, B]."""
         x = torch.cat([obs, action], dim=-1).expand(2, -1, -1)
-        last = len(self.q_keys) - 1
-        for i, key in enumerate(self.q_keys):
-            w, b = params[f"{key}.weight"], params[f"{key}.bias"]
-            if detach:
-                w, b = w.detach(), b.detach()
-            if self._hidden(i, last):
-                w, b = w.to(self.low), b.to(self.low)
-            x = torch.baddbmm(b.unsqueeze(1), x.to(w.dtype), w.transpose(1, 2))
-            if i < last:
-                x = torch.relu(x)
-        return x.squeeze(-1)
+        return self._mlp(layers, x, lambda x, w, b: torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))).squeeze(-1)
 
     # ------------------------------------------------------------------ the losses
     def __call__(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor, terminated: Tensor) -> dict[str, Tensor]:
@@ -101,16 +94,19 @@ class FusedSACLoss:
         alpha = loss.log_alpha.detach().exp()
         q_params = loss.qvalue_network_params.flatten_keys()
         reward, terminated = reward.reshape(-1), terminated.reshape(-1)
+        actor = self._layers([(m.weight, m.bias) for m in self.actor_linears])
+        critics = self._critic_layers(q_params)
         # the draws in SACLoss's order: the next action (target) first, then the actor's
         with torch.no_grad():
-            next_action, next_log_prob = self._policy(next_obs)
-            q_next = self._critics(loss.target_qvalue_network_params.flatten_keys(), next_obs, next_action)
+            next_action, next_log_prob = self._policy(actor, next_obs)
+            q_next = self._critics(self._critic_layers(loss.target_qvalue_network_params.flatten_keys()), next_obs, next_action)
             next_value = (q_next - alpha * next_log_prob).min(0).values
             target = reward + self.gamma * (~terminated).to(reward.dtype) * next_value
-        pred = self._critics(q_params, obs, action)
+        pred = self._critics(critics, obs, action)
         loss_qvalue = ((pred - target) ** 2).sum(0).mean()
-        new_action, log_prob = self._policy(obs)
-        min_q = self._critics(q_params, obs, new_action, detach=True).min(0).values
+        new_action, log_prob = self._policy(actor, obs)
+        # the actor's loss moves the action through the critics, not the critics themselves
+        min_q = self._critics([(w.detach(), b.detach()) for w, b in critics], obs, new_action).min(0).values
         loss_actor = (alpha * log_prob - min_q).mean()
         loss_alpha = (-loss.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
         return {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
