@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep main-table tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -64,17 +64,25 @@ ship-policy: ## copy the finished alpha = 0.15 clover policy (make train) into t
 	mkdir -p $(SHIPPED)
 	cp $(TRAINED)/policy.pt $(TRAINED)/policy.json $(SHIPPED)/
 
-alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours)
+RESULTS := analysis/results
+alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=alpha_sweep
+	$(BIN)/python -m analysis.publish alpha_sweep runs/alpha_sweep --trace-seeds ''
+	$(BIN)/python -m analysis.publish training runs/alpha_sweep runs/train
 
-main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds
-	$(BIN)/python -m micropush.run experiment=main_table
+alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
+	$(BIN)/python -m micropush.run -m controller=resrl curve=clover eval.progress=false hydra.sweep.dir=runs/alpha_sweep_shipped
+	$(BIN)/python -m analysis.publish alpha_sweep runs/alpha_sweep_shipped --trace-seeds ''
 
-tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, into tables/
-	$(BIN)/python -m analysis.tables runs/main_table --sweep runs/alpha_sweep --out tables
+main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds; refreshes analysis/results
+	$(BIN)/python -m micropush.run experiment=main_table eval.progress=false
+	$(BIN)/python -m analysis.publish main_table runs/main_table
 
-figures: $(STAMP) ## every figure (PNG + PDF) from runs/main_table and the training logs, into figures/
-	$(BIN)/python -m analysis.figures --runs runs/main_table --train runs/train --out figures
+tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
+	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
+
+figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
+	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)
 SEED ?= 0

@@ -1,6 +1,7 @@
 """The paper's figures from run files (PNG and PDF): seaborn / matplotlib, seconds to redraw.
 
     python -m analysis.figures --runs <eval sweep dirs> --train <training dirs> --out figures/
+    (make figures: --runs analysis/results/main_table --train analysis/results/training)
 
 - alpha_training: eval return and success vs steps per alpha (raw light, smoothed dark), from
   the training dirs' eval.csv;
@@ -25,13 +26,18 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
+from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
 ORDER = ["pid", "mpc", "mpc_measured", "resrl"]
 CURVES = ["circle", "clover", "square"]
 
 
+WRITTEN: list[str] = []
+
+
 def save(fig, out: Path, name: str) -> None:
     out.mkdir(parents=True, exist_ok=True)
+    WRITTEN.append(name)
     for ext in ("png", "pdf"):
         # no creation date in the PDF: the same runs give byte-identical figures
         fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight",
@@ -125,8 +131,9 @@ def poiseuille(ep: pd.DataFrame, out: Path) -> None:
     u_max = float(ep["flow.u_max"].dropna().iloc[0]) if "flow.u_max" in ep and ep["flow.u_max"].notna().any() else 10.8
     y = np.linspace(-half, half, 201)
     fig, ax = plt.subplots(figsize=(4, 4))
+    profile = np.array([poiseuille_profile(v / half) for v in y])
     for u in (u_max, u_max / 2, -u_max):
-        ax.plot(u * (1 - (y / half) ** 2), y, label=f"u_k = {u:+.1f} px/s")
+        ax.plot(u * profile, y, label=f"u_k = {u:+.1f} px/s")
     ax.axvline(0, color="k", lw=0.5)
     ax.set_xlabel("flow speed along the channel (px/s)")
     ax.set_ylabel("y (px)")
@@ -174,7 +181,9 @@ def main() -> None:
         rollouts(tr, out)
         snapshot(tr, out)
     alpha_training(args.train, out)
-    print(f"wrote {sorted(p.name for p in out.glob('*.png'))} to {out}")
+    print(f"wrote {', '.join(WRITTEN)} (PNG + PDF) to {out}")
+    if not any(Path(r).rglob("eval.csv") for r in args.train):
+        print(f"no training logs (eval.csv) under {', '.join(args.train) or '--train'}: no training-curve figure")
 
 
 if __name__ == "__main__":

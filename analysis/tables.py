@@ -109,6 +109,9 @@ def failed_jobs(roots) -> set:
 
     out = set()
     for root in roots:
+        for listed in Path(root).rglob("failed.csv"):  # a published study's record of its failed jobs
+            for row in pd.read_csv(listed).itertuples():
+                out.add((row.controller, row.curve, None if pd.isna(row.alpha) else float(row.alpha)))
         for err in Path(root).rglob("error.txt"):
             hydra_dir = err.parent / ".hydra"
             if (hydra_dir / "hydra.yaml").exists() and (hydra_dir / "config.yaml").exists():

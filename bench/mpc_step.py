@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from micropush.control.mpc import MPCController
-from micropush.evaluate import episode_rngs
+from micropush.seeding import episode_rngs
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves

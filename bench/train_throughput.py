@@ -25,7 +25,9 @@ import torch
 
 from micropush.control.mpc import MPCController
 from micropush.learn.env import ResidualPushEnv
-from micropush.learn.sac import SACConfig, SACTrainer
+from micropush.config import train_config
+from micropush.learn.fused_loss import tanh_normal_log_prob
+from micropush.learn.sac import SACTrainer
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves
@@ -40,7 +42,7 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
 
 
 def ours(steps: int, loss: str, precision: str = "fp32") -> tuple[float, dict]:
-    cfg = SACConfig(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
+    cfg = train_config(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
@@ -90,9 +92,7 @@ def bare_update_ms(n: int = 300, hidden: int = 256, batch: int = 256, obs_dim: i
         loc, log_scale = actor(x).chunk(2, -1)
         scale = torch.nn.functional.softplus(log_scale) + 1e-4
         u = loc + scale * torch.randn(loc.shape, generator=gen)
-        log_prob = (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
-                    - 2.0 * (math.log(2.0) - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
-        return torch.tanh(u), log_prob
+        return torch.tanh(u), tanh_normal_log_prob(u, loc, scale)
 
     def update() -> None:
         alpha = log_alpha.detach().exp()

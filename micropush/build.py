@@ -1,6 +1,8 @@
 """Build the task and controller of a composed config with `hydra.utils.instantiate`.
 
 The config group file is the plug-in: whatever `_target_` it names is built, with no registry.
+The controller gets its nominal model (`nominal_model`): the plant's values from `simulator.*`
+and the flow's channel, where `controller.model.*` does not set its own belief.
 `Builder` holds a plain-container copy of the config so worker processes can rebuild it.
 """
 
@@ -12,6 +14,8 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.control.base import Controller
+from micropush.control.model import NominalModel
+from micropush.control.mpc import MPCController
 from micropush.task.pushing import PushingTask
 
 
@@ -22,8 +26,21 @@ def build_task(cfg: DictConfig, **overrides: Any) -> PushingTask:
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, **overrides)
 
 
+def nominal_model(cfg: DictConfig) -> NominalModel:
+    """What the controller of `cfg` believes: the plant as configured, overridden by controller.model.*."""
+    beliefs = OmegaConf.to_container(cfg.controller.model, resolve=True) if "model" in cfg.controller else {}
+    return NominalModel.from_plant(cfg.simulator, cfg.flow, **beliefs)
+
+
 def build_controller(cfg: DictConfig) -> Controller:
-    return instantiate(cfg.controller)
+    # built as a partial and then called: the model is an object, and instantiate's kwargs are
+    # merged into the (typed) config first, which would turn a dataclass into a config node
+    return instantiate(cfg.controller, _partial_=True)(model=nominal_model(cfg))
+
+
+def build_nominal_mpc(cfg: DictConfig) -> MPCController:
+    """The nominal MPC inside controller=resrl, with the same nominal model (for training)."""
+    return instantiate(cfg.controller.mpc, _partial_=True)(model=nominal_model(cfg))
 
 
 class Builder:

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from typing import Protocol
 
 import numpy as np
 
 from micropush.control.base import Controller
+from micropush.seeding import episode_rngs
 from micropush.task.metrics import EpisodeMetrics
-from micropush.task.pushing import PushingTask
+from micropush.task.pushing import PushingTask, StepResult
 
 TRACE_COLUMNS = (
     "step", "t", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "goal_x", "goal_y",
@@ -22,19 +24,25 @@ TRACE_COLUMNS = (
 )
 
 
-def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The task's and the controller's generators of episode `seed`."""
-    task_ss, controller_ss = np.random.SeedSequence(seed).spawn(2)
-    return np.random.default_rng(task_ss), np.random.default_rng(controller_ss)
+class Meter(Protocol):
+    """An extra per-episode account (e.g. the training return): `start` after the reset, `add`
+    after each step, `summary` the columns it adds to the row."""
+
+    def start(self, task: PushingTask, controller: Controller) -> None: ...
+    def add(self, result: StepResult, task: PushingTask, controller: Controller) -> None: ...
+    def summary(self) -> dict: ...
 
 
-def run_episode(task: PushingTask, controller: Controller, seed: int, trace: bool = True) -> tuple[dict, dict | None]:
+def run_episode(task: PushingTask, controller: Controller, seed: int, trace: bool = True,
+                meters: Sequence[Meter] = ()) -> tuple[dict, dict | None]:
     """Roll out one episode; returns (metrics row, trace columns or None)."""
     task_rng, controller_rng = episode_rngs(seed)
     obs = task.reset(task_rng)
     controller.reset(controller_rng)
     sim = task.sim
     metrics = EpisodeMetrics(sim.dt, task.tracker.target)
+    for m in meters:
+        m.start(task, controller)
     rec: dict[str, list] = {k: [] for k in TRACE_COLUMNS} if trace else {}
     while True:
         flow_speed = sim.flow.speed  # the speed acting during this step
@@ -43,12 +51,14 @@ def run_episode(task: PushingTask, controller: Controller, seed: int, trace: boo
         applied = sim.u_applied
         contact = sim.in_contact
         metrics.add(applied, result.cte, contact)
+        for m in meters:
+            m.add(result, task, controller)
         if trace:
             goal = task.tracker.goal
             nominal = controller.nominal
             for key, value in zip(
                 TRACE_COLUMNS,
-                (sim.steps, sim.t, sim.rx, sim.ry, sim.cx, sim.cy, task.tracker.index, goal[0], goal[1],
+                (sim.steps, sim.t, *sim.robot_xy, *sim.cell_xy, task.tracker.index, goal[0], goal[1],
                  result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], flow_speed,
                  controller.phase),
             ):
@@ -57,6 +67,8 @@ def run_episode(task: PushingTask, controller: Controller, seed: int, trace: boo
             break
         obs = task.observe()
     row = {"seed": seed, **metrics.summary(result.outcome, task.tracker.advances), **controller.episode_stats()}
+    for m in meters:
+        row.update(m.summary())
     if trace:
         rec = {k: np.asarray(v) for k, v in rec.items()}
         rec["seed"] = np.full(len(rec["step"]), seed)

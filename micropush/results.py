@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import pandas as pd
@@ -25,22 +26,28 @@ def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def write_atomic(df: pd.DataFrame, path: str | os.PathLike) -> Path:
-    """Write a CSV or Parquet file (by suffix) so that readers never see a partial file."""
+def atomic(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
+    """Call `write(tmp)` on a temporary file beside `path`, then rename it onto `path`: readers
+    never see a partial file, and a crash leaves the previous one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
-        if path.suffix == ".parquet":
-            df.to_parquet(tmp, index=False)
-        else:
-            df.to_csv(tmp, index=False)
+        write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a result file is for everyone to read
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
     return path
+
+
+def write_atomic(df: pd.DataFrame, path: str | os.PathLike) -> Path:
+    """Write a CSV or Parquet file (by suffix) atomically."""
+    if Path(path).suffix == ".parquet":
+        return atomic(path, lambda tmp: df.to_parquet(tmp, index=False))
+    return atomic(path, lambda tmp: df.to_csv(tmp, index=False))
 
 
 def summary_table(episodes: pd.DataFrame, by: list[str]) -> pd.DataFrame:

@@ -9,62 +9,24 @@ that fails leaves `error.txt` in its directory; in a multirun the other jobs go 
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 import traceback
 from pathlib import Path
 
 import hydra
-import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
+from omegaconf import DictConfig
 
 from micropush.build import Builder
-from micropush.evaluate import iter_episodes
-from micropush.results import flatten, summary_table, write_atomic
+from micropush.config import CONF_DIR
+from micropush.results import summary_table
 from micropush.schema import ConfigError, register, validate
 from micropush.sweep_report import SweepReport
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train")
-
 register()
-
-
-def config_columns(cfg: DictConfig, choices: dict) -> dict:
-    """The columns every result row carries: the group choices, then every config value."""
-    cols = {g: choices.get(g) for g in GROUPS}
-    tree = OmegaConf.to_container(cfg, resolve=True)
-    cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
-    return cols
-
-
-def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
-    seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
-    rows, traces = [], []
-    bar = tqdm(total=len(seeds), desc=f"{choices.get('controller')} on {choices.get('curve')}",
-               unit="ep", file=sys.stderr,
-               disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs)
-    for row, trace in iter_episodes(Builder(cfg), seeds, cfg.eval.workers, cfg.eval.trace):
-        rows.append(row)
-        if trace is not None:
-            traces.append(pd.DataFrame(trace))
-        bar.update(1)
-        bar.set_postfix(success=f"{sum(r['success'] for r in rows)}/{len(rows)}")
-    bar.close()
-    columns = config_columns(cfg, choices)
-    episodes = pd.DataFrame([{**columns, "episode": i, **r} for i, r in enumerate(rows)])
-    write_atomic(episodes, out_dir / "episodes.csv")
-    if traces:
-        trace_df = pd.concat(traces, ignore_index=True)
-        for g in ("controller", "curve", "flow"):
-            trace_df.insert(0, g, choices.get(g))
-        write_atomic(trace_df, out_dir / "trace.parquet")
-    return episodes
 
 
 def fail(message: str) -> None:
@@ -95,84 +57,39 @@ def main(cfg: DictConfig) -> None:
 
 
 def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
+    """Validate, then dispatch on `mode`."""
     try:
         validate(cfg)
     except ConfigError as e:
         fail(str(e))
     if cfg.mode == "eval":
+        from micropush.jobs import evaluate, non_defaults
+
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
+        except (FileNotFoundError, ValueError) as e:  # the constructors' one-line errors
+            fail(str(e).strip('"'))
         except InstantiationException as e:
             cause = e.__cause__ if e.__cause__ is not None else e
             if isinstance(cause, (FileNotFoundError, ValueError)):
                 fail(str(cause).strip('"'))
             raise
         episodes = evaluate(cfg, out_dir, choices)
-        table = summary_table(episodes, ["controller", "curve", "flow"])
+        # the summary row names every physics, flow or belief value that is not its group file's
+        changed = non_defaults(cfg, choices)
+        label = episodes.assign(flow=episodes.flow + (f" ({changed})" if changed else ""))
+        table = summary_table(label, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
     elif cfg.mode == "train":
-        train(cfg, out_dir, choices)
+        from micropush.learn.job import TrainJobError, train_job
+
+        try:
+            train_job(cfg, out_dir, choices)
+        except TrainJobError as e:
+            fail(str(e))
     else:
         fail(f"mode={cfg.mode!r} is not allowed: must be one of eval, train")
-
-
-def train(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
-    """SAC for the residual of controller=resrl; writes eval.csv, checkpoint/ and policy.pt to train.dir."""
-    from micropush.learn import checkpoint
-
-    if choices.get("controller") != "resrl":
-        fail(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
-    out = Path(cfg.train.dir)
-    if (out / "checkpoint").exists() and not cfg.train.resume:
-        fail(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, or set another train.dir")
-    try:
-        with checkpoint.exclusive(out):
-            _train(cfg, out, out_dir, choices)
-    except checkpoint.InUseError as e:
-        fail(str(e))
-
-
-def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
-    import subprocess
-
-    from hydra.utils import instantiate
-
-    from micropush.build import build_task
-    from micropush.learn.env import ResidualPushEnv
-    from micropush.learn.sac import SACConfig, SACTrainer
-
-    alpha = cfg.controller.alpha
-    env = ResidualPushEnv(build_task(cfg, randomize=True), instantiate(cfg.controller.mpc), alpha)
-    eval_env = ResidualPushEnv(build_task(cfg, randomize=False), instantiate(cfg.controller.mpc), alpha)
-    sac_cfg = SACConfig(**{k: v for k, v in OmegaConf.to_container(cfg.train, resolve=True).items()
-                           if k not in ("dir", "final_eval")})
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=CONF_DIR).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
-                               cwd=CONF_DIR).stdout.strip()
-        commit += "-dirty" if commit and dirty else ""
-    except OSError:
-        commit = ""
-    meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices, "commit": commit,
-            "command": "python -m micropush.run " + " ".join(sys.argv[1:])}
-    final = SACTrainer(env, eval_env, sac_cfg, out, meta).train()
-    print(f"final evaluation: {final}")
-    print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
-    if cfg.train.final_eval:
-        # the trained policy on the test seeds, through the same path as mode=eval
-        cfg.controller.policy = str((out / "policy.pt").resolve())
-        episodes = evaluate(cfg, out_dir, choices)
-        table = summary_table(episodes, ["controller", "curve", "flow"])
-        print(table.to_string(float_format=lambda x: f"{x:.3f}"))
-        # the test-seed result travels with the policy, beside the last training evaluation
-        sidecar_path = out / "policy.json"
-        sidecar = json.loads(sidecar_path.read_text())
-        sidecar["test_eval"] = {"seeds": [int(s) for s in episodes.seed],
-                                **{k: (None if pd.isna(v) else float(v)) for k, v in table.iloc[0].items()}}
-        tmp = sidecar_path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(sidecar, indent=2, default=str))
-        tmp.replace(sidecar_path)
 
 
 def _one_line(e: BaseException) -> str:

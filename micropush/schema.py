@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, List
+from typing import Any, List, Optional
 
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
@@ -25,6 +25,12 @@ def _v(*, gt=None, ge=None, lt=None, le=None, choices=None, unit: str = "") -> A
     """A required schema field with an allowed range (strict gt/lt, inclusive ge/le) or choices."""
     meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "unit": unit}
     return field(default=MISSING, metadata=meta)
+
+
+def _opt(*, gt=None, ge=None, lt=None, le=None, unit: str = "") -> Any:
+    """An optional schema field (default null) with an allowed range when set."""
+    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": None, "unit": unit}
+    return field(default=None, metadata=meta)
 
 
 def _allowed(meta: dict) -> str:
@@ -108,6 +114,7 @@ class SimulatorSchema:
     contact_gap: float = _v(ge=0, unit="px")
     position_noise: float = _v(ge=0, unit="px")
     velocity_filter_tau: float = _v(ge=0, unit="s")
+    latency_steps: int = _v(ge=0, unit="steps")
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
@@ -122,6 +129,7 @@ class ChannelSchema:
     half_width: float = _v(gt=0, unit="px")
     centreline_y: float = _v(unit="px")
     axis_deg: float = _v(unit="deg")
+    scale: float = _v(ge=0)
 
 
 @dataclass
@@ -146,6 +154,14 @@ class PoiseuilleFlowSchema(ChannelSchema):
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
         _order(node, key, "u_min", "u_max")
+
+
+@dataclass
+class TurningPoiseuilleFlowSchema(PoiseuilleFlowSchema):
+    _target_: str = "micropush.sim.flow.TurningPoiseuilleFlow"
+    angle_range_deg: float = _v(ge=0, le=180, unit="deg")
+    angle_tau: float = _v(gt=0, unit="s")
+    angle_sigma: float = _v(ge=0, unit="deg per sqrt(s)")
 
 
 # --------------------------------------------------------------------------- curve
@@ -193,11 +209,26 @@ class TaskSchema:
 
 # --------------------------------------------------------------------------- controllers
 @dataclass
+class NominalModelSchema:
+    """controller.model: what the controller believes where it differs from the plant; null takes
+    the plant's value (simulator.* and the flow's channel)."""
+
+    robot_radius: Optional[float] = _opt(gt=0, unit="px")
+    cell_radius: Optional[float] = _opt(gt=0, unit="px")
+    v_max: Optional[float] = _opt(gt=0, unit="px/s")
+    dt: Optional[float] = _opt(gt=0, unit="s")
+    mobility_ratio: Optional[float] = _opt(gt=0)
+    flow_coupling_robot: Optional[float] = _opt(ge=0)
+    flow_coupling_cell: Optional[float] = _opt(ge=0)
+    half_width: Optional[float] = _opt(gt=0, unit="px")
+    centreline_y: Optional[float] = _opt(unit="px")
+    axis_deg: Optional[float] = _opt(unit="deg")
+
+
+@dataclass
 class PIDSchema:
     _target_: str = "micropush.control.pid.PIDController"
-    robot_radius: float = _v(gt=0, unit="px")
-    cell_radius: float = _v(gt=0, unit="px")
-    v_max: float = _v(gt=0, unit="px/s")
+    model: NominalModelSchema = field(default_factory=NominalModelSchema)
     v_push: float = _v(ge=0, unit="px/s")
     kp: float = _v(ge=0, unit="1/s")
     ki: float = _v(ge=0, unit="1/s^2")
@@ -208,16 +239,13 @@ class PIDSchema:
     clearance: float = _v(ge=0, unit="px")
     orbit_gain: float = _v(gt=0, unit="1/s")
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
-    dt: float = _v(gt=0, unit="s")
 
 
 @dataclass
 class MPCSchema:
     _target_: str = "micropush.control.mpc.MPCController"
-    robot_radius: float = _v(gt=0, unit="px")
-    cell_radius: float = _v(gt=0, unit="px")
-    v_max: float = _v(gt=0, unit="px/s")
-    mobility_ratio: float = _v(gt=0)
+    _partial_: bool = False   # true under controller=resrl: the residual controller builds it with its model
+    model: NominalModelSchema = field(default_factory=NominalModelSchema)
     horizon: int = _v(ge=1)
     model_dt: float = _v(gt=0, unit="s")
     weight_cell: float = _v(ge=0)
@@ -234,24 +262,25 @@ class MPCSchema:
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
     contact_gap: float = _v(ge=0, unit="px")
     flow_model: str = _v(choices=("none", "measured"))
-    flow_coupling_robot: float = _v(ge=0)
-    flow_coupling_cell: float = _v(ge=0)
-    channel_half_width: float = _v(gt=0, unit="px")
-    channel_centreline_y: float = _v(unit="px")
-    channel_axis_deg: float = _v(unit="deg")
     fast_path: bool = MISSING
     solver_max_iter: int = _v(ge=1)
     solver_tol: float = _v(gt=0)
-    dt: float = _v(gt=0, unit="s")
 
 
 @dataclass
 class ResRLSchema:
     _target_: str = "micropush.control.resrl.ResidualMPCController"
     mpc: MPCSchema = MISSING
+    model: NominalModelSchema = field(default_factory=NominalModelSchema)
     alpha: float = _v(ge=0, le=1)
     policy: str = MISSING
-    v_max: float = _v(gt=0, unit="px/s")
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        for name, value in node.mpc.model.items():
+            if value is not None:
+                raise ConfigError(f"{key}.mpc.model.{name}={value!r} is not allowed: under controller=resrl the MPC uses "
+                                  f"{key}.model (set {key}.model.{name} instead)")
 
 
 # --------------------------------------------------------------------------- training
@@ -301,6 +330,7 @@ def register() -> None:
         ("flow", "none", NoFlowSchema),
         ("flow", "constant", ConstantFlowSchema),
         ("flow", "poiseuille", PoiseuilleFlowSchema),
+        ("flow", "poiseuille_turning", TurningPoiseuilleFlowSchema),
         ("curve", "circle", CircleSchema),
         ("curve", "clover", CloverSchema),
         ("curve", "square", SquareSchema),

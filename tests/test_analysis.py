@@ -101,3 +101,25 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "ep.gif").stat().st_size > 10_000
+
+
+RESULTS = ROOT / "analysis" / "results"
+
+
+def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_results(tmp_path):
+    """What `make figures` and `make tables` run, on the committed results, gives the committed bytes."""
+    figs, tables = tmp_path / "figures", tmp_path / "tables"
+    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(RESULTS / "main_table"),
+                        "--train", str(RESULTS / "training"), "--out", str(figs)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    p = subprocess.run([sys.executable, "-m", "analysis.tables", str(RESULTS / "main_table"), "--sweep",
+                        str(RESULTS / "alpha_sweep"), "--out", str(tables)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    drawn = sorted(f.name for f in figs.iterdir())
+    assert {"quantitative.png", "rollouts.pdf", "snapshot.png", "poiseuille.pdf"} <= set(drawn)
+    for name in drawn:
+        assert (figs / name).read_bytes() == (ROOT / "figures" / name).read_bytes(), name
+    for name in ("comparison.md", "comparison.tex", "alpha_sweep.md", "alpha_sweep.tex"):
+        assert (tables / name).read_text() == (ROOT / "tables" / name).read_text(), name

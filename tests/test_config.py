@@ -1,10 +1,12 @@
 """Every config composes and instantiates; bad input fails in one line and writes nothing."""
 
+import dataclasses
 import itertools
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
@@ -27,12 +29,11 @@ COMBOS = list(itertools.product(*(options(g) for g in GROUP_NAMES)))
 def tiny_policy(tmp_path_factory):
     import torch
 
+    from micropush.control.policy_file import ResidualPolicy, save_policy
     from micropush.control.residual import OBS_DIM
-    from micropush.learn.networks import ResidualPolicy
 
-    path = tmp_path_factory.mktemp("policy") / "policy.pt"
-    torch.save({"state_dict": ResidualPolicy(OBS_DIM, 2, [8]).state_dict(), "hidden": [8], "obs_dim": OBS_DIM}, path)
-    return path
+    torch.manual_seed(0)  # a fixed tiny policy: its actions are not zero
+    return save_policy(ResidualPolicy(OBS_DIM, 2, [8]), tmp_path_factory.mktemp("policy") / "policy.pt")
 
 
 @pytest.mark.parametrize("sim,flow,curve,task,controller,ev,train", COMBOS)
@@ -46,7 +47,18 @@ def test_every_config_composes_and_builds(sim, flow, curve, task, controller, ev
     t = build_task(cfg)
     c = build_controller(cfg)
     assert len(t.base_waypoints) == cfg.curve.n_waypoints
-    assert hasattr(c, "act") and hasattr(c, "reset")
+    # a real controller: a command within the envelope, and a different one for a different state
+    rng_task, rng_ctl = np.random.default_rng(0), np.random.default_rng(1)
+    obs = t.reset(rng_task)
+    c.reset(rng_ctl)
+    u0 = np.asarray(c.act(obs), dtype=float)
+    moved = dataclasses.replace(obs, p_r=obs.p_r + np.array((-6.0, 4.0)))
+    c.reset(rng_ctl)
+    u1 = np.asarray(c.act(moved), dtype=float)
+    v_max = cfg.simulator.v_max
+    bound = v_max * (1 + cfg.controller.get("alpha", 0.0) * 2**0.5)  # the residual box adds up to sqrt(2) alpha v_max
+    assert np.linalg.norm(u0) <= bound + 1e-6
+    assert np.isfinite(u0).all() and not np.allclose(u0, u1)
 
 
 def test_struct_mode_rejects_unknown_keys():
@@ -114,3 +126,65 @@ def test_slurm_launcher_composes_and_instantiates():
     launcher = instantiate(cfg.hydra.launcher)
     assert type(launcher).__name__ == "SlurmLauncher"
     assert cfg.hydra.launcher.timeout_min >= 240
+
+
+def _targets():
+    from micropush.config import compose_config
+
+    cases, seen = [], set()  # each target once, from its base option (mpc, not its variant mpc_measured)
+    for group in ("simulator", "flow", "curve", "task", "controller"):
+        for option in options(group):
+            node = compose_config([f"{group}={option}"])[group]
+            if node._target_ not in seen:
+                seen.add(node._target_)
+                cases.append((f"{group}={option}", node))
+    return cases
+
+
+@pytest.mark.parametrize("name,node", _targets(), ids=lambda v: v if isinstance(v, str) else "")
+def test_python_defaults_equal_the_yaml(name, node):
+    """Where a constructor has a default for a value its YAML sets, the two agree (one number, two
+    places, checked): a library user calling the class directly gets the configured physics."""
+    import inspect
+
+    from hydra.utils import get_class, get_method
+    from omegaconf import OmegaConf
+
+    target = node._target_
+    obj = get_class(target) if target.rsplit(".", 1)[1][0].isupper() else get_method(target)
+    params = inspect.signature(obj).parameters
+    values = OmegaConf.to_container(node, resolve=True)
+    checked = 0
+    for key, value in values.items():
+        p = params.get(key)
+        if key.startswith("_") or p is None or p.default is inspect.Parameter.empty or isinstance(value, dict):
+            continue
+        default = list(p.default) if isinstance(p.default, tuple) else p.default
+        assert default == value, f"{name}: {target}({key}={p.default!r}) but the YAML says {value!r}"
+        checked += 1
+    assert checked > 0 or not params
+
+
+def test_the_nominal_models_defaults_are_the_shipped_plant():
+    from micropush.build import nominal_model
+    from micropush.config import compose_config
+    from micropush.control.model import NominalModel
+
+    assert nominal_model(compose_config(["controller=mpc"])) == NominalModel()
+
+
+def test_the_controller_keeps_its_belief_when_the_plant_changes():
+    from micropush.build import build_controller, build_task
+    from micropush.config import compose_config
+
+    cfg = compose_config(["controller=mpc_measured", "simulator.cell_radius=12", "simulator.v_max=40",
+                          "simulator.flow_coupling_cell=0.5"])
+    assert build_task(cfg).sim.a_c == 12.0 and build_task(cfg).sim.v_max == 40.0
+    belief = build_controller(cfg).model
+    assert (belief.cell_radius, belief.v_max, belief.flow_coupling_cell) == (12.0, 40.0, 0.5)  # default: believes the plant
+    cfg = compose_config(["controller=mpc_measured", "simulator.cell_radius=12", "controller.model.cell_radius=10"])
+    ctl = build_controller(cfg)
+    assert build_task(cfg).sim.a_c == 12.0 and ctl.model.cell_radius == 10.0 and ctl.R == 17.0  # a set belief wins
+    cfg = compose_config(["controller=resrl", "controller.alpha=0", "controller.model.v_max=30"])
+    ctl = build_controller(cfg)
+    assert ctl.mpc.v_max == 30.0 and ctl.v_max == 30.0 and build_task(cfg).sim.v_max == 50.0

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from micropush.sim.flow import ConstantFlow, NoFlow, PoiseuilleFlow
+from micropush.sim.flow import ConstantFlow, NoFlow, PoiseuilleFlow, TurningPoiseuilleFlow
 
 
 def run(flow, seed, n=2000, dt=1 / 60):
@@ -26,7 +26,7 @@ def test_poiseuille_stays_in_bounds_and_uses_them():
 def test_poiseuille_relaxation_time_constant():
     flow = PoiseuilleFlow(sigma=0.0)
     flow.reset(np.random.default_rng(0))
-    flow.speed, flow.target = 0.0, 10.0
+    flow.process.value, flow.process.target = 0.0, 10.0
     dt, tau = 1 / 60, 1.2
     for _ in range(72):  # 1.2 s = one time constant
         flow.advance(dt)
@@ -71,3 +71,37 @@ def test_no_flow_is_zero():
 def test_bad_bounds_rejected():
     with pytest.raises(ValueError, match="u_min"):
         PoiseuilleFlow(u_min=5.0, u_max=1.0)
+
+
+@pytest.mark.parametrize("scale", [0.0, 0.5, 1.5, 3.0])
+def test_flow_scale_multiplies_the_same_seeds_flow(scale):
+    one = run(PoiseuilleFlow(), 7)
+    scaled = run(PoiseuilleFlow(scale=scale), 7)
+    assert np.array_equal(scaled, scale * one)  # paired across scales: exactly k times
+    assert np.array_equal(run(ConstantFlow(speed=4.0, scale=scale), 0, n=3), np.full(4, 4.0 * scale))
+
+
+def test_flow_scale_widens_the_bounds_and_the_noise():
+    speeds = run(PoiseuilleFlow(sigma=20.0, scale=2.0), seed=1, n=20000)
+    assert speeds.min() >= -21.6 and speeds.max() <= 21.6 and speeds.max() - speeds.min() > 30.0
+
+
+def test_turning_flow_turns_within_its_range_and_keeps_the_speed_process():
+    flow = TurningPoiseuilleFlow(angle_range_deg=30.0)
+    flow.reset(np.random.default_rng(3))
+    angles, speeds = [], []
+    for _ in range(6000):
+        flow.advance(1 / 60)
+        angles.append(flow.angle_deg)
+        speeds.append(flow.speed)
+        vx, vy = flow.velocity(0.0, 0.0)
+        assert math.hypot(vx, vy) == pytest.approx(abs(flow.speed), abs=1e-9)
+        if flow.speed:
+            assert math.degrees(math.atan2(vy * np.sign(flow.speed), vx * np.sign(flow.speed))) == pytest.approx(flow.angle_deg)
+    assert min(angles) >= -30.0 and max(angles) <= 30.0 and max(angles) - min(angles) > 20.0
+    assert max(speeds) <= 10.8 and min(speeds) >= -10.8
+
+
+def test_negative_scale_rejected():
+    with pytest.raises(ValueError, match="flow.scale=-1"):
+        PoiseuilleFlow(scale=-1.0)

@@ -5,7 +5,8 @@ import pytest
 
 from micropush.control.mpc import MPCController, flow_aware_direction
 from micropush.control.mpc_problem import PushProblem, Weights
-from micropush.evaluate import episode_rngs, run_episode
+from micropush.evaluate import run_episode
+from micropush.seeding import episode_rngs
 from micropush.sim.flow import NoFlow, PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves
@@ -51,8 +52,8 @@ def test_pushes_a_cell_along_a_straight_line():
     task = PushingTask(sim, line())
     ctl = MPCController()
     log = rollout(task, ctl, seed=0, steps=240)  # 4 s
-    assert sim.cx - (-150.0) > 100.0  # more than 25 px/s on average
-    assert abs(sim.cy) < 2.0
+    assert sim.cell_xy[0] - (-150.0) > 100.0  # more than 25 px/s on average
+    assert abs(sim.cell_xy[1]) < 2.0
     assert task.tracker.advances > 25
     assert np.mean([ph == "push" for _, _, ph in log]) > 0.8
 
@@ -65,8 +66,9 @@ def test_goes_round_a_cell_approached_from_the_wrong_side():
     task.reset(task_rng)
     ctl.reset(ctl_rng)
     # the robot starts in front of the cell, between it and its goal
-    sim.rx, sim.ry = sim.cx + 19.0, sim.cy + 0.5
-    sim._measure(first=True)
+    cx, cy = sim.cell_xy
+    sim.place(robot=(cx + 19.0, cy + 0.5))
+    sim.measure(first=True)
     obs = task.observe()
     start = sim.cell
     phases = []
@@ -75,7 +77,7 @@ def test_goes_round_a_cell_approached_from_the_wrong_side():
         phases.append(ctl.phase)
         task.step(u)
         obs = task.observe()
-        assert sim.cx >= start[0] - 0.5, "pushed the cell away from its goal"
+        assert sim.cell_xy[0] >= start[0] - 0.5, "pushed the cell away from its goal"
         if task.tracker.advances >= 3:
             break
     assert phases[0] == "around"
@@ -90,9 +92,9 @@ def test_fast_path_matches_cvxpy_on_episode_states(flow_model):
     log = rollout(task, ctl, seed=2, steps=400)
     checked = 0
     for obs, _, _ in log[::10]:
-        values = ctl.parameters(obs)
-        fast_status, fast_u = ctl.fast.solve(*values)
-        ctl.problem.set(*values)
+        _, values = ctl.parameters(obs)
+        fast_status, fast_u = ctl.fast.solve(values)
+        ctl.problem.set(values)
         status, ref_u = ctl.problem.solve(**ctl.solver_opts)
         assert fast_status == "Solved" and status == "optimal"
         assert np.abs(fast_u[0] - ref_u[0]).max() <= 1e-5  # px/s: the command the controller applies
@@ -112,8 +114,7 @@ def test_solver_failures_fall_back_to_shifted_plan_then_pid():
         obs = task.observe()
     plan = ctl.plan.copy()
     # a real failure: Clarabel stops at its iteration limit before converging
-    ctl.fast.settings.max_iter = 1
-    ctl.fast._solver = None
+    ctl.fast.set_settings(max_iter=1)
     outs = []
     for k in range(ctl.H + 5):
         outs.append(ctl.act(obs))

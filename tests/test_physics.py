@@ -31,10 +31,10 @@ def test_head_on_push_moves_cell_at_w_c_of_free_speed(quiet_sim):
     place(quiet_sim, (-17.5, 0.0), (0.0, 0.0))
     for _ in range(60):  # 1 s: the lag has settled and touch is established
         quiet_sim.step(np.array([50.0, 0.0]))
-    x0, r0 = quiet_sim.cx, quiet_sim.rx
+    x0, r0 = quiet_sim.cell_xy[0], quiet_sim.robot_xy[0]
     quiet_sim.step(np.array([50.0, 0.0]))
-    cell_speed = (quiet_sim.cx - x0) / quiet_sim.dt
-    robot_speed = (quiet_sim.rx - r0) / quiet_sim.dt
+    cell_speed = (quiet_sim.cell_xy[0] - x0) / quiet_sim.dt
+    robot_speed = (quiet_sim.robot_xy[0] - r0) / quiet_sim.dt
     assert quiet_sim.w_c == pytest.approx(0.8)
     assert cell_speed == pytest.approx(0.8 * 50.0, rel=1e-6)
     assert robot_speed == pytest.approx(cell_speed, rel=1e-6)
@@ -57,7 +57,7 @@ def test_near_field_moves_cell_before_touch(quiet_sim):
     quiet_sim.step(np.array([20.0, 0.0]))
     assert quiet_sim.gap > quiet_sim.h_touch
     assert quiet_sim.n_touch == 0
-    assert quiet_sim.cx > 0.0
+    assert quiet_sim.cell_xy[0] > 0.0
 
 
 PENETRATION_TOL = 1e-6  # px, in the open workspace; a body wedged between a wall and the other may overlap more
@@ -113,8 +113,8 @@ def test_walls_keep_bodies_inside():
     for _ in range(400):
         sim.step(np.array([50.0, 50.0]))
     lim = sim.half_extent - sim.a_r
-    assert sim.rx == pytest.approx(lim) and sim.ry == pytest.approx(lim)
-    assert abs(sim.cx) <= sim.half_extent - sim.a_c and abs(sim.cy) <= sim.half_extent - sim.a_c
+    assert sim.robot_xy[0] == pytest.approx(lim) and sim.robot_xy[1] == pytest.approx(lim)
+    assert abs(sim.cell_xy[0]) <= sim.half_extent - sim.a_c and abs(sim.cell_xy[1]) <= sim.half_extent - sim.a_c
 
 
 def test_brownian_mean_square_displacement():
@@ -136,5 +136,5 @@ def test_flow_drifts_free_bodies_by_their_coupling():
     sim = Simulator(flow=ConstantFlow(speed=10.0), diffusion_robot=0.0, diffusion_cell=0.0)
     place(sim, (0.0, -100.0), (0.0, 0.0))
     sim.step(np.zeros(2))
-    assert (sim.cx / sim.dt) == pytest.approx(sim.c_c * 10.0)
-    assert (sim.rx / sim.dt) == pytest.approx(sim.c_r * 10.0 * (1 - 0.25))  # y = -100: profile 3/4
+    assert (sim.cell_xy[0] / sim.dt) == pytest.approx(sim.c_c * 10.0)
+    assert (sim.robot_xy[0] / sim.dt) == pytest.approx(sim.c_r * 10.0 * (1 - 0.25))  # y = -100: profile 3/4

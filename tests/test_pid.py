@@ -36,8 +36,8 @@ def test_goes_round_a_cell_that_slid_past_its_waypoint():
     obs = task.reset(np.random.default_rng(0))
     pid.reset(np.random.default_rng(0))
     # the cell has slid 6 px past waypoint 1 and 3 px to the side: the goal is behind it
-    task.sim.cx, task.sim.cy = line[1, 0] + 6.0, 3.0
-    task.sim._measure(first=True)
+    task.sim.place(cell=(line[1, 0] + 6.0, 3.0))
+    task.sim.measure(first=True)
     obs = task.observe()
     start = task.sim.cell
     phases, moved_while_around = [], 0.0

@@ -10,10 +10,12 @@ from torchrl.envs.utils import check_env_specs
 
 from micropush.control.mpc import MPCController
 from micropush.control.residual import OBS_DIM, compose
-from micropush.control.resrl import ResidualMPCController, load_policy, resolve_policy
+from micropush.config import train_config
+from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy, save_policy
+from micropush.control.resrl import ResidualMPCController
 from micropush.evaluate import run_episode
 from micropush.learn.env import ResidualPushEnv
-from micropush.learn.networks import ResidualPolicy, make_actor
+from micropush.learn.networks import make_actor, policy_from_actor
 from micropush.learn.normalize import ObservationNorm
 from micropush.learn.reward import RewardWeights, reward
 from micropush.sim.flow import PoiseuilleFlow
@@ -100,11 +102,11 @@ def test_reward_terms_on_hand_made_transitions():
 
 def test_observation_layout_and_scaling():
     env = make_env(randomize=False)
-    env.reset()
-    o, obs = env._observe(), env._obs
+    o = env.reset()["observation"].numpy()
+    obs = env.task.observe()
     assert o.shape == (OBS_DIM,) and o.dtype == np.float32
     assert np.allclose(o[0:2], (obs.p_c - obs.p_r) / 400.0, atol=1e-6)
-    assert np.allclose(o[10:12], env._u_mpc / 50.0, atol=1e-6)
+    assert np.allclose(o[10:12], env.mpc.nominal / 50.0, atol=1e-6)
     assert o[12] in (0.0, 1.0)
     assert np.allclose(o[13:15], obs.tangent, atol=1e-6)
 
@@ -113,31 +115,64 @@ def test_normaliser_is_frozen_in_the_exported_policy(tmp_path):
     norm = ObservationNorm(OBS_DIM)
     norm.update(np.random.default_rng(0).normal(3.0, 2.0, size=(500, OBS_DIM)))
     actor = make_actor(OBS_DIM, 2, [32, 32])
-    policy = ResidualPolicy.from_actor(actor, norm.mean, norm.var, [32, 32])
+    policy = policy_from_actor(actor, norm.mean, norm.var, [32, 32])
     x = torch.randn(OBS_DIM)
     before = policy(x).clone()
     for _ in range(50):
         policy(torch.randn(OBS_DIM) * 100)  # evaluation never updates the statistics
     assert torch.equal(policy(x), before)
     assert np.allclose(policy.obs_mean.numpy(), norm.mean)
-    path = tmp_path / "policy.pt"
-    torch.save({"state_dict": policy.state_dict(), "hidden": [32, 32], "obs_dim": OBS_DIM}, path)
+    path = save_policy(policy, tmp_path / "policy.pt")
     loaded = load_policy(path)
     assert torch.equal(loaded(x), before)
 
 
 def test_unknown_policy_is_a_clear_error():
-    with pytest.raises(FileNotFoundError, match="controller.policy='nope' is not allowed"):
+    with pytest.raises(FileNotFoundError, match="controller.policy='nope' is not allowed: no shipped policy"):
         resolve_policy("nope")
+    # a path without a suffix that is not a shipped name is not turned into <path>/policy.pt
+    with pytest.raises(FileNotFoundError, match="controller.policy='/etc/passwd' is not allowed: a policy file is a .pt"):
+        resolve_policy("/etc/passwd")
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        resolve_policy("/nonexistent/policy.pt")
+
+
+def test_corrupt_or_foreign_policy_files_get_one_line_errors(tmp_path):
+    garbage = tmp_path / "bad.pt"
+    garbage.write_bytes(b"this is not a torch file at all\n" * 10)
+    with pytest.raises(PolicyFileError, match=r"bad.pt' is not a policy file: cannot be read as weights") as e:
+        load_policy(garbage)
+    assert "\n" not in str(e.value)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(PolicyFileError, match="foreign.pt' is not a policy file: expected a policy.pt"):
+        load_policy(foreign)
+    wrong = tmp_path / "wrong.pt"
+    torch.save({"state_dict": {"mlp.0.weight": torch.zeros(3, 3)}, "hidden": [8], "obs_dim": OBS_DIM}, wrong)
+    with pytest.raises(PolicyFileError, match="does not match its own shape record"):
+        load_policy(wrong)
+
+
+class _Payload:
+    def __reduce__(self):  # what a malicious pickle does on load
+        return (exec, ("import pathlib; pathlib.Path('PWNED').write_text('x')",))
+
+
+def test_a_policy_file_cannot_run_code_when_loaded(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    evil = tmp_path / "evil.pt"
+    torch.save({"state_dict": _Payload(), "hidden": [8], "obs_dim": OBS_DIM}, evil)
+    with pytest.raises(PolicyFileError, match="cannot be read as weights"):
+        load_policy(evil)
+    assert not (tmp_path / "PWNED").exists()
 
 
 def test_residual_controller_uses_policy_only_in_contact(tmp_path):
     actor = make_actor(OBS_DIM, 2, [32, 32])
-    policy = ResidualPolicy.from_actor(actor, np.zeros(OBS_DIM), np.ones(OBS_DIM), [32, 32])
+    policy = policy_from_actor(actor, np.zeros(OBS_DIM), np.ones(OBS_DIM), [32, 32])
     with torch.no_grad():
         policy.mlp[-1].bias[:2] = 5.0  # a policy that always pushes +x, +y
-    path = tmp_path / "p.pt"
-    torch.save({"state_dict": policy.state_dict(), "hidden": [32, 32], "obs_dim": OBS_DIM}, path)
+    path = save_policy(policy, tmp_path / "p.pt")
     ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(path))
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.circle(), max_steps=300)
     _, tr = run_episode(task, ctl, seed=0)
@@ -150,26 +185,32 @@ def test_residual_controller_uses_policy_only_in_contact(tmp_path):
 
 
 def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):
-    from micropush.learn.sac import SACConfig, SACTrainer
+    from tensordict import TensorDict
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    trainer = SACTrainer(make_env(), make_env(randomize=False), SACConfig(learning_starts=0, hidden=[16, 16],
-                                                                          progress=False), tmp_path)
+    from micropush.learn.sac import SACTrainer
+
+    trainer = SACTrainer(make_env(), make_env(randomize=False), train_config(learning_starts=0, hidden=[16, 16],
+                                                                             progress=False), tmp_path)
     obs = np.zeros(OBS_DIM, dtype=np.float32)
     actions = np.stack([trainer.act(obs) for _ in range(20)])
     assert actions.std(axis=0).min() > 0.05  # SAC samples its actions while collecting
     assert np.all(np.abs(actions) <= 1.0)
-    policy = trainer.policy()
-    x = torch.from_numpy(obs)
-    assert torch.equal(policy(x), policy(x))  # evaluation is deterministic
+    # the exported policy is the actor's deterministic mode, tanh(loc), on normalised observations
+    x = torch.randn(5, OBS_DIM)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        loc = trainer.actor(TensorDict({"observation": torch.as_tensor(trainer.obs_norm(x.numpy()), dtype=torch.float32)},
+                                       [5]))["loc"]
+    assert torch.allclose(trainer.policy()(x), torch.tanh(loc), atol=1e-6)
 
 
 def test_updates_train_the_actor_that_is_exported(tmp_path):
     from tensordict import TensorDict
 
-    from micropush.learn.sac import SACConfig, SACTrainer
+    from micropush.learn.sac import SACTrainer
 
-    trainer = SACTrainer(make_env(), make_env(randomize=False), SACConfig(hidden=[16, 16], batch_size=8,
-                                                                          progress=False), tmp_path)
+    trainer = SACTrainer(make_env(), make_env(randomize=False), train_config(hidden=[16, 16], batch_size=8,
+                                                                             progress=False), tmp_path)
     for _ in range(50):
         trainer.buffer.add(TensorDict({"observation": torch.randn(OBS_DIM), "action": torch.rand(2) * 2 - 1,
                                        "next": {"observation": torch.randn(OBS_DIM), "reward": torch.randn(1),
@@ -180,3 +221,28 @@ def test_updates_train_the_actor_that_is_exported(tmp_path):
     after = trainer.policy().mlp[0].weight
     assert (after - before).abs().max() > 1e-4
     assert trainer.updates == 10
+
+
+def test_the_terminal_observation_carries_the_mpcs_command_for_that_state():
+    env = make_env(randomize=False, max_steps=40)
+    env.reset_to(0)
+    prev = None
+    while True:
+        obs, _, term, trunc = env.step_numpy(np.zeros(2))
+        if term or trunc:
+            break
+        prev = obs
+    # u_mpc (entries 10-11) of the final state, not the previous step's reused
+    assert not np.array_equal(obs[10:12], prev[10:12])
+    assert np.allclose(obs[10:12], env.mpc.nominal / 50.0, atol=1e-6)
+
+
+def test_a_checkpoint_cut_restarts_the_return_of_the_reward_scaler(tmp_path):
+    from micropush.learn.sac import SACTrainer
+
+    cfg = train_config("smoke", total_steps=130, learning_starts=200, eval_every=130, checkpoint_every=130,
+                       eval_episodes=1, progress=False)
+    trainer = SACTrainer(make_env(max_steps=1000), make_env(randomize=False, max_steps=20), cfg, tmp_path)
+    trainer.train()
+    assert trainer.episodes == 1  # no episode ended on its own: the only end is the cut at step 130
+    assert trainer.rew_scale.ret == 0.0

@@ -63,13 +63,10 @@ def test_mpc_run_reports_fallbacks_in_episodes_csv(tmp_path):
 
 
 def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
-    import torch
-
+    from micropush.control.policy_file import ResidualPolicy, save_policy
     from micropush.control.residual import OBS_DIM
-    from micropush.learn.networks import ResidualPolicy
 
-    good = tmp_path / "good.pt"
-    torch.save({"state_dict": ResidualPolicy(OBS_DIM, 2, [8]).state_dict(), "hidden": [8], "obs_dim": OBS_DIM}, good)
+    good = save_policy(ResidualPolicy(OBS_DIM, 2, [8]), tmp_path / "good.pt")
     missing = tmp_path / "missing.pt"
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "micropush.run", "-m", "controller=resrl", f"controller.policy={good},{missing}",

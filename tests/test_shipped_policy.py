@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+import pytest
+import torch
 
-from micropush.control.resrl import SHIPPED, resolve_policy
+from micropush.control.policy_file import SHIPPED, load_policy, resolve_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,7 +32,18 @@ def test_resrl_runs_on_its_defaults(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     episodes = pd.read_csv(tmp_path / "episodes.csv")
     assert episodes["controller.policy"].iloc[0] == "resrl_clover_a015" and len(episodes) == 2
-    assert set(episodes.outcome) <= {"success", "failure", "truncated"}
+    # seeds 0 and 1 are among the shipped policy's 20/20 test successes
+    assert list(episodes.outcome) == ["success", "success"]
+
+
+def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones():
+    policy = load_policy(resolve_policy("resrl_clover_a015"))
+    ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
+    got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
+    want = [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
+            [-0.0579250305891037, 1.0]]
+    for g, w in zip(got, want):
+        assert g == pytest.approx(w, abs=1e-6)
 
 
 def test_the_main_job_is_resrl_mpc_on_clover():

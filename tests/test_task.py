@@ -112,7 +112,7 @@ def test_termination_kinds_are_distinct():
 
     task = quiet_task(w)
     task.reset(np.random.default_rng(0))
-    task.sim.cx = 101.0  # 11 px right of travel: the tangent at (90, 0) heads +y
+    task.sim.place(cell=(101.0, task.sim.cell_xy[1]))  # 11 px right of travel: the tangent at (90, 0) heads +y
     res = task.step(np.zeros(2))
     assert res.outcome == FAILURE and res.terminated and not res.truncated
     assert res.cte == pytest.approx(-11.0, abs=0.5)

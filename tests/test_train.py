@@ -12,7 +12,8 @@ import pandas as pd
 import torch
 
 from micropush.control.mpc import MPCController
-from micropush.control.resrl import ResidualMPCController, load_policy
+from micropush.control.policy_file import load_policy
+from micropush.control.resrl import ResidualMPCController
 from micropush.evaluate import run_episode
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator

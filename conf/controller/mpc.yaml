@@ -14,11 +14,8 @@ defaults:
   - _self_
 
 _target_: micropush.control.mpc.MPCController
-robot_radius: ${simulator.robot_radius}   # px, nominal geometry
-cell_radius: ${simulator.cell_radius}     # px
-v_max: ${simulator.v_max}                 # px/s, the cone |u_t| <= v_max
-mobility_ratio: ${simulator.mobility_ratio}  # nominal push model: w_r = 0.2, w_c = 0.8
-dt: ${simulator.dt}                       # s, control step (fallback PID)
+# model: the nominal model (radii, v_max of the cone |u_t| <= v_max, mobility weights, flow
+# couplings, channel, dt) is the plant's (simulator.*, flow.*) unless controller.model.<key> is set
 horizon: 6                # H model steps (0.1 s)
 model_dt: 0.016666666666666666  # s per model step
 weight_cell: 1.0          # cell tracking of the reference, per px^2
@@ -35,11 +32,6 @@ clearance: 4.0            # surface gap of the way round, px
 orbit_step_deg: 40.0      # arc look-ahead on the way round, deg
 contact_gap: 1.5          # sensed gap below which it reports contact and pushes, px
 flow_model: none          # none: the paper's nominal MPC; measured: uses the measured centreline speed
-flow_coupling_robot: ${simulator.flow_coupling_robot}
-flow_coupling_cell: ${simulator.flow_coupling_cell}
-channel_half_width: ${flow.half_width}    # px
-channel_centreline_y: ${flow.centreline_y}  # px
-channel_axis_deg: ${flow.axis_deg}        # deg
 fast_path: true           # direct Clarabel on data extracted once from cvxpy (same solution, ~5x faster)
 solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
 solver_tol: 1.0e-6        # Clarabel gap and feasibility tolerances

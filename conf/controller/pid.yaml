@@ -10,10 +10,7 @@ defaults:
   - _self_
 
 _target_: micropush.control.pid.PIDController
-robot_radius: ${simulator.robot_radius}   # px, the controller knows the nominal geometry
-cell_radius: ${simulator.cell_radius}     # px
-v_max: ${simulator.v_max}                 # px/s
-dt: ${simulator.dt}                       # s
+# model: the nominal geometry, v_max and dt are the plant's unless controller.model.<key> is set
 v_push: 50.0              # feed-forward push speed when aligned, px/s
 kp: 15.0                  # push-point error gain, 1/s
 ki: 2.0                   # integral gain, 1/s^2 (rejects the flow's slow pull on the robot)

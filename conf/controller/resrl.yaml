@@ -7,4 +7,5 @@ defaults:
 _target_: micropush.control.resrl.ResidualMPCController
 alpha: 0.15                 # residual bound fraction [paper]; 0 reproduces the MPC exactly
 policy: resrl_clover_a015   # a shipped policy (micropush/policies/<name>) or a path to a policy.pt
-v_max: ${simulator.v_max}   # px/s
+mpc:
+  _partial_: true           # built by the residual controller with controller.model (the nominal model)

@@ -26,3 +26,4 @@ mu_kinetic: 0.1           # slip reduces |v_t| by mu_k v_n
 contact_gap: 1.5          # h_ct of the proximity contact indicator I_ct, px
 position_noise: 0.25      # sigma_p of sensed positions, px
 velocity_filter_tau: 0.1  # exponential filter of finite-difference velocities, s
+latency_steps: 0          # d: the command applied at step k is the one computed at k - d (zeros first)

@@ -17,8 +17,6 @@ class Controller(ABC):
     nominal (non-learned) part and `phase` a short label of the controller's mode, for the logs.
     """
 
-    name: str = "controller"
-
     def __init__(self) -> None:
         self.nominal = np.zeros(2)
         self.phase = ""

@@ -41,3 +41,9 @@ def orbit_target(p_r: np.ndarray, p_c: np.ndarray, d: np.ndarray, radius: float,
     delta = wrap(goal - bearing)
     b = bearing + max(-max_step, min(max_step, delta))
     return p_c + radius * np.array((math.cos(b), math.sin(b)))
+
+
+def alignment_gate(angle: float, gate: float) -> float:
+    """Push-speed factor for a misalignment `angle` (rad): 1 below gate/2, falling linearly to 0 at
+    `gate` (rad)."""
+    return min(1.0, max(0.0, 2.0 - 2.0 * angle / gate))

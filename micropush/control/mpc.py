@@ -27,8 +27,9 @@ import math
 import numpy as np
 
 from micropush.control.base import Controller
-from micropush.control.geometry import misalignment, orbit_target, unit
-from micropush.control.mpc_problem import ConicFastPath, PushProblem, Weights
+from micropush.control.geometry import alignment_gate, misalignment, orbit_target, unit
+from micropush.control.model import NominalModel
+from micropush.control.mpc_problem import ConicFastPath, PushParams, PushProblem, Weights
 from micropush.control.pid import PIDController
 from micropush.task.pushing import TaskObservation
 
@@ -52,9 +53,9 @@ def flow_aware_direction(to_goal: np.ndarray, drift: np.ndarray, push_speed: flo
 
 class MPCController(Controller):
     """Args (px, s, px/s):
-        robot_radius, cell_radius: the nominal geometry (px).
-        v_max: the envelope the plan respects (px/s).
-        mobility_ratio: mu_r / mu_c of the nominal push model.
+        model: the nominal model: geometry, the v_max of the cone |u_t| <= v_max, the push
+            model's mobility weights, the drift model (flow couplings, channel) used when
+            flow_model is "measured", and the control step of the fallback PID.
         horizon: H model steps; model_dt: length of one (s).
         weight_cell, weight_robot, weight_effort, weight_smooth: the cost weights.
         v_ref: speed of the cell reference along the waypoints when aligned (px/s).
@@ -67,21 +68,13 @@ class MPCController(Controller):
             the PID (deg, px).
         contact_gap: sensed gap below which the controller reports contact and pushes (px).
         flow_model: "none" or "measured".
-        flow_coupling_robot, flow_coupling_cell, channel_half_width, channel_centreline_y,
-            channel_axis_deg: the nominal flow model used when flow_model is "measured".
         fast_path: solve with `ConicFastPath` (True) or through cvxpy's `solve` (False).
         solver_max_iter: Clarabel's iteration limit; solver_tol: its gap and feasibility tolerance.
-        dt: the control step (s), for the fallback PID.
     """
-
-    name = "mpc"
 
     def __init__(
         self,
-        robot_radius: float = 7.0,
-        cell_radius: float = 10.0,
-        v_max: float = 50.0,
-        mobility_ratio: float = 0.25,
+        model: NominalModel | None = None,
         horizon: int = 6,
         model_dt: float = 1.0 / 60.0,
         weight_cell: float = 1.0,
@@ -98,23 +91,17 @@ class MPCController(Controller):
         orbit_step_deg: float = 40.0,
         contact_gap: float = 1.5,
         flow_model: str = "none",
-        flow_coupling_robot: float = 0.5,
-        flow_coupling_cell: float = 1.0,
-        channel_half_width: float = 200.0,
-        channel_centreline_y: float = 0.0,
-        channel_axis_deg: float = 0.0,
         fast_path: bool = True,
         solver_max_iter: int = 50,
         solver_tol: float = 1e-6,
-        dt: float = 1.0 / 60.0,
     ):
         super().__init__()
         if flow_model not in FLOW_MODELS:
             raise ValueError(f"controller.flow_model={flow_model!r} is not allowed: must be one of {', '.join(FLOW_MODELS)}")
-        self.R = float(robot_radius + cell_radius)
-        self.v_max = float(v_max)
-        self.w_r = mobility_ratio / (1.0 + mobility_ratio)
-        self.w_c = 1.0 / (1.0 + mobility_ratio)
+        self.model = model = model if model is not None else NominalModel()
+        self.R = model.contact_distance
+        self.v_max = float(model.v_max)
+        self.w_r, self.w_c = model.weights
         self.H, self.model_dt = int(horizon), float(model_dt)
         self.v_ref, self.path_points = float(v_ref), int(path_points)
         self.aim_distance = float(aim_distance)
@@ -124,16 +111,14 @@ class MPCController(Controller):
         self.clearance, self.orbit_step = float(clearance), math.radians(orbit_step_deg)
         self.contact_gap = float(contact_gap)
         self.flow_model = flow_model
-        self.c_r, self.c_c = float(flow_coupling_robot), float(flow_coupling_cell)
-        self.channel = (float(channel_half_width), float(channel_centreline_y), math.radians(channel_axis_deg))
         weights = Weights(weight_cell, weight_robot, weight_effort, weight_smooth)
         self.problem = PushProblem(self.H, self.model_dt, self.v_max, self.w_r, self.w_c, weights)
         settings = {"max_iter": int(solver_max_iter), "tol_gap_abs": solver_tol, "tol_gap_rel": solver_tol,
                     "tol_feas": solver_tol}
         self.solver_opts = settings
         self.fast = ConicFastPath(self.problem, settings) if fast_path else None
-        self.pid = PIDController(robot_radius, cell_radius, v_max, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
-                                 clearance=clearance, orbit_step_deg=orbit_step_deg, dt=dt)
+        self.pid = PIDController(model, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
+                                 clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
         self.reset(np.random.default_rng(0))
 
@@ -156,15 +141,7 @@ class MPCController(Controller):
         """Predicted flow drift of robot and cell (px/s) from the measured centreline speed."""
         if self.flow_model == "none":
             return np.zeros(2), np.zeros(2)
-        half, y0, axis = self.channel
-        d = np.array((math.cos(axis), math.sin(axis)))
-
-        def profile(p):
-            q = (-p[0] * d[1] + (p[1] - y0) * d[0]) / half
-            return max(0.0, 1.0 - q * q)
-
-        u = obs.flow_speed
-        return self.c_r * u * profile(obs.p_r) * d, self.c_c * u * profile(obs.p_c) * d
+        return self.model.drifts(obs.flow_speed, obs.p_r, obs.p_c)
 
     def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
@@ -184,8 +161,9 @@ class MPCController(Controller):
         s = np.minimum(s, cum[-1])
         return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
 
-    def parameters(self, obs: TaskObservation) -> list[np.ndarray]:
-        """Choose the phase and fill the problem's parameters (order of PushProblem.PARAMS)."""
+    def parameters(self, obs: TaskObservation) -> tuple[str, PushParams]:
+        """The phase ("around", "approach" or "push") for the sensed state and the problem's
+        parameter values in it; no state changes."""
         p_r, p_c, H = obs.p_r, obs.p_c, self.H
         v_r, v_c = self.drifts(obs)
         to_goal = obs.goal - p_c
@@ -206,21 +184,18 @@ class MPCController(Controller):
         zeros2, no_plane = np.zeros(2), np.full(H, -(self.v_max * self.model_dt * H + 1.0))
         still = np.broadcast_to(p_c, (H, 2))
         if angle > self.orbit_angle:
-            self.phase = "around"
             target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
             m = unit(p_r - p_c)
             # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5),
             # as a bound on m . (own displacement) once the known start and drift are taken out
             plane = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
             b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * np.arange(1, H + 1)
-            return [p_r, p_c, zeros2, still, np.broadcast_to(target - p_c, (H, 2)), m, b,
-                    self.u_prev, v_r, v_c]
+            return "around", PushParams(p_r, p_c, zeros2, still, np.broadcast_to(target - p_c, (H, 2)), m, b,
+                                        self.u_prev, v_r, v_c)
         offset = np.broadcast_to(-self.R * d, (H, 2))
         if gap > self.contact_gap:
-            self.phase = "approach"
-            return [p_r, p_c, zeros2, still, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
-        self.phase = "push"
-        gate = min(1.0, max(0.0, 2.0 - 2.0 * angle / self.gate))
+            return "approach", PushParams(p_r, p_c, zeros2, still, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
+        gate = alignment_gate(angle, self.gate)
         if going_back:
             back = obs.goal - p_c
             dist = float(np.hypot(*back))
@@ -229,17 +204,17 @@ class MPCController(Controller):
             ref = p_c + s[:, None] * unit(back)
         else:
             ref = self.path_point(path, self.v_ref * gate * self.model_dt * np.arange(1, H + 1))
-        return [p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c]
+        return "push", PushParams(p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
 
     # ------------------------------------------------------------------ step
-    def solve(self, values: list[np.ndarray]) -> tuple[str, np.ndarray | None]:
+    def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         if self.fast is not None:
-            return self.fast.solve(*values)
-        self.problem.set(*values)
+            return self.fast.solve(values)
+        self.problem.set(values)
         return self.problem.solve(**self.solver_opts)
 
     def act(self, obs: TaskObservation) -> np.ndarray:
-        values = self.parameters(obs)
+        self.phase, values = self.parameters(obs)
         self.contact = self.phase == "push"
         status, plan = self.solve(values)
         self.solves += 1

@@ -30,6 +30,7 @@ directly and only its data is updated.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import clarabel
 import cvxpy as cp
@@ -49,14 +50,30 @@ class Weights:
     smooth: float = 1e-3
 
 
+class PushParams(NamedTuple):
+    """The problem's parameter values, by name (px, px/s):
+    p_r0, p_c0 (2,): sensed robot and cell positions; n (2,): frozen contact normal (0 off
+    contact); r (H, 2): the cell's reference; o (H, 2): the robot's offset from the cell;
+    m (2,), b (H,): the half-plane m.(own displacement up to t) >= b_t; u_prev (2,): the last
+    command; v_r, v_c (2,): predicted drifts."""
+
+    p_r0: np.ndarray
+    p_c0: np.ndarray
+    n: np.ndarray
+    r: np.ndarray
+    o: np.ndarray
+    m: np.ndarray
+    b: np.ndarray
+    u_prev: np.ndarray
+    v_r: np.ndarray
+    v_c: np.ndarray
+
+
 class PushProblem:
-    """The parametric problem. Set `params[name].value`, then `solve()` (cvxpy) or use a fast path.
+    """The parametric problem (parameters: `PushParams`). `set(params)`, then `solve()` (cvxpy),
+    or use a fast path."""
 
-    Parameters: p_r0, p_c0 (2,) px; n (2,); r, o (H, 2) px; m (2,); b (H,) px (bound on m times
-    the robot's own displacement); u_prev (2,) px/s; v_r, v_c (2,) px/s.
-    """
-
-    PARAMS = ("p_r0", "p_c0", "n", "r", "o", "m", "b", "u_prev", "v_r", "v_c")
+    PARAMS = PushParams._fields
 
     def __init__(self, horizon: int, dt: float, v_max: float, w_r: float, w_c: float, weights: Weights):
         H = self.horizon = int(horizon)
@@ -95,16 +112,17 @@ class PushProblem:
             + weights.smooth * cp.sum_squares(du)
         )
         self.problem = cp.Problem(cp.Minimize(cost), cons)
-        self.set(np.zeros(2), np.array([30.0, 0.0]), np.zeros(2), np.zeros((H, 2)), np.zeros((H, 2)),
-                 np.zeros(2), -np.ones(H), np.zeros(2), np.zeros(2), np.zeros(2))
+        self.set(PushParams(p_r0=np.zeros(2), p_c0=np.array([30.0, 0.0]), n=np.zeros(2), r=np.zeros((H, 2)),
+                            o=np.zeros((H, 2)), m=np.zeros(2), b=-np.ones(H), u_prev=np.zeros(2),
+                            v_r=np.zeros(2), v_c=np.zeros(2)))
 
-    def set(self, *values) -> None:
-        """Set all parameters, in the order of PARAMS."""
+    def set(self, values: PushParams) -> None:
+        """Set every parameter's value."""
         for name, v in zip(self.PARAMS, values):
             self.params[name].value = np.asarray(v, dtype=float)
 
-    def values(self) -> list[np.ndarray]:
-        return [self.params[k].value for k in self.PARAMS]
+    def values(self) -> PushParams:
+        return PushParams(*(self.params[k].value for k in self.PARAMS))
 
     def solve(self, **solver_opts) -> tuple[str, np.ndarray | None]:
         """Solve through cvxpy's `solve` (the reference path); returns (cvxpy status, u plan or None).
@@ -140,7 +158,7 @@ class ConicFastPath:
             for size, shape in zip(sizes, shapes):
                 vals.append(theta[i:i + size].reshape(shape))
                 i += size
-            problem.set(*vals)
+            problem.set(PushParams(*vals))
             data, chain, inverse = problem.problem.get_problem_data(cp.CLARABEL)
             return data, chain, inverse
 
@@ -177,14 +195,21 @@ class ConicFastPath:
         for k, v in (settings or {}).items():
             setattr(self.settings, k, v)
         self._solver = None
-        problem.set(*saved)
+        problem.set(saved)
 
-    def theta(self, *values) -> np.ndarray:
+    def set_settings(self, **settings) -> None:
+        """Change Clarabel settings (e.g. max_iter); the solver is rebuilt at the next solve."""
+        for k, v in settings.items():
+            setattr(self.settings, k, v)
+        self._solver = None
+
+    def theta(self, values: PushParams) -> np.ndarray:
+        """The parameter values as one vector (the fields of PushParams in order, row-major)."""
         return np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in values])
 
-    def solve(self, *values) -> tuple[str, np.ndarray | None]:
-        """Solve for parameter values in the order of PushProblem.PARAMS; returns (status, u plan)."""
-        th = self.theta(*values)
+    def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
+        """Solve for the parameter values; returns (Clarabel status, u plan or None)."""
+        th = self.theta(values)
         q = self._q0 + self._Mq @ th
         b = self._b0 + self._Mb @ th
         a = self._A0 + self._MA @ th

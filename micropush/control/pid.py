@@ -19,14 +19,15 @@ import math
 import numpy as np
 
 from micropush.control.base import Controller
-from micropush.control.geometry import misalignment, orbit_target, unit
+from micropush.control.geometry import alignment_gate, misalignment, orbit_target, unit
+from micropush.control.model import NominalModel
 from micropush.task.pushing import TaskObservation
 
 
 class PIDController(Controller):
     """Args (px, s, px/s):
-        robot_radius, cell_radius: a_r, a_c of the model the controller assumes (px).
-        v_max: speed the controller plans with (px/s); the envelope clips at the simulator's.
+        model: the nominal model (radii, the v_max it plans with, the control step dt); the
+            envelope clips at the plant's v_max.
         v_push: feed-forward push speed when aligned (px/s).
         kp (1/s), ki (1/s^2), kd (-): PID gains on the push-point error.
         integral_limit: anti-windup clamp of the integral state (px s).
@@ -36,13 +37,9 @@ class PIDController(Controller):
         orbit_gain: proportional gain toward the next point on the way round (1/s).
     """
 
-    name = "pid"
-
     def __init__(
         self,
-        robot_radius: float = 7.0,
-        cell_radius: float = 10.0,
-        v_max: float = 50.0,
+        model: NominalModel | None = None,
         v_push: float = 50.0,
         kp: float = 15.0,
         ki: float = 2.0,
@@ -53,11 +50,11 @@ class PIDController(Controller):
         clearance: float = 4.0,
         orbit_gain: float = 10.0,
         orbit_step_deg: float = 40.0,
-        dt: float = 1.0 / 60.0,
     ):
         super().__init__()
-        self.R = float(robot_radius + cell_radius)
-        self.v_max, self.v_push = float(v_max), float(v_push)
+        self.model = model = model if model is not None else NominalModel()
+        self.R = model.contact_distance
+        self.v_max, self.v_push = float(model.v_max), float(v_push)
         self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
         self.integral_limit = float(integral_limit)
         self.gate = math.radians(gate_deg)
@@ -65,7 +62,7 @@ class PIDController(Controller):
         self.clearance = float(clearance)
         self.orbit_gain = float(orbit_gain)
         self.orbit_step = math.radians(orbit_step_deg)
-        self.dt = float(dt)
+        self.dt = float(model.dt)
         self.integral = np.zeros(2)
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -86,8 +83,7 @@ class PIDController(Controller):
             self.phase = "push"
             err = p_c - self.R * d - p_r
             self.integral = np.clip(self.integral + err * self.dt, -self.integral_limit, self.integral_limit)
-            gate = min(1.0, max(0.0, 2.0 - 2.0 * angle / self.gate))
-            speed = self.v_push * gate
+            speed = self.v_push * alignment_gate(angle, self.gate)
             u = speed * d + self.kp * err + self.ki * self.integral + self.kd * (obs.v_c - obs.v_r)
         n = math.hypot(u[0], u[1])
         if n > self.v_max:

@@ -12,6 +12,7 @@ import numpy as np
 
 from micropush.sim.actuation import ENVELOPE_EPS, envelope
 from micropush.task.pushing import TaskObservation
+from micropush.task.waypoints import signed_cte
 
 OBS_DIM = 16
 WORKSPACE_EXTENT = 400.0  # px, the scale of position-like observation terms
@@ -46,8 +47,7 @@ def observation(obs: TaskObservation, u_mpc: np.ndarray, contact: bool, v_max: f
     the signed CTE of the sensed cell position.
     """
     g, t = obs.goal, obs.tangent
-    rel = obs.p_c - g
-    cte = -rel[0] * t[1] + rel[1] * t[0]
+    cte = signed_cte(obs.p_c[0], obs.p_c[1], g[0], g[1], t[0], t[1])
     s = 1.0 / WORKSPACE_EXTENT
     v = 1.0 / v_max
     return np.array((

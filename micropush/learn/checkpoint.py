@@ -59,7 +59,11 @@ def save(directory: Path, state: dict, extra: Callable[[Path], None] | None = No
 
 
 def load(directory: Path) -> dict | None:
-    """The saved state, or None when there is no complete checkpoint (falls back to `.old`)."""
+    """The saved state, or None when there is no complete checkpoint (falls back to `.old`).
+
+    A checkpoint is this project's own working state (optimisers, numpy RNG states), loaded with
+    `weights_only=False`: it unpickles, so load only checkpoints you wrote. Policies, the files
+    users exchange, load with `weights_only=True` (`micropush.control.policy_file`)."""
     directory = Path(directory)
     for d in (directory, directory.with_name(directory.name + ".old")):
         if (d / STATE_FILE).exists():
@@ -67,3 +71,42 @@ def load(directory: Path) -> dict | None:
             state["_dir"] = d
             return state
     return None
+
+
+def trainer_state(trainer) -> dict:
+    """Everything a resume of `trainer` (a `micropush.learn.sac.SACTrainer`) needs, but the buffer."""
+    return {
+        "step": trainer.step, "episodes": trainer.episodes, "updates": trainer.updates,
+        "loss": trainer.loss.state_dict(),
+        "opt_actor": trainer.opt_actor.state_dict(), "opt_critic": trainer.opt_critic.state_dict(),
+        "opt_alpha": trainer.opt_alpha.state_dict(),
+        "obs_norm": trainer.obs_norm.state_dict(), "rew_scale": trainer.rew_scale.state_dict(),
+        "rng": trainer.rng.bit_generator.state, "env_rng": trainer.env.episode_stream_state,
+        "torch_rng": torch.get_rng_state(), "sample_gen": trainer.sample_gen.get_state(),
+        "log": trainer.log, "wall_s": trainer.wall_s, "wall_from_step": trainer.wall_from_step,
+        "segments": trainer.segments,
+    }
+
+
+def restore_trainer(trainer, state: dict) -> None:
+    """Put a `trainer_state` (from `load`) and its buffer back into `trainer`."""
+    trainer.step, trainer.episodes, trainer.updates = state["step"], state["episodes"], state["updates"]
+    trainer.loss.load_state_dict(state["loss"])
+    trainer.opt_actor.load_state_dict(state["opt_actor"])
+    trainer.opt_critic.load_state_dict(state["opt_critic"])
+    trainer.opt_alpha.load_state_dict(state["opt_alpha"])
+    for opt in (trainer.opt_actor, trainer.opt_critic, trainer.opt_alpha):
+        for group in opt.param_groups:  # checkpoints written before fused Adam carry fused=None
+            group["fused"], group["foreach"] = True, None
+    trainer.obs_norm.load_state_dict(state["obs_norm"])
+    trainer.rew_scale.load_state_dict(state["rew_scale"])
+    trainer.rng.bit_generator.state = state["rng"]
+    trainer.env.episode_stream_state = state["env_rng"]
+    torch.set_rng_state(state["torch_rng"])
+    trainer.sample_gen.set_state(state["sample_gen"])
+    trainer.buffer.loads(state["_dir"] / "buffer")
+    trainer.log = [row for row in state["log"] if row["step"] <= trainer.step]
+    # checkpoints from before these records: the wall time and code of those steps are unknown
+    trainer.wall_s = state.get("wall_s", 0.0)
+    trainer.wall_from_step = state.get("wall_from_step", trainer.step)
+    trainer.segments = state.get("segments", [{"from_step": 0, "commit": "unrecorded", "loss": "unrecorded"}])

@@ -17,7 +17,7 @@ from torchrl.envs import EnvBase
 
 from micropush.control.mpc import MPCController
 from micropush.control.residual import OBS_DIM, compose, observation
-from micropush.evaluate import episode_rngs
+from micropush.seeding import episode_rngs
 from micropush.learn.reward import RewardWeights, reward
 from micropush.task.pushing import PushingTask
 
@@ -38,20 +38,32 @@ class ResidualPushEnv(EnvBase):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.task, self.mpc = task, mpc
         self.alpha = float(alpha)
-        self.v_max = task.sim.v_max
+        self.v_max = mpc.model.v_max  # the bound alpha v_max and the observation scale are the controller's belief
         self.weights = weights
         self.observation_spec = Composite(observation=Unbounded(shape=(OBS_DIM,), dtype=torch.float32))
         self.action_spec = Bounded(low=-1.0, high=1.0, shape=(2,), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
         flag = lambda: Categorical(2, shape=(1,), dtype=torch.bool)  # noqa: E731
         self.done_spec = Composite(done=flag(), terminated=flag(), truncated=flag())
-        self._seed_rng = np.random.default_rng(seed)
+        self.seed_episodes(seed)
         self.episode_seed = 0
         self.info: dict = {}
 
-    # TorchRL's seeding hook: a new stream of episode seeds
-    def _set_seed(self, seed: int | None) -> None:
+    def seed_episodes(self, seed: int | None) -> None:
+        """Start a new stream of episode seeds (what `reset()` draws from)."""
         self._seed_rng = np.random.default_rng(seed)
+
+    @property
+    def episode_stream_state(self) -> dict:
+        """The state of the episode-seed stream (for checkpoints)."""
+        return self._seed_rng.bit_generator.state
+
+    @episode_stream_state.setter
+    def episode_stream_state(self, state: dict) -> None:
+        self._seed_rng.bit_generator.state = state
+
+    def _set_seed(self, seed: int | None) -> None:  # TorchRL's seeding hook (EnvBase.set_seed)
+        self.seed_episodes(seed)
 
     def _observe(self) -> np.ndarray:
         self._obs = self.task.observe()
@@ -65,7 +77,7 @@ class ResidualPushEnv(EnvBase):
         self.task.reset(task_rng)
         self.mpc.reset(mpc_rng)
         self._du_prev = np.zeros(2)
-        self._d_prev = self.task.tracker.distance((self.task.sim.cx, self.task.sim.cy))
+        self._d_prev = self.task.tracker.distance(self.task.sim.cell_xy)
         obs = self._observe()
         return TensorDict({
             "observation": torch.from_numpy(obs),
@@ -87,7 +99,9 @@ class ResidualPushEnv(EnvBase):
         r = reward(self.weights, self._d_prev, d_now, res.advances, res.cte, du, self._du_prev, res.outcome, self.v_max)
         self._d_prev, self._du_prev = d_now, du
         self.info = {"outcome": res.outcome, "contact": contact, "u": sim.u_applied, "du": du}
-        obs = self._observe() if not res.outcome else observation(self.task.observe(), self._u_mpc, contact, self.v_max)
+        # the next observation, the terminal one included, carries the MPC's command and contact
+        # estimate for that state (the critic bootstraps through a truncation from it)
+        obs = self._observe()
         return obs, r, res.terminated, res.truncated
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:

@@ -11,11 +11,10 @@ evaluation row. The checkpoint is only read.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from micropush.control.policy_file import ResidualPolicy, save_policy
 from micropush.learn import checkpoint
-from micropush.learn.networks import ResidualPolicy
 
 _PREFIX = "actor_network_params.module.0.module.0."  # SACLoss's copy of the actor MLP
 
@@ -32,13 +31,11 @@ def export_checkpoint(run_dir: Path, out: Path | None = None) -> tuple[Path, dic
               if k.endswith("weight")][:-1]
     policy = ResidualPolicy.from_mlp_state(mlp, state["obs_norm"]["mean"], state["obs_norm"]["var"], hidden)
     out = Path(out) if out is not None else run_dir / f"snapshot_step{state['step']}.pt"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    policy.save(out)
     sidecar = {"source": str(run_dir / "checkpoint"), "finished": False, "steps": state["step"],
                "updates": state["updates"], "episodes": state["episodes"], "segments": state.get("segments"),
                "wall_s": state.get("wall_s"), "wall_from_step": state.get("wall_from_step"),
                "last_eval": state["log"][-1] if state["log"] else None}
-    out.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
+    save_policy(policy, out, sidecar)
     return out, sidecar
 
 

@@ -30,6 +30,13 @@ from torchrl.objectives import SACLoss
 _LOG2 = math.log(2.0)
 
 
+def tanh_normal_log_prob(u: Tensor, loc: Tensor, scale: Tensor) -> Tensor:
+    """log-density of a = tanh(u) for u ~ N(loc, scale), summed over the last axis:
+    log N(u) - log|d tanh(u)/du|, the Jacobian in its overflow-free form (as torch's TanhTransform)."""
+    return (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
+            - 2.0 * (_LOG2 - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
+
+
 class FusedSACLoss:
     """Same losses as `loss` (a TorchRL `SACLoss` over a Tanh-Normal actor and MLP critics).
 
@@ -73,11 +80,7 @@ class FusedSACLoss:
         """A reparameterised Tanh-Normal draw and its log-probability (summed over the action)."""
         loc, scale = self.extract(self._mlp(actor, obs, torch.nn.functional.linear))
         u = torch.distributions.Normal(loc, scale, validate_args=False).rsample()  # SACLoss's draw
-        action = torch.tanh(u)
-        # log N(u) - log|d tanh(u)/du|, the Jacobian in its overflow-free form (as torch's TanhTransform)
-        log_prob = (-((u - loc) ** 2) / (2 * scale**2) - scale.log() - 0.5 * math.log(2 * math.pi)
-                    - 2.0 * (_LOG2 - u - torch.nn.functional.softplus(-2.0 * u))).sum(-1)
-        return action, log_prob
+        return torch.tanh(u), tanh_normal_log_prob(u, loc, scale)
 
     def _critic_layers(self, params) -> list[tuple[Tensor, Tensor]]:
         return self._layers([(params[f"{k}.weight"], params[f"{k}.bias"]) for k in self.q_keys])

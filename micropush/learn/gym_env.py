@@ -24,7 +24,7 @@ class GymResidualPushEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if seed is not None:
-            self.env._set_seed(seed)
+            self.env.seed_episodes(seed)
         td = self.env.reset()
         return td["observation"].numpy(), {}
 

@@ -1,4 +1,4 @@
-"""SAC networks (TorchRL modules) and the exported deterministic residual policy."""
+"""SAC networks (TorchRL modules), and the deployed policy made from the trained actor."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+from micropush.control.policy_file import ResidualPolicy
 
 
 def make_actor(obs_dim: int, act_dim: int, hidden: Sequence[int]) -> ProbabilisticActor:
@@ -26,41 +28,7 @@ def make_qvalue(obs_dim: int, act_dim: int, hidden: Sequence[int]) -> ValueOpera
     return ValueOperator(net, in_keys=["observation", "action"])
 
 
-class ResidualPolicy(nn.Module):
-    """The deployed policy: frozen observation normaliser, actor MLP, a = tanh(loc) in [-1, 1]^2."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int], clip: float = 10.0, eps: float = 1e-8):
-        super().__init__()
-        self.hidden = list(hidden)
-        self.register_buffer("obs_mean", torch.zeros(obs_dim, dtype=torch.float64))
-        self.register_buffer("obs_var", torch.ones(obs_dim, dtype=torch.float64))
-        self.clip, self.eps = clip, eps
-        self.mlp = MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden), activation_class=nn.ReLU)
-        self.act_dim = act_dim
-
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        z = (obs.double() - self.obs_mean) / torch.sqrt(self.obs_var + self.eps)
-        return z.clamp(-self.clip, self.clip).float()
-
-    @torch.no_grad()
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.mlp(self.normalize(obs))[..., : self.act_dim])
-
-    def save(self, path) -> None:
-        """The policy.pt format that `micropush.control.resrl.load_policy` reads."""
-        torch.save({"state_dict": self.state_dict(), "hidden": self.hidden, "obs_dim": len(self.obs_mean)}, path)
-
-    @classmethod
-    def from_mlp_state(cls, mlp_state: dict, obs_mean, obs_var, hidden: Sequence[int]) -> "ResidualPolicy":
-        """From the actor MLP's state dict (loc and scale heads) and the normaliser's statistics."""
-        last = max(mlp_state, key=lambda k: int(k.split(".")[0]) if k.endswith("weight") else -1)
-        policy = cls(len(obs_mean), mlp_state[last].shape[0] // 2, hidden)
-        policy.mlp.load_state_dict(mlp_state)
-        policy.obs_mean.copy_(torch.as_tensor(obs_mean, dtype=torch.float64))
-        policy.obs_var.copy_(torch.as_tensor(obs_var, dtype=torch.float64))
-        return policy
-
-    @classmethod
-    def from_actor(cls, actor: ProbabilisticActor, obs_mean, obs_var, hidden: Sequence[int]) -> "ResidualPolicy":
-        mlp = actor.module[0].module[0]  # TensorDictModule(Sequential(MLP, NormalParamExtractor))
-        return cls.from_mlp_state(mlp.state_dict(), obs_mean, obs_var, hidden)
+def policy_from_actor(actor: ProbabilisticActor, obs_mean, obs_var, hidden: Sequence[int]) -> ResidualPolicy:
+    """The deterministic deployed policy of a trained actor, with the frozen normaliser."""
+    mlp = actor.module[0].module[0]  # TensorDictModule(Sequential(MLP, NormalParamExtractor))
+    return ResidualPolicy.from_mlp_state(mlp.state_dict(), obs_mean, obs_var, hidden)

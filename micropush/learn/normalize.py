@@ -61,6 +61,10 @@ class RewardScale:
         if done:
             self.ret = 0.0
 
+    def end_episode(self) -> None:
+        """An episode cut from outside (a checkpoint's time-limit cut): restart the return."""
+        self.ret = 0.0
+
     def __call__(self, r):
         return np.clip(r / np.sqrt(self.stats.var + self.eps), -self.clip, self.clip)
 

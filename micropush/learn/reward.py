@@ -39,3 +39,25 @@ def reward(w: RewardWeights, d_prev: float, d_now: float, advances: int, cte: fl
     elif outcome == "failure":
         r -= w.failure
     return float(r)
+
+
+class ReturnMeter:
+    """The episode's undiscounted return under `reward`, as a `micropush.evaluate.Meter` of a
+    ResRL-MPC rollout (the training evaluation's eval_return): the same terms as the environment."""
+
+    def __init__(self, weights: RewardWeights, v_max: float):
+        self.weights, self.v_max = weights, float(v_max)
+
+    def start(self, task, controller) -> None:
+        self.total = 0.0
+        self.d_prev = task.tracker.distance(task.sim.cell_xy)
+        self.du_prev = np.zeros(2)
+
+    def add(self, result, task, controller) -> None:
+        du = controller.residual
+        self.total += reward(self.weights, self.d_prev, result.distance, result.advances, result.cte, du,
+                             self.du_prev, result.outcome, self.v_max)
+        self.d_prev, self.du_prev = result.distance, du
+
+    def summary(self) -> dict:
+        return {"return": self.total}

@@ -20,10 +20,8 @@ replays exactly what an uninterrupted run would have done.
 
 from __future__ import annotations
 
-import json
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -35,65 +33,34 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SACLoss, SoftUpdate
 from tqdm import tqdm
 
+from micropush.control.policy_file import ResidualPolicy, save_policy
 from micropush.control.residual import OBS_DIM
-from micropush.learn import checkpoint
+from micropush.control.resrl import ResidualMPCController
+from micropush.evaluate import run_episode
+from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import FusedSACLoss
-from micropush.learn.networks import ResidualPolicy, make_actor, make_qvalue
+from micropush.learn.networks import make_actor, make_qvalue, policy_from_actor
 from micropush.learn.normalize import ObservationNorm, RewardScale
+from micropush.learn.reward import ReturnMeter
 from micropush.results import write_atomic
-
-
-@dataclass
-class SACConfig:
-    """SAC hyperparameters [paper] and run bookkeeping (steps are env steps)."""
-
-    total_steps: int = 500_000
-    learning_starts: int = 5_000
-    batch_size: int = 256
-    buffer_size: int = 100_000
-    gamma: float = 0.99
-    tau: float = 0.005
-    lr: float = 3e-4
-    updates_per_step: int = 2
-    hidden: list = field(default_factory=lambda: [256, 256])
-    eval_every: int = 5_000
-    eval_episodes: int = 10
-    eval_seed: int = 0
-    checkpoint_every: int = 5_000
-    reward_norm: bool = True
-    loss: str = "fused"
-    precision: str = "fp32"
-    threads: int = 1
-    seed: int = 0
-    resume: bool = False
-    progress: bool = True
+from micropush.schema import TrainSchema
 
 
 def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[int]) -> dict:
-    """Deterministic episodes with the frozen policy; mean return, success, progress, CTE, time."""
-    returns, succ, prog, ctes, times = [], [], [], [], []
-    for s in seeds:
-        td = env.reset_to(s)
-        obs, total, steps, cte_sum = td["observation"].numpy(), 0.0, 0, 0.0
-        while True:
-            a = policy(torch.from_numpy(obs)).numpy().astype(float)
-            obs, r, term, trunc = env.step_numpy(a)
-            total += r
-            steps += 1
-            cte_sum += abs(env.task.tracker.cross_track((env.task.sim.cx, env.task.sim.cy)))
-            if term or trunc:
-                break
-        ok = env.info["outcome"] == "success"
-        returns.append(total)
-        succ.append(ok)
-        prog.append(min(env.task.tracker.advances, env.task.tracker.target) / env.task.tracker.target)
-        ctes.append(cte_sum / steps)
-        times.append(steps * env.task.sim.dt if ok else math.nan)
+    """Deterministic episodes of ResRL-MPC with the frozen `policy` on the evaluation task, through
+    `run_episode` and `EpisodeMetrics` like every other evaluation; mean return, success,
+    progress, CTE (px, over all steps) and completion time (s, over successes)."""
+    controller = ResidualMPCController(env.mpc, env.alpha, policy)
+    meter = ReturnMeter(env.weights, env.v_max)
+    rows = [run_episode(env.task, controller, s, trace=False, meters=[meter])[0] for s in seeds]
+    times = [r["completion_time_s"] for r in rows]
     return {
-        "eval_return": float(np.mean(returns)), "eval_success": float(np.mean(succ)),
-        "eval_progress": float(np.mean(prog)), "eval_cte": float(np.mean(ctes)),
-        "eval_time_succ": float(np.nanmean(times)) if any(succ) else math.nan,
+        "eval_return": float(np.mean([r["return"] for r in rows])),
+        "eval_success": float(np.mean([r["success"] for r in rows])),
+        "eval_progress": float(np.mean([r["progress"] for r in rows])),
+        "eval_cte": float(np.mean([r["cte_mean"] for r in rows])),
+        "eval_time_succ": float(np.nanmean(times)) if any(r["success"] for r in rows) else math.nan,
     }
 
 
@@ -102,11 +69,11 @@ class SACTrainer:
 
     Args:
         env: training environment (randomised resets); eval_env: deterministic evaluation one.
-        cfg: the hyperparameters; out_dir: where eval.csv, checkpoint/ and policy.pt go.
+        cfg: the hyperparameters (`train.*`, e.g. `micropush.config.train_config()`); out_dir: where eval.csv, checkpoint/ and policy.pt go.
         meta: config and provenance recorded in the policy's sidecar.
     """
 
-    def __init__(self, env: ResidualPushEnv, eval_env: ResidualPushEnv, cfg: SACConfig, out_dir: Path, meta: dict | None = None):
+    def __init__(self, env: ResidualPushEnv, eval_env: ResidualPushEnv, cfg: TrainSchema, out_dir: Path, meta: dict | None = None):
         self.env, self.eval_env, self.cfg = env, eval_env, cfg
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
@@ -114,7 +81,7 @@ class SACTrainer:
         torch.set_num_threads(cfg.threads)
         seeds = np.random.SeedSequence(cfg.seed).spawn(3)
         self.rng = np.random.default_rng(seeds[0])  # warm-up actions
-        env._set_seed(int(seeds[1].generate_state(1)[0]))
+        env.seed_episodes(int(seeds[1].generate_state(1)[0]))
         torch.manual_seed(int(seeds[2].generate_state(1)[0]))  # network init and policy sampling
         self.sample_gen = torch.Generator().manual_seed(int(seeds[2].generate_state(2)[1]))
 
@@ -154,46 +121,15 @@ class SACTrainer:
             self.tb = None
 
     # ------------------------------------------------------------------ persistence
-    def state(self) -> dict:
-        return {
-            "step": self.step, "episodes": self.episodes, "updates": self.updates,
-            "loss": self.loss.state_dict(),
-            "opt_actor": self.opt_actor.state_dict(), "opt_critic": self.opt_critic.state_dict(),
-            "opt_alpha": self.opt_alpha.state_dict(),
-            "obs_norm": self.obs_norm.state_dict(), "rew_scale": self.rew_scale.state_dict(),
-            "rng": self.rng.bit_generator.state, "env_rng": self.env._seed_rng.bit_generator.state,
-            "torch_rng": torch.get_rng_state(), "sample_gen": self.sample_gen.get_state(),
-            "log": self.log, "wall_s": self.wall_s, "wall_from_step": self.wall_from_step,
-            "segments": self.segments,
-        }
-
     def save_checkpoint(self) -> None:
-        checkpoint.save(self.out / "checkpoint", self.state(), extra=lambda d: self.buffer.dumps(d / "buffer"))
+        checkpoint.save(self.out / "checkpoint", checkpoint.trainer_state(self),
+                        extra=lambda d: self.buffer.dumps(d / "buffer"))
 
     def restore(self) -> bool:
         state = checkpoint.load(self.out / "checkpoint")
         if state is None:
             return False
-        self.step, self.episodes, self.updates = state["step"], state["episodes"], state["updates"]
-        self.loss.load_state_dict(state["loss"])
-        self.opt_actor.load_state_dict(state["opt_actor"])
-        self.opt_critic.load_state_dict(state["opt_critic"])
-        self.opt_alpha.load_state_dict(state["opt_alpha"])
-        for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
-            for group in opt.param_groups:  # checkpoints written before fused Adam carry fused=None
-                group["fused"], group["foreach"] = True, None
-        self.obs_norm.load_state_dict(state["obs_norm"])
-        self.rew_scale.load_state_dict(state["rew_scale"])
-        self.rng.bit_generator.state = state["rng"]
-        self.env._seed_rng.bit_generator.state = state["env_rng"]
-        torch.set_rng_state(state["torch_rng"])
-        self.sample_gen.set_state(state["sample_gen"])
-        self.buffer.loads(state["_dir"] / "buffer")
-        self.log = [row for row in state["log"] if row["step"] <= self.step]
-        # checkpoints from before these records: the wall time and code of those steps are unknown
-        self.wall_s = state.get("wall_s", 0.0)
-        self.wall_from_step = state.get("wall_from_step", self.step)
-        self.segments = state.get("segments", [{"from_step": 0, "commit": "unrecorded", "loss": "unrecorded"}])
+        checkpoint.restore_trainer(self, state)
         self.write_log()
         return True
 
@@ -208,20 +144,12 @@ class SACTrainer:
                 self.tb.flush()
 
     def policy(self) -> ResidualPolicy:
-        return ResidualPolicy.from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
+        return policy_from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
 
     def export(self, path: Path, final_eval: dict) -> None:
-        self.policy().save(path)
-        # the top-level commit and command are the training's (its last segment's); a rerun that
-        # only exports and evaluates a finished run is recorded apart, as exported_by
-        exported_by = {"commit": self.meta.get("commit", ""), "command": self.meta.get("command", "")}
-        last = self.segments[-1] if self.segments else exported_by
-        trained = {"commit": last.get("commit", exported_by["commit"]), "command": last.get("command", "unrecorded")}
-        sidecar = {**self.meta, **trained, "exported_by": exported_by,
-                   "steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
-                   "wall_s": self.wall_s, "wall_from_step": self.wall_from_step, "segments": self.segments,
-                   "final_eval": final_eval}
-        path.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, default=str))
+        counters = {"steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
+                    "wall_s": self.wall_s, "wall_from_step": self.wall_from_step}
+        save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))
 
     # ------------------------------------------------------------------ learning
     def update(self) -> dict:
@@ -264,9 +192,7 @@ class SACTrainer:
         start_wall = last_save = time.perf_counter()
         start_step = self.step
         if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
-            self.segments.append({"from_step": self.step, "commit": self.meta.get("commit", ""), "loss": cfg.loss,
-                                  "precision": cfg.precision, "command": self.meta.get("command", ""),
-                                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+            self.segments.append(provenance.segment(self.step, self.meta, cfg.loss, cfg.precision))
         obs = self.env.reset()["observation"].numpy()
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step",
                    disable=None if cfg.progress else True)  # None: no bar where stderr is not a terminal (logs)
@@ -304,8 +230,10 @@ class SACTrainer:
                 bar.set_postfix(eval_success=f"{row['eval_success']:.2f}", eval_return=f"{row['eval_return']:.1f}")
             if self.step % cfg.checkpoint_every == 0 or self.step == cfg.total_steps:
                 # cut the episode here (a time-limit truncation), so that a resumed run, which starts
-                # with a fresh episode, replays this run exactly; the reset comes after the save
+                # with a fresh episode, replays this run exactly; the reset comes after the save.
+                # The cut ends the episode for the return scaler too.
                 self.episodes += 1
+                self.rew_scale.end_episode()
                 now = time.perf_counter()
                 self.wall_s += now - last_save
                 last_save = now

@@ -1,14 +1,21 @@
 """Background flow in the channel: a parabolic (Poiseuille) profile with a centreline speed.
 
-Every model shares the channel geometry (axis d = (cos, sin) of `axis_deg`, centreline offset
-y0 and half-width R, all in px) and differs only in how the centreline speed u_k (px/s) evolves:
+Every model shares the channel geometry (`micropush.sim.channel.Channel`: axis d of `axis_deg`,
+centreline offset y0 and half-width R, all in px) and differs only in how the centreline speed
+u_k (px/s) evolves:
 
 - `NoFlow`: u_k = 0.
 - `ConstantFlow`: u_k = speed.
 - `PoiseuilleFlow`: the paper's time-varying process (model.md section 4).
+- `TurningPoiseuilleFlow`: the same process, plus the axis angle following a process of the same
+  kind (a flow whose direction varies in time).
 
 The flow at a point x is u_k (1 - (s/R)^2) d, with s the signed distance of x from the
 centreline across the channel; zero outside the channel.
+
+`scale` (>= 0) multiplies the speed process's bounds and noise: the process runs at scale 1 and
+its output is multiplied by `scale`, so that seed s's flow at scale k is exactly k times its flow
+at scale 1 (the stress levels of a robustness study are paired across seeds).
 """
 
 from __future__ import annotations
@@ -17,31 +24,38 @@ import math
 
 import numpy as np
 
+from micropush.sim.channel import Channel, poiseuille_profile
 from micropush.sim.noise import NormalStream
 
 
 class Flow:
     """Channel geometry and the spatial profile; subclasses evolve the centreline speed."""
 
-    def __init__(self, half_width: float = 200.0, centreline_y: float = 0.0, axis_deg: float = 0.0):
-        self.half_width = float(half_width)
-        self.centreline_y = float(centreline_y)
-        self.axis_deg = float(axis_deg)
-        self.dx = math.cos(math.radians(axis_deg))
-        self.dy = math.sin(math.radians(axis_deg))
+    def __init__(self, half_width: float = 200.0, centreline_y: float = 0.0, axis_deg: float = 0.0,
+                 scale: float = 1.0):
+        if not scale >= 0:
+            raise ValueError(f"flow.scale={scale} is not allowed: must be >= 0")
+        self.channel = Channel(half_width, centreline_y, axis_deg)
+        self.half_width = self.channel.half_width
+        self.centreline_y = self.channel.centreline_y
+        self.axis_deg = self.channel.axis_deg
+        self.dx, self.dy = self.channel.dx, self.channel.dy  # the current axis (a turning flow moves it)
+        self.scale = float(scale)
         self.speed = 0.0  # centreline speed u_k (px/s)
 
     def profile(self, x: float, y: float) -> float:
-        """Fraction of the centreline speed at (x, y) px: 1 - (s/R)^2 inside the channel, else 0."""
-        # signed cross-channel distance from the centreline through (0, y0)
-        s = -(x) * self.dy + (y - self.centreline_y) * self.dx
-        q = s / self.half_width
-        return 1.0 - q * q if q * q < 1.0 else 0.0
+        """Fraction of the centreline speed at (x, y) px about the current axis."""
+        return poiseuille_profile((-(x) * self.dy + (y - self.centreline_y) * self.dx) / self.half_width)
 
     def velocity(self, x: float, y: float) -> tuple[float, float]:
         """Flow velocity (px/s) at (x, y) px at the current step."""
         m = self.speed * self.profile(x, y)
         return m * self.dx, m * self.dy
+
+    @property
+    def angle_deg(self) -> float:
+        """The current axis angle (deg)."""
+        return self.axis_deg
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new episode; `rng` is this flow's own stream."""
@@ -55,29 +69,53 @@ class NoFlow(Flow):
 
 
 class ConstantFlow(Flow):
-    """A steady flow: u_k = `speed` (px/s) at every step."""
+    """A steady flow: u_k = scale * `speed` (px/s) at every step."""
 
     def __init__(self, speed: float = 5.0, **channel):
         super().__init__(**channel)
         self.constant = float(speed)
-        self.speed = self.constant
+        self.speed = self.scale * self.constant
 
     def reset(self, rng: np.random.Generator) -> None:
-        self.speed = self.constant
+        self.speed = self.scale * self.constant
+
+
+class RelaxationProcess:
+    """The paper's bounded relaxation process (model.md section 4), on any scalar.
+
+    A noisy target follows a clipped random walk and the value relaxes toward it:
+        x~_{k+1} = clip(x~_k + sigma sqrt(dt) eps_k, low, high),  eps_k ~ N(0, 1)
+        x_{k+1}  = clip(x_k + a (x~_{k+1} - x_k), low, high),     a = 1 - exp(-dt / tau)
+    with x_0 = x~_0 ~ U[low, high].
+    """
+
+    def __init__(self, low: float, high: float, tau: float, sigma: float):
+        if not low <= high:
+            raise ValueError(f"low={low} must be <= high={high}")
+        self.low, self.high, self.tau, self.sigma = float(low), float(high), float(tau), float(sigma)
+        self.value = self.target = 0.0
+        self._noise: NormalStream | None = None
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._noise = NormalStream(rng, block=1024)
+        self.value = self.target = float(rng.uniform(self.low, self.high))
+
+    def advance(self, dt: float) -> float:
+        target = self.target + self.sigma * math.sqrt(dt) * self._noise.next()
+        self.target = min(max(target, self.low), self.high)
+        a = 1.0 - math.exp(-dt / self.tau)
+        value = self.value + a * (self.target - self.value)
+        self.value = min(max(value, self.low), self.high)
+        return self.value
 
 
 class PoiseuilleFlow(Flow):
-    """The paper's time-varying centreline speed (model.md section 4).
-
-    A noisy target follows a clipped random walk and the speed relaxes toward it:
-        u~_{k+1} = clip(u~_k + sigma sqrt(dt) eps_k, u_min, u_max),  eps_k ~ N(0, 1)
-        u_{k+1}  = clip(u_k + a (u~_{k+1} - u_k), u_min, u_max),     a = 1 - exp(-dt / tau)
-    with u_0 = u~_0 ~ U[u_min, u_max].
+    """The paper's time-varying centreline speed: `RelaxationProcess` on u_k, times `scale`.
 
     Args:
-        u_min, u_max: bounds of the centreline speed (px/s).
+        u_min, u_max: bounds of the centreline speed at scale 1 (px/s).
         tau: relaxation time constant (s).
-        sigma: noise intensity of the target (px/s per sqrt(s)).
+        sigma: noise intensity of the target at scale 1 (px/s per sqrt(s)).
     """
 
     def __init__(self, u_min: float = -10.8, u_max: float = 10.8, tau: float = 1.2, sigma: float = 2.0, **channel):
@@ -86,16 +124,51 @@ class PoiseuilleFlow(Flow):
             raise ValueError(f"flow.u_min={u_min} must be <= flow.u_max={u_max}")
         self.u_min, self.u_max = float(u_min), float(u_max)
         self.tau, self.sigma = float(tau), float(sigma)
-        self.target = 0.0
-        self._noise: NormalStream | None = None
+        self.process = RelaxationProcess(u_min, u_max, tau, sigma)
+
+    @property
+    def target(self) -> float:
+        return self.scale * self.process.target
 
     def reset(self, rng: np.random.Generator) -> None:
-        self._noise = NormalStream(rng, block=1024)
-        self.speed = self.target = float(rng.uniform(self.u_min, self.u_max))
+        self.process.reset(rng)
+        self.speed = self.scale * self.process.value
 
     def advance(self, dt: float) -> None:
-        target = self.target + self.sigma * math.sqrt(dt) * self._noise.next()
-        self.target = min(max(target, self.u_min), self.u_max)
-        a = 1.0 - math.exp(-dt / self.tau)
-        speed = self.speed + a * (self.target - self.speed)
-        self.speed = min(max(speed, self.u_min), self.u_max)
+        self.speed = self.scale * self.process.advance(dt)
+
+
+class TurningPoiseuilleFlow(PoiseuilleFlow):
+    """`PoiseuilleFlow` whose axis angle also varies: a second `RelaxationProcess` on the angle
+    (deg), about `axis_deg`, bounded by +-`angle_range_deg`, with its own time constant and noise.
+    The profile turns with the axis about the point (0, centreline_y).
+
+    Args:
+        angle_range_deg: the angle stays within axis_deg +- this (deg).
+        angle_tau: relaxation time constant of the angle (s).
+        angle_sigma: noise intensity of the angle's target (deg per sqrt(s)).
+    """
+
+    def __init__(self, angle_range_deg: float = 45.0, angle_tau: float = 1.2, angle_sigma: float = 20.0, **kw):
+        super().__init__(**kw)
+        self.angle_range_deg, self.angle_tau, self.angle_sigma = float(angle_range_deg), float(angle_tau), float(angle_sigma)
+        self.turn = RelaxationProcess(-angle_range_deg, angle_range_deg, angle_tau, angle_sigma)
+        self._angle = self.axis_deg
+
+    @property
+    def angle_deg(self) -> float:
+        return self._angle
+
+    def _set_angle(self, offset_deg: float) -> None:
+        self._angle = self.axis_deg + offset_deg
+        self.dx, self.dy = math.cos(math.radians(self._angle)), math.sin(math.radians(self._angle))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        speed_rng, angle_rng = rng.spawn(2)
+        super().reset(speed_rng)
+        self.turn.reset(angle_rng)
+        self._set_angle(self.turn.value)
+
+    def advance(self, dt: float) -> None:
+        super().advance(dt)
+        self._set_angle(self.turn.advance(dt))

@@ -20,6 +20,7 @@ scalar update, and the step loop must stay a small fraction of an MPC solve.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,12 @@ import numpy as np
 from micropush.sim.actuation import envelope, field_command
 from micropush.sim.flow import Flow, NoFlow
 from micropush.sim.noise import NormalStream
+
+
+def mobility_weights(mobility_ratio: float) -> tuple[float, float]:
+    """(w_r, w_c) = (ratio / (1 + ratio), 1 / (1 + ratio)) for ratio = mu_r / mu_c: the shares of a
+    removed normal approach speed taken by robot and cell (they sum to 1)."""
+    return mobility_ratio / (1.0 + mobility_ratio), 1.0 / (1.0 + mobility_ratio)
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,8 @@ class Simulator:
         mu_static, mu_kinetic: friction coefficients.
         contact_gap: proximity gap for the contact indicator I_ct (px).
         position_noise: sensing sigma_p (px); velocity_filter_tau: filter time constant (s).
+        latency_steps: d, the command applied at step k is the one computed at step k - d (the
+            vision-to-coil delay of a real setup); zero commands before the first.
     """
 
     def __init__(
@@ -96,6 +105,7 @@ class Simulator:
         contact_gap: float = 1.5,
         position_noise: float = 0.25,
         velocity_filter_tau: float = 0.1,
+        latency_steps: int = 0,
     ):
         self.flow = flow if flow is not None else NoFlow()
         self.dt, self.n_sub = float(dt), int(n_sub)
@@ -104,8 +114,7 @@ class Simulator:
         self.v_max, self.envelope_eps = float(v_max), float(envelope_eps)
         self.k_f, self.gain_factor = float(k_f), float(gain_factor)
         self.tau_act = float(tau_act)
-        self.w_r = mobility_ratio / (1.0 + mobility_ratio)
-        self.w_c = 1.0 / (1.0 + mobility_ratio)
+        self.w_r, self.w_c = mobility_weights(mobility_ratio)
         self.c_r, self.c_c = float(flow_coupling_robot), float(flow_coupling_cell)
         self.D_r, self.D_c = float(diffusion_robot), float(diffusion_cell)
         self.h_nf, self.ell, self.h_touch = float(near_field_gap), float(lubrication_length), float(touch_gap)
@@ -113,6 +122,10 @@ class Simulator:
         self.contact_gap = float(contact_gap)
         self.sigma_p = float(position_noise)
         self.vf_tau = float(velocity_filter_tau)
+        if int(latency_steps) != latency_steps or latency_steps < 0:
+            raise ValueError(f"simulator.latency_steps={latency_steps!r} is not allowed: must be an integer >= 0")
+        self.latency_steps = int(latency_steps)
+        self._pending: deque = deque()
 
         h = self.dt / self.n_sub
         self._h = h
@@ -159,8 +172,7 @@ class Simulator:
         self.flow.reset(flow_rng)
         self._brown = NormalStream(brown_rng)
         self._sense = NormalStream(sense_rng)
-        self.rx, self.ry = float(robot[0]), float(robot[1])
-        self.cx, self.cy = float(cell[0]), float(cell[1])
+        self.place(robot, cell)
         self.vrx = self.vry = 0.0  # lagged rolling velocity (px/s)
         self.heading = float(heading)
         self.frequency = 0.0
@@ -168,13 +180,36 @@ class Simulator:
         self.t = 0.0
         self.steps = 0
         self.n_touch = self.n_stick = self.n_slip = 0  # substep counters of contact regimes
-        self._measure(first=True)
+        self._pending = deque(np.zeros(2) for _ in range(self.latency_steps))
+        self.measure(first=True)
         return self.observe()
+
+    def place(self, robot=None, cell=None) -> None:
+        """Move the bodies to true positions (px) without stepping; None leaves one where it is.
+        Call `measure(first=True)` after it for a sensed state without stale velocities."""
+        if robot is not None:
+            self.rx, self.ry = float(robot[0]), float(robot[1])
+        if cell is not None:
+            self.cx, self.cy = float(cell[0]), float(cell[1])
+
+    @property
+    def cell_xy(self) -> tuple[float, float]:
+        """True cell position (px) as a tuple: the cheap form for per-step bookkeeping."""
+        return self.cx, self.cy
+
+    @property
+    def robot_xy(self) -> tuple[float, float]:
+        """True robot position (px) as a tuple."""
+        return self.rx, self.ry
 
     # ------------------------------------------------------------------ step
     def step(self, u: np.ndarray) -> np.ndarray:
-        """Advance one control step under command u (px/s); returns the enveloped command applied."""
+        """Advance one control step under command u (px/s); returns the enveloped command applied
+        (with latency, the one computed `latency_steps` steps ago)."""
         u = envelope(u, self.v_max, self.envelope_eps)
+        if self.latency_steps:
+            self._pending.append(u)
+            u = self._pending.popleft()
         self.u_applied = u
         ux, uy = float(u[0]), float(u[1])
         self.heading, self.frequency = field_command(ux, uy, self.k_f, self.heading)
@@ -255,11 +290,13 @@ class Simulator:
         self.flow.advance(self.dt)
         self.t += self.dt
         self.steps += 1
-        self._measure()
+        self.measure()
         return u
 
     # ------------------------------------------------------------------ sensing
-    def _measure(self, first: bool = False) -> None:
+    def measure(self, first: bool = False) -> None:
+        """Take this step's noisy position measurements and update the filtered velocities
+        (`first`: start the filter afresh, zero velocities). `step` and `reset` call it."""
         s, noise = self.sigma_p, self._sense
         orx, ory = self.rx + s * noise.next(), self.ry + s * noise.next()
         ocx, ocy = self.cx + s * noise.next(), self.cy + s * noise.next()

@@ -25,14 +25,17 @@ class TaskObservation(Observation):
 
     Attributes:
         waypoints: the episode's (N, 2) waypoints (px); do not modify.
+        tangents: their (N, 2) unit tangents (the tracker's); do not modify.
         index: the active waypoint index i_k.
     """
 
     waypoints: np.ndarray = None
+    tangents: np.ndarray = None
     index: int = 0
 
     @property
     def goal(self) -> np.ndarray:
+        """The active waypoint g_k (px)."""
         return self.waypoints[self.index]
 
     def lookahead(self, k: int) -> np.ndarray:
@@ -41,8 +44,8 @@ class TaskObservation(Observation):
 
     @property
     def tangent(self) -> np.ndarray:
-        d = self.lookahead(1) - self.goal
-        return d / np.linalg.norm(d)
+        """Unit tangent of the active segment i_k -> i_k + 1."""
+        return self.tangents[self.index]
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,7 @@ class PushingTask:
         o = self.sim.observe()
         return TaskObservation(
             t=o.t, p_r=o.p_r, p_c=o.p_c, v_r=o.v_r, v_c=o.v_c, heading=o.heading, flow_speed=o.flow_speed,
-            waypoints=self.tracker.waypoints, index=self.tracker.index,
+            waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
         )
 
     def step(self, u: np.ndarray) -> StepResult:
@@ -150,7 +153,7 @@ class PushingTask:
         if self.outcome:
             raise RuntimeError(f"episode already ended ({self.outcome}); call reset()")
         self.sim.step(u)
-        cell = (self.sim.cx, self.sim.cy)
+        cell = self.sim.cell_xy
         advances = self.tracker.update(cell)
         cte = self.tracker.cross_track(cell)
         if self.tracker.done:

@@ -9,6 +9,12 @@ import numpy as np
 from micropush.task.curves import tangents
 
 
+def signed_cte(px: float, py: float, wx: float, wy: float, tx: float, ty: float) -> float:
+    """Signed cross-track error (px) of the point (px, py) from the waypoint (wx, wy) on the
+    segment of unit tangent (tx, ty): (p - w) . n with n = [-t_y, t_x] (positive left of travel)."""
+    return (px - wx) * -ty + (py - wy) * tx
+
+
 class WaypointTracker:
     """Active waypoint index i_k and cumulative advances A_k along a closed waypoint list.
 
@@ -67,7 +73,7 @@ class WaypointTracker:
         """Signed CTE e_k = (p_c - w_i) . n_k (px), n_k = [-t_y, t_x] (positive left of travel)."""
         wx, wy = self._wp[self.index]
         tx, ty = self._tn[self.index]
-        return (float(cell[0]) - wx) * -ty + (float(cell[1]) - wy) * tx
+        return signed_cte(float(cell[0]), float(cell[1]), wx, wy, tx, ty)
 
     def distance(self, cell: np.ndarray | tuple[float, float]) -> float:
         """Distance of the cell to the active waypoint (px)."""

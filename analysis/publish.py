@@ -1,0 +1,79 @@
+"""Copy a study's tidy results from its run directories into analysis/results/<study>/, the
+committed place every table and figure is drawn from (so a fresh clone redraws them all).
+
+    python -m analysis.publish main_table runs/main_table            [--trace-seeds 0]
+    python -m analysis.publish alpha_sweep runs/alpha_sweep
+    python -m analysis.publish training runs/train                     (each training's eval.csv)
+
+Writes, per study: episodes.csv (every episode row, the config columns included, in a stable
+order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
+holding only the seeds the figures draw. `training` copies each train.dir's eval.csv to
+training/<train dir name>/eval.csv. Files are written atomically; a rerun with the same runs
+writes the same bytes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.collect import collect
+from micropush.results import write_atomic
+
+RESULTS = Path(__file__).resolve().parent / "results"
+ORDER = ["controller", "curve", "controller.alpha", "train.seed", "seed"]
+
+
+def stable(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows in an order that does not depend on the job numbering or the file system."""
+    keys = [k for k in ORDER if k in df]
+    return df.sort_values(keys, kind="stable").reset_index(drop=True)
+
+
+def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS) -> list[Path]:
+    from analysis.tables import failed_jobs
+
+    dest = out / study
+    episodes = stable(collect(*roots).drop(columns=["run_dir"]))
+    written = [write_atomic(episodes, dest / "episodes.csv")]
+    failed = pd.DataFrame(sorted(failed_jobs(roots), key=str), columns=["controller", "curve", "alpha"])
+    written.append(write_atomic(failed, dest / "failed.csv"))
+    frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]
+    if frames and trace_seeds:
+        trace = pd.concat(frames, ignore_index=True)
+        trace = trace[trace.seed.isin(trace_seeds)]
+        trace = trace.sort_values(["controller", "curve", "seed", "step"], kind="stable").reset_index(drop=True)
+        written.append(write_atomic(trace, dest / "trace.parquet"))
+    return written
+
+
+def publish_training(roots: list[str], out: Path = RESULTS) -> list[Path]:
+    written = []
+    for root in roots:
+        for log in sorted(Path(root).rglob("eval.csv")):
+            written.append(write_atomic(pd.read_csv(log), out / "training" / log.parent.name / "eval.csv"))
+    if not written:
+        raise SystemExit(f"no eval.csv under {', '.join(roots)}")
+    return written
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("study", help="main_table, alpha_sweep, robustness, ... or training")
+    p.add_argument("roots", nargs="+", help="the study's run or sweep directories")
+    p.add_argument("--trace-seeds", default="0", help="seeds whose per-step traces are kept (comma-separated; '' for none)")
+    p.add_argument("--out", type=Path, default=RESULTS)
+    args = p.parse_args()
+    if args.study == "training":
+        written = publish_training(args.roots, args.out)
+    else:
+        seeds = [int(s) for s in args.trace_seeds.split(",") if s.strip()]
+        written = publish_eval(args.study, args.roots, seeds, args.out)
+    for path in written:
+        print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
+
+
+if __name__ == "__main__":
+    main()

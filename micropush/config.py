@@ -1,0 +1,28 @@
+"""Composing the project's Hydra config outside an entry point (tests, benchmarks, notebooks)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from micropush.schema import TrainSchema, register
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """The composed config of `python -m micropush.run <overrides>` (without Hydra's own node)."""
+    from hydra import compose, initialize_config_dir
+
+    register()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def train_config(preset: str = "sac", **values) -> TrainSchema:
+    """The `train=<preset>` settings as a `TrainSchema`, with `values` replacing fields."""
+    node = compose_config([f"train={preset}", "train.dir=runs/train/unnamed"]).train
+    for k, v in values.items():
+        node[k] = v
+    return OmegaConf.to_object(node)

@@ -1,0 +1,58 @@
+"""The training job of `python -m micropush.run mode=train controller=resrl`: SAC for the residual
+into `train.dir` (eval.csv, checkpoint/, policy.pt + policy.json), resumable, one training per
+directory; with `train.final_eval`, the trained policy's test-seed evaluation goes into its sidecar."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from micropush.build import build_nominal_mpc, build_task
+from micropush.control.policy_file import update_sidecar
+from micropush.learn import checkpoint, provenance
+from micropush.learn.env import ResidualPushEnv
+from micropush.learn.sac import SACTrainer
+from micropush.results import summary_table
+
+
+class TrainJobError(ValueError):
+    """A training that cannot start; the message is one line."""
+
+
+def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
+    if choices.get("controller") != "resrl":
+        raise TrainJobError(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
+    out = Path(cfg.train.dir)
+    if (out / "checkpoint").exists() and not cfg.train.resume:
+        raise TrainJobError(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, "
+                            "or set another train.dir")
+    try:
+        with checkpoint.exclusive(out):
+            _train(cfg, out, out_dir, choices)
+    except checkpoint.InUseError as e:
+        raise TrainJobError(str(e)) from None
+
+
+def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
+    from micropush.jobs import evaluate
+
+    alpha = cfg.controller.alpha
+    env = ResidualPushEnv(build_task(cfg, randomize=True), build_nominal_mpc(cfg), alpha)
+    eval_env = ResidualPushEnv(build_task(cfg, randomize=False), build_nominal_mpc(cfg), alpha)
+    meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices,
+            "commit": provenance.git_commit(), "command": provenance.command_line()}
+    final = SACTrainer(env, eval_env, OmegaConf.to_object(cfg.train), out, meta).train()
+    print(f"final evaluation: {final}")
+    print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
+    if cfg.train.final_eval:
+        # the trained policy on the test seeds, through the same path as mode=eval
+        cfg.controller.policy = str((out / "policy.pt").resolve())
+        episodes = evaluate(cfg, out_dir, choices)
+        table = summary_table(episodes, ["controller", "curve", "flow"])
+        print(table.to_string(float_format=lambda x: f"{x:.3f}"))
+        # the test-seed result travels with the policy, beside the last training evaluation
+        update_sidecar(out / "policy.pt", test_eval={
+            "seeds": [int(s) for s in episodes.seed],
+            **{k: (None if pd.isna(v) else float(v)) for k, v in table.iloc[0].items()}})

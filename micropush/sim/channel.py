@@ -1,0 +1,39 @@
+"""The channel's geometry and its parabolic (Poiseuille) profile: the one place the formula lives.
+
+Both the true flow (`micropush.sim.flow`) and a controller's nominal flow model
+(`micropush.control.model`) use it, and the figures draw it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A straight channel of half-width R (px) whose centreline passes through (0, y0) along the
+    axis d = (cos, sin) of `axis_deg`."""
+
+    half_width: float = 200.0
+    centreline_y: float = 0.0
+    axis_deg: float = 0.0
+    dx: float = field(init=False, repr=False)
+    dy: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "half_width", float(self.half_width))
+        object.__setattr__(self, "centreline_y", float(self.centreline_y))
+        object.__setattr__(self, "axis_deg", float(self.axis_deg))
+        object.__setattr__(self, "dx", math.cos(math.radians(self.axis_deg)))
+        object.__setattr__(self, "dy", math.sin(math.radians(self.axis_deg)))
+
+    def profile(self, x: float, y: float) -> float:
+        """Fraction of the centreline speed at (x, y) px: 1 - (s/R)^2 inside the channel, else 0,
+        with s the signed cross-channel distance from the centreline."""
+        return poiseuille_profile((-(x) * self.dy + (y - self.centreline_y) * self.dx) / self.half_width)
+
+
+def poiseuille_profile(q: float) -> float:
+    """1 - q^2 for |q| < 1, else 0, where q = s / R is the normalised cross-channel offset."""
+    return 1.0 - q * q if q * q < 1.0 else 0.0
