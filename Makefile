@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -33,6 +33,9 @@ test: $(STAMP) ## run the default test suite (no slow tests); fails if no test r
 test-slow: $(STAMP) ## run only the slow tests
 	@$(PYTEST) -m slow -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no slow tests"; exit 1; fi; exit $$rc
+
+test-slurm: $(STAMP) ## a real single-node SLURM (installs slurm-wlm + munge with apt, as root), a two-job multirun through submitit; not in make test
+	bash tests/slurm/run.sh
 
 bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, SAC training vs SB3 (about 4 min)
 	$(BIN)/python bench/sim_step.py
@@ -77,6 +80,10 @@ alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 row from the shi
 main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds; refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=main_table eval.progress=false
 	$(BIN)/python -m analysis.publish main_table runs/main_table
+
+robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 21 stress levels x 20 seeds (about 35 min); refreshes analysis/results
+	$(BIN)/python -m micropush.run experiment=robustness
+	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds ''
 
 tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables

@@ -1,9 +1,12 @@
 """MPC step time: the controller's fast path against a plain cvxpy solve of the same problem.
 
 Records the observations of one MPC episode (clover, the paper's flow), then times, on the same
-observations, (a) one `MPCController.act` step (phase, parameters, direct Clarabel solve, u) and
-(b) the same step with `fast_path=False`, i.e. `problem.solve(solver=CLARABEL)` through cvxpy's
-DPP cache. Prints median and p95 of each, and their ratio.
+observations, (a) one `MPCController.act` step (phase, parameters, direct Clarabel solve, u),
+(b) Clarabel's own solve inside it (so the part outside Clarabel is (a) minus (b)) and (c) the
+same step with `fast_path=False`, i.e. `problem.solve(solver=CLARABEL)` through cvxpy's DPP
+cache; then ResRL-MPC's extra cost per step over its MPC (observation, the frozen MLP's forward
+in numpy, composition), against the torch forward of the same MLP. Prints medians and p95s and
+the targets: outside Clarabel <= 1/4 of the step, the residual's extra <= 0.1 ms.
 """
 
 from __future__ import annotations
@@ -37,26 +40,66 @@ def record(steps: int = 1200) -> list:
     return seen
 
 
-def time_steps(ctl: MPCController, observations: list) -> np.ndarray:
+def time_steps(ctl, observations: list) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step wall time of ctl.act and of Clarabel's solve inside it (ms)."""
     ctl.reset(np.random.default_rng(0))
-    out = np.empty(len(observations))
+    fast = getattr(ctl, "fast", None) or getattr(getattr(ctl, "mpc", None), "fast", None)
+    out, solve, update = (np.zeros(len(observations)) for _ in range(3))
     for i, obs in enumerate(observations):
+        before = (fast.solve_seconds, fast.update_seconds) if fast is not None else (0.0, 0.0)
         t0 = time.perf_counter()
         ctl.act(obs)
         out[i] = time.perf_counter() - t0
-    return out * 1e3
+        if fast is not None:
+            solve[i], update[i] = fast.solve_seconds - before[0], fast.update_seconds - before[1]
+    return out * 1e3, solve * 1e3, update * 1e3
+
+
+def line(name: str, t: np.ndarray) -> str:
+    return f"  {name:34s} median {np.median(t):6.3f} ms   p95 {np.percentile(t, 95):6.3f} ms"
 
 
 def main() -> None:
+    import torch
+
+    from micropush.control.policy_file import resolve_policy
+    from micropush.control.residual import observation
+    from micropush.control.resrl import ResidualMPCController
+
     observations = record()
-    fast = time_steps(MPCController(), observations)
-    plain = time_steps(MPCController(fast_path=False), observations)
+    step, clarabel_solve, clarabel_update = time_steps(MPCController(), observations)
+    plain, _, _ = time_steps(MPCController(fast_path=False), observations)
+    python = step - clarabel_solve - clarabel_update
     print(f"MPC step on {len(observations)} recorded observations (clover, paper's flow, H={MPCController().H})")
-    for name, t in (("controller fast path", fast), ("plain cvxpy solve", plain)):
-        print(f"  {name:22s} median {np.median(t):6.3f} ms   p95 {np.percentile(t, 95):6.3f} ms")
-    verdict = "meets" if np.median(fast) <= TARGET_MS else "MISSES"
-    print(f"  speed-up {np.median(plain) / np.median(fast):.1f}x (median); fast path {verdict} the "
-          f"{TARGET_MS} ms target")
+    print(line("controller step, fast path", step))
+    print(line("  Clarabel's solve", clarabel_solve))
+    print(line("  Clarabel's data update (q, A, b)", clarabel_update))
+    print(line("  ours (phase, parameters, data, u)", python))
+    print(line("plain cvxpy re-solve (baseline)", plain))
+    share = np.median(python) / np.median(step)
+    both = np.median(python + clarabel_update) / np.median(step)
+    print(f"  speed-up {np.median(plain) / np.median(step):.1f}x over cvxpy (median); our Python {100 * share:.0f}% of "
+          f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.0f}% with Clarabel's data "
+          f"update counted outside; step {'meets' if np.median(step) <= TARGET_MS else 'misses'} the {TARGET_MS} ms target")
+
+    res = ResidualMPCController(MPCController(), alpha=0.15, policy=resolve_policy("resrl_clover_a015").as_posix())
+    res_step, _, _ = time_steps(res, observations)
+    mpc_step, _, _ = time_steps(MPCController(), observations)
+    extra = np.median(res_step) - np.median(mpc_step)
+    obs_vec = [observation(o, np.zeros(2), True, 50.0) for o in observations]
+    t_np, t_torch = [], []
+    for x in obs_vec:
+        t0 = time.perf_counter()
+        res.forward(x)
+        t1 = time.perf_counter()
+        res.policy(torch.from_numpy(x)).numpy()
+        t_torch.append(time.perf_counter() - t1)
+        t_np.append(t1 - t0)
+    print("ResRL-MPC (shipped policy) on the same observations")
+    print(line("ResRL-MPC step", res_step))
+    print(f"  extra over its MPC (median): {extra:.3f} ms ({'meets' if extra <= 0.1 else 'MISSES'} the 0.1 ms target)")
+    print(line("MLP forward, numpy (used)", 1e3 * np.array(t_np)))
+    print(line("MLP forward, torch (baseline)", 1e3 * np.array(t_torch)))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ import torch
 from micropush.control.mpc import MPCController
 from micropush.learn.env import ResidualPushEnv
 from micropush.config import train_config
-from micropush.learn.fused_loss import tanh_normal_log_prob
+from micropush.learn.fused_loss import native_bf16, tanh_normal_log_prob
 from micropush.learn.sac import SACTrainer
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
@@ -146,8 +146,11 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
     args = p.parse_args()
     torch.set_num_threads(1)
-    variants = {"train.loss=fused (default)": ("fused", "fp32"), "train.loss=fused train.precision=bf16": ("fused", "bf16"),
-                "train.loss=torchrl": ("torchrl", "fp32")}
+    flag = native_bf16()
+    print(f"native bfloat16 on this CPU: {flag or 'none (no avx512_bf16 / amx_bf16): train.precision=bf16 is refused, not timed'}")
+    variants = {"train.loss=fused (default)": ("fused", "fp32"), "train.loss=torchrl": ("torchrl", "fp32")}
+    if flag:
+        variants["train.loss=fused train.precision=bf16"] = ("fused", "bf16")
     rates = {}
     for name, (loss, precision) in variants.items():
         rates[name], parts = ours(args.steps, loss, precision)

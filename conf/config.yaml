@@ -8,6 +8,7 @@ defaults:
   - eval: default
   - train: sac            # used by mode=train
   - _self_
+  - stress: nominal       # stress=<axis>_<level>: one robustness stress on the plant (conf/stress/)
   - experiment: null      # experiment=alpha_sweep | main_table: the paper's sweeps
   - override hydra/launcher: local   # hydra/launcher=slurm for a SLURM cluster
 

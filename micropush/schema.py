@@ -274,6 +274,8 @@ class ResRLSchema:
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
     alpha: float = _v(ge=0, le=1)
     policy: str = MISSING
+    gate: bool = MISSING
+    observe_flow: bool = MISSING
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
@@ -284,6 +286,23 @@ class ResRLSchema:
 
 
 # --------------------------------------------------------------------------- training
+@dataclass
+class PlantRangesSchema:
+    """train.randomize: [low, high] per plant quantity, drawn uniformly at each training reset
+    (latency: an integer in [low, high]); [1, 1] / [0, 0] leave the plant as configured."""
+
+    flow_scale: List[float] = _v(ge=0)
+    latency_steps: List[int] = _v(ge=0, unit="steps")
+    gain_factor: List[float] = _v(gt=0)
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        for name in ("flow_scale", "latency_steps", "gain_factor"):
+            r = list(node[name])
+            if len(r) != 2 or not r[0] <= r[1]:
+                raise ConfigError(f"{key}.{name}={r!r} is not allowed: must be [low, high] with low <= high")
+
+
 @dataclass
 class TrainSchema:
     total_steps: int = _v(ge=1)
@@ -308,6 +327,7 @@ class TrainSchema:
     progress: bool = MISSING
     final_eval: bool = MISSING
     dir: str = MISSING
+    randomize: PlantRangesSchema = MISSING
 
 
 # --------------------------------------------------------------------------- eval

@@ -21,7 +21,7 @@ def options(group):
     return sorted(p.stem for p in (Path(CONF_DIR) / group).glob("*.yaml"))
 
 
-GROUP_NAMES = ("simulator", "flow", "curve", "task", "controller", "eval", "train")
+GROUP_NAMES = ("simulator", "flow", "curve", "task", "controller", "eval", "train")  # stress: its own test
 COMBOS = list(itertools.product(*(options(g) for g in GROUP_NAMES)))
 
 
@@ -188,3 +188,35 @@ def test_the_controller_keeps_its_belief_when_the_plant_changes():
     cfg = compose_config(["controller=resrl", "controller.alpha=0", "controller.model.v_max=30"])
     ctl = build_controller(cfg)
     assert ctl.mpc.v_max == 30.0 and ctl.v_max == 30.0 and build_task(cfg).sim.v_max == 50.0
+
+
+def test_every_stress_level_composes_and_keeps_the_controllers_belief():
+    """Each conf/stress option changes the plant only; where it touches a modelled quantity (the
+    cell radius) it pins the belief to the shipped value, checked here against the simulator file."""
+    from micropush.build import build_controller, build_task, nominal_model
+    from micropush.config import compose_config
+
+    shipped = compose_config([])
+    stresses = options("stress")
+    assert len(stresses) >= 21 and "nominal" in stresses
+    for stress in stresses:
+        cfg = compose_config([f"stress={stress}", "controller=mpc"])
+        validate(cfg)
+        assert cfg.stress.axis and np.isfinite(cfg.stress.level)
+        assert nominal_model(cfg).cell_radius == shipped.simulator.cell_radius
+        assert nominal_model(cfg) == nominal_model(compose_config(["controller=mpc"]))  # the belief never moves
+        build_task(cfg), build_controller(cfg)
+    cfg = compose_config(["stress=friction_2x"])
+    assert (cfg.simulator.mu_static, cfg.simulator.mu_kinetic) == (2 * shipped.simulator.mu_static, 2 * shipped.simulator.mu_kinetic)
+    cfg = compose_config(["stress=friction_0.5x"])
+    assert (cfg.simulator.mu_static, cfg.simulator.mu_kinetic) == (0.5 * shipped.simulator.mu_static, 0.5 * shipped.simulator.mu_kinetic)
+    assert compose_config(["stress=flow_scale_1.5"]).flow.scale == 1.5
+    assert compose_config(["stress=latency_2"]).simulator.latency_steps == 2
+
+
+def test_the_robustness_experiment_sweeps_every_stress_controller_and_curve():
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=robustness"], return_hydra_config=True)
+    params = cfg.hydra.sweeper.params
+    assert params["stress"] == "glob(*)" and set(params["controller"].split(",")) == {"pid", "mpc", "mpc_measured", "resrl"}
+    assert set(params["curve"].split(",")) == {"clover", "square"} and cfg.task.max_steps == 3000

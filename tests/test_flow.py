@@ -105,3 +105,19 @@ def test_turning_flow_turns_within_its_range_and_keeps_the_speed_process():
 def test_negative_scale_rejected():
     with pytest.raises(ValueError, match="flow.scale=-1"):
         PoiseuilleFlow(scale=-1.0)
+
+
+def test_flow_scale_is_paired_on_the_episode_trace():
+    """Seed s's flow at scale k is exactly k times its flow at scale 1, as an episode records it."""
+    from micropush.control.pid import PIDController
+    from micropush.evaluate import run_episode
+    from micropush.sim.simulator import Simulator
+    from micropush.task import curves
+    from micropush.task.pushing import PushingTask
+
+    def flow_trace(scale):
+        task = PushingTask(Simulator(flow=PoiseuilleFlow(scale=scale)), curves.clover(), max_steps=300)
+        return run_episode(task, PIDController(), seed=11)[1]["flow_speed"]
+
+    one, two = flow_trace(1.0), flow_trace(2.0)
+    assert len(one) == len(two) == 300 and np.array_equal(two, 2.0 * one) and np.abs(one).max() > 1.0

@@ -138,3 +138,21 @@ def test_flow_drifts_free_bodies_by_their_coupling():
     sim.step(np.zeros(2))
     assert (sim.cell_xy[0] / sim.dt) == pytest.approx(sim.c_c * 10.0)
     assert (sim.robot_xy[0] / sim.dt) == pytest.approx(sim.c_r * 10.0 * (1 - 0.25))  # y = -100: profile 3/4
+
+
+@pytest.mark.parametrize("d", [1, 3])
+def test_latency_applies_the_command_computed_d_steps_earlier(d):
+    sim = Simulator(flow=NoFlow(), latency_steps=d)
+    sim.reset(np.array((-50.0, 0.0)), np.array((0.0, 0.0)), np.random.default_rng(0))
+    commands = [np.array((4.0 * k, -2.0 * k)) for k in range(1, 8)]  # inside the envelope
+    applied = [sim.step(u).copy() for u in commands]
+    for k, u in enumerate(applied):
+        want = np.zeros(2) if k < d else commands[k - d]  # zeros before the first computed command
+        assert np.array_equal(u, want)
+    sim.reset(np.array((-50.0, 0.0)), np.array((0.0, 0.0)), np.random.default_rng(0))
+    assert np.array_equal(sim.step(np.array((1.0, 1.0))), np.zeros(2))  # a reset empties the pipeline
+
+
+def test_latency_must_be_a_whole_number_of_steps():
+    with pytest.raises(ValueError, match="simulator.latency_steps=1.5 is not allowed"):
+        Simulator(latency_steps=1.5)

@@ -246,3 +246,27 @@ def test_a_checkpoint_cut_restarts_the_return_of_the_reward_scaler(tmp_path):
     trainer.train()
     assert trainer.episodes == 1  # no episode ended on its own: the only end is the cut at step 130
     assert trainer.rew_scale.ret == 0.0
+
+
+def test_the_numpy_forward_equals_the_torch_forward():
+    from micropush.control.policy_file import NumpyPolicy
+
+    policy = load_policy(resolve_policy("resrl_clover_a015"))
+    fast = NumpyPolicy(policy)
+    x = np.random.default_rng(0).normal(0.0, 0.5, size=(500, OBS_DIM)).astype(np.float32)
+    want = policy(torch.from_numpy(x)).numpy()
+    got = np.stack([fast(row) for row in x])
+    assert got.shape == want.shape and np.abs(got - want).max() < 1e-4
+    assert np.abs(want).max() > 0.5  # the comparison covers actions well away from zero
+
+
+def test_the_ungated_ablation_acts_in_every_phase_and_the_flow_observation_is_the_17th_input():
+    u_mpc = np.array([10.0, -5.0])
+    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False, gate=False)
+    assert np.allclose(du, [15.0, 15.0])
+    env = ResidualPushEnv(make_env(randomize=False).task, MPCController(), 0.3, observe_flow=True, gate=False)
+    check_env_specs(env)
+    o = env.reset_to(0)["observation"].numpy()  # the evaluation reset: a 2 px gap, the MPC approaches
+    assert o.shape == (17,) and o[16] == pytest.approx(env.task.sim.flow.speed / 50.0, abs=1e-6)
+    env.step_numpy(np.array([1.0, 0.0]))
+    assert not env.info["contact"] and np.allclose(env.info["du"], [15.0, 0.0])  # approaching, yet the residual acts

@@ -121,3 +121,24 @@ def test_termination_kinds_are_distinct():
     task.reset(np.random.default_rng(0))
     res = task.step(np.zeros(2))
     assert res.outcome == SUCCESS and res.advances == 140
+
+
+def test_training_plant_ranges_are_drawn_per_reset_from_the_episode_seed():
+    from micropush.sim.flow import PoiseuilleFlow
+
+    ranges = {"flow_scale": [1.0, 2.5], "latency_steps": [0, 2], "gain_factor": [0.8, 1.0]}
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True, plant_ranges=ranges)
+    draws = []
+    for seed in range(40):
+        task.reset(np.random.default_rng(seed))
+        draws.append(dict(task.plant))
+        assert task.sim.flow.scale == task.plant["flow_scale"] and task.sim.latency_steps == task.plant["latency_steps"]
+    scales = [d["flow_scale"] for d in draws]
+    assert 1.0 <= min(scales) < 1.3 and 2.2 < max(scales) <= 2.5
+    assert {d["latency_steps"] for d in draws} == {0, 1, 2}
+    task.reset(np.random.default_rng(7))
+    assert task.plant == draws[7]  # the same seed, the same plant
+    # the draws take their own stream: the reset geometry and physics of a seed do not move
+    plain = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
+    a, b = plain.reset(np.random.default_rng(3)), task.reset(np.random.default_rng(3))
+    assert np.array_equal(a.p_c, b.p_c) and np.array_equal(a.p_r, b.p_r)

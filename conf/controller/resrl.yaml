@@ -7,5 +7,7 @@ defaults:
 _target_: micropush.control.resrl.ResidualMPCController
 alpha: 0.15                 # residual bound fraction [paper]; 0 reproduces the MPC exactly
 policy: resrl_clover_a015   # a shipped policy (micropush/policies/<name>) or a path to a policy.pt
+gate: true                  # the contact gate I_ct [paper]; false: the ablation, the residual acts in every phase
+observe_flow: false         # true: the policy also sees the measured centreline speed (17 inputs)
 mpc:
   _partial_: true           # built by the residual controller with controller.model (the nominal model)

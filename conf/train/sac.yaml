@@ -24,4 +24,8 @@ seed: 0                   # the training seed
 resume: false             # true: continue from dir/checkpoint
 progress: true            # tqdm bar with steps/s and the latest eval (where stderr is a terminal)
 final_eval: false         # after training, evaluate the policy on eval.episodes seeds (episodes.csv)
+randomize:                # plant ranges drawn at each training reset (never at evaluation); these leave it as configured
+  flow_scale: [1.0, 1.0]  # flow.scale ~ U[low, high]
+  latency_steps: [0, 0]   # simulator.latency_steps, an integer in [low, high]
+  gain_factor: [1.0, 1.0] # simulator.gain_factor ~ U[low, high]
 dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_seed${train.seed}

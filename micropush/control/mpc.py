@@ -120,6 +120,14 @@ class MPCController(Controller):
         self.pid = PIDController(model, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
+        # constants of every step (read-only): built once, not per call
+        self._steps = np.arange(1, self.H + 1)
+        self._ahead = np.arange(self.path_points)
+        self._zeros2 = np.zeros(2)
+        self._zeros2.setflags(write=False)
+        # a bound no displacement within the horizon can reach: the half-plane is off
+        self._no_plane = np.full(self.H, -(self.v_max * self.model_dt * self.H + 1.0))
+        self._no_plane.setflags(write=False)
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -140,12 +148,12 @@ class MPCController(Controller):
     def drifts(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """Predicted flow drift of robot and cell (px/s) from the measured centreline speed."""
         if self.flow_model == "none":
-            return np.zeros(2), np.zeros(2)
+            return self._zeros2, self._zeros2
         return self.model.drifts(obs.flow_speed, obs.p_r, obs.p_c)
 
     def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
-        idx = (obs.index + np.arange(self.path_points)) % len(obs.waypoints)
+        idx = (obs.index + self._ahead) % len(obs.waypoints)
         pts = np.empty((self.path_points + 1, 2))
         pts[0] = obs.p_c
         pts[1:] = obs.waypoints[idx]
@@ -159,12 +167,18 @@ class MPCController(Controller):
         """Point(s) at arc length s (px) along a `path` (clipped at its end)."""
         pts, cum = path
         s = np.minimum(s, cum[-1])
-        return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], axis=-1)
+        if np.ndim(s) == 0:
+            return np.array((np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])))
+        out = np.empty((len(s), 2))
+        out[:, 0] = np.interp(s, cum, pts[:, 0])
+        out[:, 1] = np.interp(s, cum, pts[:, 1])
+        return out
 
     def parameters(self, obs: TaskObservation) -> tuple[str, PushParams]:
         """The phase ("around", "approach" or "push") for the sensed state and the problem's
-        parameter values in it; no state changes."""
-        p_r, p_c, H = obs.p_r, obs.p_c, self.H
+        parameter values in it; no state changes. Values constant over the horizon (the cell held
+        still, the robot's offset) are given once, shape (2,): `PushParams` broadcasts them."""
+        p_r, p_c = obs.p_r, obs.p_c
         v_r, v_c = self.drifts(obs)
         to_goal = obs.goal - p_c
         # a cell that slid past its waypoint (which is now behind it along the curve) is brought
@@ -180,30 +194,27 @@ class MPCController(Controller):
             d = unit(to_goal, fallback=obs.tangent)
         angle = misalignment(p_r, p_c, d)
         gap = float(np.hypot(*(p_c - p_r))) - self.R
-        # a bound no displacement within the horizon can reach: the half-plane is off
-        zeros2, no_plane = np.zeros(2), np.full(H, -(self.v_max * self.model_dt * H + 1.0))
-        still = np.broadcast_to(p_c, (H, 2))
+        zeros2, no_plane = self._zeros2, self._no_plane
         if angle > self.orbit_angle:
             target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
             m = unit(p_r - p_c)
             # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5),
             # as a bound on m . (own displacement) once the known start and drift are taken out
             plane = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
-            b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * np.arange(1, H + 1)
-            return "around", PushParams(p_r, p_c, zeros2, still, np.broadcast_to(target - p_c, (H, 2)), m, b,
-                                        self.u_prev, v_r, v_c)
-        offset = np.broadcast_to(-self.R * d, (H, 2))
+            b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * self._steps
+            return "around", PushParams(p_r, p_c, zeros2, p_c, target - p_c, m, b, self.u_prev, v_r, v_c)
+        offset = -self.R * d
         if gap > self.contact_gap:
-            return "approach", PushParams(p_r, p_c, zeros2, still, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
+            return "approach", PushParams(p_r, p_c, zeros2, p_c, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
         gate = alignment_gate(angle, self.gate)
         if going_back:
             back = obs.goal - p_c
             dist = float(np.hypot(*back))
             speed = min(self.v_ref * gate, self.return_gain * dist)
-            s = np.minimum(speed * self.model_dt * np.arange(1, H + 1), dist)
+            s = np.minimum(speed * self.model_dt * self._steps, dist)
             ref = p_c + s[:, None] * unit(back)
         else:
-            ref = self.path_point(path, self.v_ref * gate * self.model_dt * np.arange(1, H + 1))
+            ref = self.path_point(path, self.v_ref * gate * self.model_dt * self._steps)
         return "push", PushParams(p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
 
     # ------------------------------------------------------------------ step

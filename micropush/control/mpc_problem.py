@@ -29,6 +29,7 @@ directly and only its data is updated.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -55,7 +56,7 @@ class PushParams(NamedTuple):
     p_r0, p_c0 (2,): sensed robot and cell positions; n (2,): frozen contact normal (0 off
     contact); r (H, 2): the cell's reference; o (H, 2): the robot's offset from the cell;
     m (2,), b (H,): the half-plane m.(own displacement up to t) >= b_t; u_prev (2,): the last
-    command; v_r, v_c (2,): predicted drifts."""
+    command; v_r, v_c (2,): predicted drifts. r and o may be given as one (2,) row for all H."""
 
     p_r0: np.ndarray
     p_c0: np.ndarray
@@ -119,7 +120,8 @@ class PushProblem:
     def set(self, values: PushParams) -> None:
         """Set every parameter's value."""
         for name, v in zip(self.PARAMS, values):
-            self.params[name].value = np.asarray(v, dtype=float)
+            param = self.params[name]
+            param.value = np.array(np.broadcast_to(np.asarray(v, dtype=float), param.shape))
 
     def values(self) -> PushParams:
         return PushParams(*(self.params[k].value for k in self.PARAMS))
@@ -178,6 +180,10 @@ class ConicFastPath:
         self._A_rows, self._A_cols = cols, rows
         self._A0 = A0[cols, rows]
         self._MA = np.stack([c[cols, rows] for c in cols_A], axis=1)
+        # only the entries of A that depend on a parameter (the contact normal's and the
+        # half-plane's) are recomputed and passed to Clarabel each step, as a partial update
+        self._A_var = np.nonzero(np.any(self._MA != 0.0, axis=1))[0]
+        self._A0_var, self._MA_var = self._A0[self._A_var], self._MA[self._A_var]
         self._q0, self._Mq = base["c"].copy(), np.stack(cols_q, axis=1)
         self._b0, self._Mb = base["b"].copy(), np.stack(cols_b, axis=1)
         self._shape_A = A0.shape
@@ -195,6 +201,12 @@ class ConicFastPath:
         for k, v in (settings or {}).items():
             setattr(self.settings, k, v)
         self._solver = None
+        # theta is filled in place through one view per parameter (broadcasting (2,) rows)
+        self._theta = np.zeros(n_theta)
+        bounds = np.cumsum([0, *sizes])
+        self._views = [self._theta[a:b].reshape(shape) for a, b, shape in zip(bounds[:-1], bounds[1:], shapes)]
+        # Clarabel's own time, summed (for the benchmark's split): its data update and its solve
+        self.update_seconds = self.solve_seconds = 0.0
         problem.set(saved)
 
     def set_settings(self, **settings) -> None:
@@ -205,21 +217,28 @@ class ConicFastPath:
 
     def theta(self, values: PushParams) -> np.ndarray:
         """The parameter values as one vector (the fields of PushParams in order, row-major)."""
-        return np.concatenate([np.asarray(v, dtype=float).reshape(-1) for v in values])
+        for view, v in zip(self._views, values):
+            view[...] = v
+        return self._theta
 
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         """Solve for the parameter values; returns (Clarabel status, u plan or None)."""
         th = self.theta(values)
         q = self._q0 + self._Mq @ th
         b = self._b0 + self._Mb @ th
-        a = self._A0 + self._MA @ th
         if self._solver is None:
+            a = self._A0 + self._MA @ th
             A = sp.csc_matrix((a, (self._A_rows, self._A_cols)), shape=self._shape_A)
             A.sort_indices()
             self._solver = clarabel.DefaultSolver(self._P, q, A, b, self._cones, self.settings)
         else:
-            self._solver.update(q=q, A=a, b=b)
+            a_var = self._A0_var + self._MA_var @ th
+            t0 = time.perf_counter()
+            self._solver.update(q=q, A=(self._A_var, a_var), b=b)
+            self.update_seconds += time.perf_counter() - t0
+        t0 = time.perf_counter()
         sol = self._solver.solve()
+        self.solve_seconds += time.perf_counter() - t0
         status = str(sol.status)
         if status != "Solved":
             return status, None

@@ -15,6 +15,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -66,6 +67,30 @@ class ResidualPolicy(nn.Module):
         policy.obs_mean.copy_(torch.as_tensor(obs_mean, dtype=torch.float64))
         policy.obs_var.copy_(torch.as_tensor(obs_var, dtype=torch.float64))
         return policy
+
+
+class NumpyPolicy:
+    """The same deterministic policy as a `ResidualPolicy`, evaluated with numpy on one observation
+    (float64 normalisation, float32 layers, as torch does): no torch call on the control path.
+    Equal to the torch forward within float32 rounding (a test bounds it at 1e-5)."""
+
+    def __init__(self, policy: ResidualPolicy):
+        self.mean = policy.obs_mean.detach().numpy().astype(np.float64)
+        self.inv_std = 1.0 / np.sqrt(policy.obs_var.detach().numpy().astype(np.float64) + policy.eps)
+        self.clip = float(policy.clip)
+        linears = [m for m in policy.mlp if isinstance(m, nn.Linear)]
+        self.layers = [(m.weight.detach().numpy().astype(np.float32).copy(), m.bias.detach().numpy().astype(np.float32).copy())
+                       for m in linears]
+        self.act_dim = policy.act_dim
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = np.clip((np.asarray(obs, dtype=np.float64) - self.mean) * self.inv_std, -self.clip, self.clip).astype(np.float32)
+        last = len(self.layers) - 1
+        for i, (w, b) in enumerate(self.layers):
+            x = w @ x + b
+            if i < last:
+                np.maximum(x, 0.0, out=x)
+        return np.tanh(x[: self.act_dim]).astype(np.float64)
 
 
 def save_policy(policy: ResidualPolicy, path: str | os.PathLike, sidecar: dict | None = None) -> Path:
@@ -147,6 +172,13 @@ def update_sidecar(policy_path: str | os.PathLike, **fields) -> dict:
     sidecar.update(fields)
     write_sidecar(policy_path, sidecar)
     return sidecar
+
+
+def policy_settings(policy_path: str | os.PathLike) -> dict:
+    """The residual settings a policy was trained with (gate, observe_flow), from its sidecar;
+    a setting the sidecar does not record is absent (policies before it: gated, 16 inputs)."""
+    ctl = (read_sidecar(policy_path) or {}).get("config", {}).get("controller", {})
+    return {k: bool(ctl[k]) for k in ("gate", "observe_flow") if k in ctl}
 
 
 def trained_alpha(policy_path: str | os.PathLike) -> float | None:

@@ -1,7 +1,7 @@
 """ResRL-MPC (the paper's method): the nominal MPC plus a contact-gated, bounded learned residual.
 
 u = u_mpc + I_ct alpha v_max pi(o), then the shared envelope (in the simulator). The policy is a
-`micropush.control.policy_file` file; its forward pass is the only torch used here.
+`micropush.control.policy_file` file (read with torch); its forward pass runs in numpy.
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ import numpy as np
 from micropush.control.base import Controller
 from micropush.control.model import NominalModel
 from micropush.control.mpc import MPCController
-from micropush.control.policy_file import ResidualPolicy, load_policy, resolve_policy, trained_alpha
-from micropush.control.residual import compose, observation
+from micropush.control.policy_file import (NumpyPolicy, ResidualPolicy, load_policy, policy_settings, resolve_policy,
+                                           trained_alpha)
+from micropush.control.residual import compose, obs_dim, observation
 from micropush.task.pushing import TaskObservation
 
 
@@ -25,14 +26,18 @@ class ResidualMPCController(Controller):
         alpha: residual bound fraction; 0 gives the MPC exactly (no policy is loaded).
         policy: path to a policy.pt, or the name of a shipped policy; or a `ResidualPolicy`.
         model: the nominal model (for a factory `mpc`; default: the shipped nominal values).
+        gate: the contact gate (False: the ablation whose residual acts in every phase).
+        observe_flow: the policy also sees the measured centreline speed (a 17-d observation).
     """
 
     def __init__(self, mpc: MPCController | Callable[..., MPCController], alpha: float = 0.15,
-                 policy: str | ResidualPolicy = "resrl_clover_a015", model: NominalModel | None = None):
+                 policy: str | ResidualPolicy = "resrl_clover_a015", model: NominalModel | None = None,
+                 gate: bool = True, observe_flow: bool = False):
         super().__init__()
         self.mpc = mpc if isinstance(mpc, MPCController) else mpc(model=model if model is not None else NominalModel())
         self.model = self.mpc.model
         self.alpha, self.v_max = float(alpha), float(self.model.v_max)
+        self.gate, self.observe_flow = bool(gate), bool(observe_flow)
         self.policy: ResidualPolicy | None = None
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
@@ -43,10 +48,17 @@ class ResidualMPCController(Controller):
                 # the policy's actions are fractions of its training bound: another alpha rescales them silently
                 raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
-            import torch
-
-            torch.set_num_threads(1)
             self.policy = load_policy(path)
+            settings = policy_settings(path)
+            for key, value in (("gate", self.gate), ("observe_flow", self.observe_flow)):
+                if key in settings and settings[key] != value:
+                    raise ValueError(f"controller.{key}={value} is not allowed with controller.policy={policy!r}: it was "
+                                     f"trained with controller.{key}={settings[key]}")
+        if self.policy is not None and len(self.policy.obs_mean) != obs_dim(self.observe_flow):
+            raise ValueError(f"controller.observe_flow={self.observe_flow} needs a policy of {obs_dim(self.observe_flow)} "
+                             f"inputs; controller.policy has {len(self.policy.obs_mean)}")
+        # the control path runs the frozen MLP in numpy: a torch call per step costs more than the net
+        self.forward = NumpyPolicy(self.policy) if self.policy is not None else None
         self.residual = np.zeros(2)
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -61,11 +73,9 @@ class ResidualMPCController(Controller):
         u_mpc = self.mpc.act(obs)
         contact = self.mpc.contact
         action = np.zeros(2)
-        if self.policy is not None and contact:
-            import torch
-
-            action = self.policy(torch.from_numpy(observation(obs, u_mpc, contact, self.v_max))).numpy().astype(float)
-        u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact)
+        if self.forward is not None and (contact or not self.gate):
+            action = self.forward(observation(obs, u_mpc, contact, self.v_max, self.observe_flow))
+        u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
         self.nominal = u_mpc
         self.phase = self.mpc.phase
         return u

@@ -16,14 +16,14 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from micropush.control.mpc import MPCController
-from micropush.control.residual import OBS_DIM, compose, observation
+from micropush.control.residual import compose, obs_dim, observation
 from micropush.seeding import episode_rngs
 from micropush.learn.reward import RewardWeights, reward
 from micropush.task.pushing import PushingTask
 
 
 class ResidualPushEnv(EnvBase):
-    """Single (unbatched) environment; float32 observation of 16, action of 2.
+    """Single (unbatched) environment; float32 observation of 16 (17 with `observe_flow`), action of 2.
 
     Args:
         task: the pushing task (training resets: `randomize=True`).
@@ -34,13 +34,15 @@ class ResidualPushEnv(EnvBase):
     """
 
     def __init__(self, task: PushingTask, mpc: MPCController, alpha: float,
-                 weights: RewardWeights = RewardWeights(), seed: int = 0):
+                 weights: RewardWeights = RewardWeights(), seed: int = 0, gate: bool = True, observe_flow: bool = False):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.task, self.mpc = task, mpc
         self.alpha = float(alpha)
         self.v_max = mpc.model.v_max  # the bound alpha v_max and the observation scale are the controller's belief
         self.weights = weights
-        self.observation_spec = Composite(observation=Unbounded(shape=(OBS_DIM,), dtype=torch.float32))
+        self.gate, self.observe_flow = bool(gate), bool(observe_flow)
+        self.obs_dim = obs_dim(self.observe_flow)
+        self.observation_spec = Composite(observation=Unbounded(shape=(self.obs_dim,), dtype=torch.float32))
         self.action_spec = Bounded(low=-1.0, high=1.0, shape=(2,), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
         flag = lambda: Categorical(2, shape=(1,), dtype=torch.bool)  # noqa: E731
@@ -68,7 +70,7 @@ class ResidualPushEnv(EnvBase):
     def _observe(self) -> np.ndarray:
         self._obs = self.task.observe()
         self._u_mpc = self.mpc.act(self._obs)
-        return observation(self._obs, self._u_mpc, self.mpc.contact, self.v_max)
+        return observation(self._obs, self._u_mpc, self.mpc.contact, self.v_max, self.observe_flow)
 
     def reset_to(self, seed: int) -> TensorDict:
         """Start the episode of a given seed (used by evaluation and by `_reset`)."""
@@ -92,7 +94,7 @@ class ResidualPushEnv(EnvBase):
     def step_numpy(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
         """One step with a numpy action; returns (observation, reward, terminated, truncated)."""
         contact = self.mpc.contact
-        u, du = compose(self._u_mpc, action, self.alpha, self.v_max, contact)
+        u, du = compose(self._u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
         res = self.task.step(u)
         sim = self.task.sim
         d_now = res.distance

@@ -22,12 +22,24 @@ Shapes: B the batch, 2 the critics; observations [B, obs_dim], actions [B, act_d
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import torch
 from torch import Tensor
 from torchrl.objectives import SACLoss
 
 _LOG2 = math.log(2.0)
+BF16_FLAGS = ("avx512_bf16", "amx_bf16")
+
+
+def native_bf16(cpuinfo: str = "/proc/cpuinfo") -> str | None:
+    """The CPU flag that gives native bfloat16 arithmetic (AVX512-BF16 or AMX), or None. Without
+    one, torch emulates bfloat16 and the opt-in precision is about 10x slower than float32."""
+    try:
+        flags = set(Path(cpuinfo).read_text().split())
+    except OSError:
+        return None
+    return next((f for f in BF16_FLAGS if f in flags), None)
 
 
 def tanh_normal_log_prob(u: Tensor, loc: Tensor, scale: Tensor) -> Tensor:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from micropush.control.residual import OBS_DIM
 from micropush.learn.env import ResidualPushEnv
 
 
@@ -18,7 +17,7 @@ class GymResidualPushEnv(gym.Env):
 
     def __init__(self, env: ResidualPushEnv):
         self.env = env
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(env.obs_dim,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

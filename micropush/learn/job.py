@@ -13,6 +13,7 @@ from micropush.build import build_nominal_mpc, build_task
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
+from micropush.learn.fused_loss import native_bf16
 from micropush.learn.sac import SACTrainer
 from micropush.results import summary_table
 
@@ -24,6 +25,10 @@ class TrainJobError(ValueError):
 def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
     if choices.get("controller") != "resrl":
         raise TrainJobError(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
+    if cfg.train.precision == "bf16" and native_bf16() is None:
+        # emulated bfloat16 was measured at 3.0 env steps/s against float32's 36 on such a CPU
+        raise TrainJobError("train.precision=bf16 is not allowed on this CPU: it has no native bfloat16 (no "
+                            "avx512_bf16 or amx_bf16 flag), where bf16 runs about 10x slower than fp32; use train.precision=fp32")
     out = Path(cfg.train.dir)
     if (out / "checkpoint").exists() and not cfg.train.resume:
         raise TrainJobError(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, "
@@ -38,9 +43,14 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     from micropush.jobs import evaluate
 
-    alpha = cfg.controller.alpha
-    env = ResidualPushEnv(build_task(cfg, randomize=True), build_nominal_mpc(cfg), alpha)
-    eval_env = ResidualPushEnv(build_task(cfg, randomize=False), build_nominal_mpc(cfg), alpha)
+    alpha, ctl = cfg.controller.alpha, cfg.controller
+    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
+    # the validation episodes (seeds train.eval_seed...) run under the same plant randomisation
+    # as training; the test seeds 0-19 (train.final_eval, mode=eval) never do
+    env = ResidualPushEnv(build_task(cfg, randomize=True, plant_ranges=ranges), build_nominal_mpc(cfg), alpha,
+                          gate=ctl.gate, observe_flow=ctl.observe_flow)
+    eval_env = ResidualPushEnv(build_task(cfg, randomize=False, plant_ranges=ranges), build_nominal_mpc(cfg), alpha,
+                               gate=ctl.gate, observe_flow=ctl.observe_flow)
     meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices,
             "commit": provenance.git_commit(), "command": provenance.command_line()}
     final = SACTrainer(env, eval_env, OmegaConf.to_object(cfg.train), out, meta).train()

@@ -34,7 +34,6 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from tqdm import tqdm
 
 from micropush.control.policy_file import ResidualPolicy, save_policy
-from micropush.control.residual import OBS_DIM
 from micropush.control.resrl import ResidualMPCController
 from micropush.evaluate import run_episode
 from micropush.learn import checkpoint, provenance
@@ -51,7 +50,7 @@ def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[in
     """Deterministic episodes of ResRL-MPC with the frozen `policy` on the evaluation task, through
     `run_episode` and `EpisodeMetrics` like every other evaluation; mean return, success,
     progress, CTE (px, over all steps) and completion time (s, over successes)."""
-    controller = ResidualMPCController(env.mpc, env.alpha, policy)
+    controller = ResidualMPCController(env.mpc, env.alpha, policy, gate=env.gate, observe_flow=env.observe_flow)
     meter = ReturnMeter(env.weights, env.v_max)
     rows = [run_episode(env.task, controller, s, trace=False, meters=[meter])[0] for s in seeds]
     times = [r["completion_time_s"] for r in rows]
@@ -85,8 +84,9 @@ class SACTrainer:
         torch.manual_seed(int(seeds[2].generate_state(1)[0]))  # network init and policy sampling
         self.sample_gen = torch.Generator().manual_seed(int(seeds[2].generate_state(2)[1]))
 
-        self.actor = make_actor(OBS_DIM, 2, cfg.hidden)
-        self.qvalue = make_qvalue(OBS_DIM, 2, cfg.hidden)
+        dim = env.obs_dim
+        self.actor = make_actor(dim, 2, cfg.hidden)
+        self.qvalue = make_qvalue(dim, 2, cfg.hidden)
         self.loss = SACLoss(self.actor, self.qvalue, num_qvalue_nets=2, loss_function="l2",
                             action_spec=env.action_spec, alpha_init=1.0, target_entropy="auto")
         self.loss.make_value_estimator(gamma=cfg.gamma)
@@ -103,7 +103,7 @@ class SACTrainer:
         self.opt_alpha = torch.optim.Adam([self.loss.log_alpha], lr=cfg.lr, fused=True)
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size,
                                    generator=self.sample_gen)
-        self.obs_norm = ObservationNorm(OBS_DIM)
+        self.obs_norm = ObservationNorm(dim)
         self.rew_scale = RewardScale(cfg.gamma)
         self.step = 0
         self.episodes = 0

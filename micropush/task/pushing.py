@@ -87,6 +87,8 @@ class PushingTask:
         scale_range: [low, high] factor on the curve size.
         pose_jitter: +- range of the robot spawn position per axis (px).
         angle_jitter_deg: +- range of the spawn direction (deg).
+        plant_ranges: {flow_scale, latency_steps, gain_factor: [low, high]} drawn at each reset
+            (training under stress); None leaves the plant as built.
     """
 
     def __init__(
@@ -102,6 +104,7 @@ class PushingTask:
         scale_range: tuple[float, float] = (0.9, 1.1),
         pose_jitter: float = 1.0,
         angle_jitter_deg: float = 10.0,
+        plant_ranges: dict | None = None,
     ):
         self.sim = simulator
         self.base_waypoints = np.asarray(waypoints, dtype=float)
@@ -112,6 +115,7 @@ class PushingTask:
         self.scale_range = (float(scale_range[0]), float(scale_range[1]))
         self.pose_jitter, self.angle_jitter_deg = float(pose_jitter), float(angle_jitter_deg)
         self.tracker = WaypointTracker(self.base_waypoints, self.reach_radius)
+        self.plant_ranges = {k: tuple(v) for k, v in plant_ranges.items()} if plant_ranges else None
         self.outcome = ""
 
     @property
@@ -120,7 +124,10 @@ class PushingTask:
 
     def reset(self, rng: np.random.Generator) -> TaskObservation:
         """Start an episode; `rng` is the episode's generator (reset draws and physics streams)."""
-        reset_rng, sim_rng = rng.spawn(2)
+        # a third child for the plant draws: the first two are the same as without it
+        reset_rng, sim_rng, plant_rng = rng.spawn(3)
+        if self.plant_ranges:
+            self.draw_plant(plant_rng)
         n = len(self.base_waypoints)
         if self.randomize:
             start = int(reset_rng.integers(n))
@@ -140,6 +147,18 @@ class PushingTask:
         self.outcome = ""
         self.sim.reset(robot, cell, sim_rng, heading=math.atan2(back[1], back[0]))
         return self.observe()
+
+    def draw_plant(self, rng: np.random.Generator) -> dict:
+        """Set the plant quantities of `plant_ranges` to uniform draws; returns them."""
+        r = self.plant_ranges
+        drawn = {"flow_scale": float(rng.uniform(*r["flow_scale"])),
+                 "latency_steps": int(rng.integers(r["latency_steps"][0], r["latency_steps"][1] + 1)),
+                 "gain_factor": float(rng.uniform(*r["gain_factor"]))}
+        self.sim.flow.scale = drawn["flow_scale"]
+        self.sim.latency_steps = drawn["latency_steps"]
+        self.sim.gain_factor = drawn["gain_factor"]
+        self.plant = drawn
+        return drawn
 
     def observe(self) -> TaskObservation:
         o = self.sim.observe()

@@ -1,0 +1,154 @@
+"""The robustness study's table and figure, from its episode rows (analysis/results/robustness).
+
+    python -m analysis.robustness analysis/results/robustness --tables tables --figures figures
+
+Per stress axis and level (one axis varied at a time from the paper's conditions; `nominal` is
+the reference) and controller, over both curves and their 20 seeds each (40 episodes): success
+with its 95% bootstrap CI, failures (|CTE| > e_max) and truncations (the step budget) apart, the
+paired differences against the MPC on the same (curve, seed) episodes for success and for the
+whole-episode mean CTE with their CIs, and completion time and CTE over successes. The figure
+has one panel per axis: success vs level per controller with CI bands, and a second row with the
+completion time over successes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import zlib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from analysis.collect import collect  # noqa: E402
+from analysis.figures import save  # noqa: E402
+from analysis.tables import N_BOOT, bootstrap_ci, write  # noqa: E402
+
+CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
+# each axis in the figure's order, its label, and the level the paper's conditions correspond to
+AXES = {
+    "flow_scale": ("flow scale (x the paper's bounds and noise)", 1.0),
+    "constant_flow": ("constant flow speed (px/s)", None),
+    "turning_flow": ("flow direction varies (+-45 deg)", None),
+    "latency": ("command latency (steps of 1/60 s)", 0.0),
+    "gain": ("actuation gain (true / nominal)", 1.0),
+    "noise": ("position noise sigma_p (px)", 0.25),
+    "cell_radius": ("true cell radius (px; believed 10)", 10.0),
+    "friction": ("contact friction (x nominal)", 1.0),
+}
+BASE = "mpc"
+
+
+def _rng(*key) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([0, zlib.crc32(repr(key).encode())]))
+
+
+def paired_diff(cell: pd.DataFrame, base: pd.DataFrame, col: str, rng: np.random.Generator) -> tuple[float, float, float]:
+    """Mean and 95% bootstrap CI of cell - base over the (curve, seed) episodes both ran."""
+    a = cell.set_index(["curve", "seed"])[col]
+    b = base.set_index(["curve", "seed"])[col]
+    both = a.index.intersection(b.index)
+    return bootstrap_ci((a.loc[both] - b.loc[both]).to_numpy(dtype=float), rng)
+
+
+def table(df: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    levels = df[["stress.axis", "stress.level"]].drop_duplicates()
+    order = {a: i for i, a in enumerate(["nominal", *AXES])}
+    levels = levels.assign(o=levels["stress.axis"].map(order).fillna(99)).sort_values(["o", "stress.level"])
+    for axis, level in levels[["stress.axis", "stress.level"]].itertuples(index=False):
+        at = df[(df["stress.axis"] == axis) & (df["stress.level"] == level)]
+        base = at[at.controller == BASE]
+        for ctl in [c for c in CONTROLLERS if c in set(at.controller)]:
+            cell = at[at.controller == ctl].sort_values(["curve", "seed"])
+            rng = _rng(axis, float(level), ctl)
+            ok = cell[cell.success == 1]
+            row = {"axis": axis, "level": level, "controller": ctl, "n": len(cell),
+                   "failures": int((cell.outcome == "failure").sum()),
+                   "truncations": int((cell.outcome == "truncated").sum())}
+            row["success"], row["success_lo"], row["success_hi"] = bootstrap_ci(cell.success.to_numpy(), rng)
+            if ctl != BASE and not base.empty:
+                for name, col in (("d_success", "success"), ("d_cte", "cte_mean")):
+                    row[name], row[f"{name}_lo"], row[f"{name}_hi"] = paired_diff(cell, base, col, rng)
+            for name, col in (("time_succ", "completion_time_s"), ("cte_succ", "cte_mean")):
+                row[name], row[f"{name}_lo"], row[f"{name}_hi"] = bootstrap_ci(ok[col].to_numpy(), rng)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def shown(t: pd.DataFrame) -> pd.DataFrame:
+    def ci(name, digits=2, sign=False):
+        f = f"{{:{'+' if sign else ''}.{digits}f}}"
+        return [("-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]")
+                for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])] if name in t else ["-"] * len(t)
+
+    return pd.DataFrame({
+        "axis": t.axis, "level": [f"{v:g}" for v in t.level], "controller": t.controller, "n": t.n,
+        "success": ci("success"), "fail / trunc": [f"{f} / {r}" for f, r in zip(t.failures, t.truncations)],
+        "success - mpc": ci("d_success", sign=True), "CTE - mpc (px)": ci("d_cte", 3, sign=True),
+        "time_succ (s)": ci("time_succ", 1), "cte_succ (px)": ci("cte_succ", 3),
+    })
+
+
+LEGEND = (f"Per stress level and controller, clover and square x 20 seeds (n episodes). Mean [95% percentile-bootstrap "
+          f"CI, {N_BOOT} resamples]. fail / trunc: episodes ended by |CTE| > 10 px / by the 3000-step budget. "
+          "success - mpc and CTE - mpc: paired differences from the MPC on the same (curve, seed) episodes (CTE: mean "
+          "|CTE| over the whole episode, every episode counted; negative is better). time_succ and cte_succ over "
+          "successful episodes only. One axis varies at a time; every other value is the paper's (stress=nominal).")
+
+
+def figure(t: pd.DataFrame, out: Path) -> None:
+    axes_present = [a for a in AXES if a in set(t.axis)]
+    nominal = t[t.axis == "nominal"]
+    fig, grid = plt.subplots(2, len(axes_present), figsize=(2.6 * len(axes_present), 5.4), squeeze=False, sharey="row")
+    palette = dict(zip(CONTROLLERS, sns.color_palette(n_colors=len(CONTROLLERS))))
+    for j, axis in enumerate(axes_present):
+        label, at_nominal = AXES[axis]
+        sub = t[t.axis == axis]
+        for i, (col, ylabel) in enumerate((("success", "success rate"), ("time_succ", "completion time (s)"))):
+            ax = grid[i, j]
+            for ctl in CONTROLLERS:
+                c = sub[sub.controller == ctl].sort_values("level")
+                n = nominal[nominal.controller == ctl]
+                if at_nominal is not None and not n.empty:  # the paper's conditions are this axis's reference level
+                    c = pd.concat([n.assign(level=at_nominal), c]).sort_values("level")
+                elif not n.empty:
+                    ax.axhline(float(n[col].iloc[0]), color=palette[ctl], ls=":", lw=0.8)
+                if c.empty:
+                    continue
+                x = np.arange(len(c)) if axis == "turning_flow" else c.level.to_numpy(dtype=float)
+                ax.plot(x, c[col], marker="o", ms=3, lw=1.2, color=palette[ctl], label=ctl)
+                ax.fill_between(x, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[ctl], alpha=0.15, lw=0)
+            if axis == "turning_flow":
+                ax.set_xticks([0], ["turning"])
+            if i == 0:
+                ax.set_title(label, fontsize=8)
+                ax.set_ylim(-0.05, 1.05)
+            if j == 0:
+                ax.set_ylabel(ylabel)
+    grid[0, 0].legend(fontsize=7, loc="lower left")
+    fig.text(0.5, 0.005, "dotted: the same controller under the paper's time-varying flow", ha="center", fontsize=7)
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    save(fig, out, "robustness")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+", help="the study's results or sweep directories")
+    p.add_argument("--tables", default="tables")
+    p.add_argument("--figures", default="figures")
+    args = p.parse_args()
+    sns.set_theme(style="whitegrid", context="paper")
+    t = table(collect(*args.roots))
+    write(shown(t), Path(args.tables) / "robustness", LEGEND)
+    figure(t, Path(args.figures))
+    print(shown(t).to_markdown(index=False))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,11 @@
+# @package _global_
+# The true cell has radius 12 px; every controller still believes the nominal 10 px.
+
+stress:
+  axis: cell_radius
+  level: 12.0
+simulator:
+  cell_radius: 12.0
+controller:
+  model:
+    cell_radius: 10.0

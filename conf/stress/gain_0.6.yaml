@@ -1,0 +1,8 @@
+# @package _global_
+# Actuation gain mismatch: the robot rolls at 0.6 x the commanded speed (the controllers assume 1).
+
+stress:
+  axis: gain
+  level: 0.6
+simulator:
+  gain_factor: 0.6

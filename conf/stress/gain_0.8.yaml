@@ -1,0 +1,8 @@
+# @package _global_
+# Actuation gain mismatch: the robot rolls at 0.8 x the commanded speed (the controllers assume 1).
+
+stress:
+  axis: gain
+  level: 0.8
+simulator:
+  gain_factor: 0.8

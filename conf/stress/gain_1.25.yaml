@@ -1,0 +1,8 @@
+# @package _global_
+# Actuation gain mismatch: the robot rolls at 1.25 x the commanded speed (the controllers assume 1).
+
+stress:
+  axis: gain
+  level: 1.25
+simulator:
+  gain_factor: 1.25

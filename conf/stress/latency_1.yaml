@@ -1,0 +1,8 @@
+# @package _global_
+# The command applied at step k is the one computed at k - 1 (1 x 1/60 s of vision-to-coil delay).
+
+stress:
+  axis: latency
+  level: 1.0
+simulator:
+  latency_steps: 1

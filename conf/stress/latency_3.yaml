@@ -1,0 +1,8 @@
+# @package _global_
+# The command applied at step k is the one computed at k - 3 (3 x 1/60 s of vision-to-coil delay).
+
+stress:
+  axis: latency
+  level: 3.0
+simulator:
+  latency_steps: 3
