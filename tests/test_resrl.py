@@ -270,3 +270,37 @@ def test_the_ungated_ablation_acts_in_every_phase_and_the_flow_observation_is_th
     assert o.shape == (17,) and o[16] == pytest.approx(env.task.sim.flow.speed / 50.0, abs=1e-6)
     env.step_numpy(np.array([1.0, 0.0]))
     assert not env.info["contact"] and np.allclose(env.info["du"], [15.0, 0.0])  # approaching, yet the residual acts
+
+
+def test_the_gymnasium_environment_is_registered_and_passes_the_env_checker():
+    gym = pytest.importorskip("gymnasium")
+    from gymnasium.utils.env_checker import check_env
+
+    import micropush.learn.gym_env  # noqa: F401 - registers the id
+
+    env = gym.make("micropush/ResidualPush-v0", curve="square", alpha=0.3, overrides=["task.max_steps=50"])
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    again, _ = env.reset(seed=3)
+    assert obs.shape == (16,) and np.array_equal(obs, again)
+    steps = 0
+    while True:
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        steps += 1
+        if term or trunc:
+            break
+    assert steps <= 50 and info["outcome"] in ("success", "failure", "truncated")
+
+
+def test_the_readme_stable_baselines3_example_trains_a_few_steps():
+    pytest.importorskip("stable_baselines3")
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    code = re.search(r"```python\n(# Stable-Baselines3.*?)```", readme, re.S).group(1)
+    assert len(code.strip().splitlines()) <= 6
+    code = code.replace("total_timesteps=2000", "total_timesteps=120").replace("learning_starts=1000", "learning_starts=50")
+    scope: dict = {}
+    exec(code, scope)  # noqa: S102 - the README's own example
+    assert scope["model"].num_timesteps == 120

@@ -1,7 +1,16 @@
 """A Gymnasium view of `ResidualPushEnv`, for Stable-Baselines3 and other Gymnasium users.
 
 Same dynamics, observation, reward and termination as the TorchRL environment (it calls its
-`step_numpy`); requires the optional `gymnasium` package.
+`step_numpy`); requires the optional `gymnasium` package. Registered as
+`micropush/ResidualPush-v0`:
+
+    import gymnasium as gym
+    import micropush.learn.gym_env  # registers the id
+    env = gym.make("micropush/ResidualPush-v0", curve="clover", flow="poiseuille", alpha=0.15)
+
+The keyword arguments are the project's config choices and overrides (`curve`, `flow`,
+`alpha`, `randomize` for the training resets, and any `overrides=["flow.scale=2", ...]`), so the
+environment is the one `python -m micropush.run mode=train` trains on.
 """
 
 from __future__ import annotations
@@ -10,6 +19,8 @@ import gymnasium as gym
 import numpy as np
 
 from micropush.learn.env import ResidualPushEnv
+
+ENV_ID = "micropush/ResidualPush-v0"
 
 
 class GymResidualPushEnv(gym.Env):
@@ -30,3 +41,26 @@ class GymResidualPushEnv(gym.Env):
     def step(self, action):
         obs, r, term, trunc = self.env.step_numpy(np.asarray(action, dtype=float))
         return obs, r, term, trunc, {"outcome": self.env.info.get("outcome", "")}
+
+
+def make(curve: str = "clover", flow: str = "poiseuille", alpha: float = 0.15, randomize: bool = True,
+         overrides: list[str] | tuple[str, ...] = (), seed: int = 0) -> GymResidualPushEnv:
+    """The residual-learning environment of `controller=resrl curve=<curve> flow=<flow>` with the
+    config's plant, nominal MPC and training plant ranges (`train.randomize`)."""
+    from omegaconf import OmegaConf
+
+    from micropush.build import build_nominal_mpc, build_task
+    from micropush.config import compose_config
+    from micropush.schema import validate
+
+    cfg = compose_config(["controller=resrl", f"curve={curve}", f"flow={flow}", f"controller.alpha={alpha}", *overrides])
+    validate(cfg)
+    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
+    task = build_task(cfg, randomize=randomize, plant_ranges=ranges)
+    env = ResidualPushEnv(task, build_nominal_mpc(cfg), cfg.controller.alpha, seed=seed,
+                          gate=cfg.controller.gate, observe_flow=cfg.controller.observe_flow)
+    return GymResidualPushEnv(env)
+
+
+if ENV_ID not in gym.registry:
+    gym.register(id=ENV_ID, entry_point="micropush.learn.gym_env:make", max_episode_steps=None)
