@@ -85,11 +85,14 @@ robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 2
 	$(BIN)/python -m micropush.run experiment=robustness
 	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds ''
 
-tables: $(STAMP) ## comparison and alpha-sweep tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
+tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
+	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
+	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
+	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)
 SEED ?= 0

@@ -33,27 +33,37 @@ class Meter(Protocol):
     def summary(self) -> dict: ...
 
 
-def run_episode(task: PushingTask, controller: Controller, seed: int, trace: bool = True,
-                meters: Sequence[Meter] = ()) -> tuple[dict, dict | None]:
-    """Roll out one episode; returns (metrics row, trace columns or None)."""
-    task_rng, controller_rng = episode_rngs(seed)
-    obs = task.reset(task_rng)
-    controller.reset(controller_rng)
-    sim = task.sim
-    metrics = EpisodeMetrics(sim.dt, task.tracker.target)
-    for m in meters:
-        m.start(task, controller)
-    rec: dict[str, list] = {k: [] for k in TRACE_COLUMNS} if trace else {}
-    while True:
+class Episode:
+    """One seeded episode stepped explicitly (what `run_episode` runs to the end; a viewer steps
+    it frame by frame). After each `step`, `trace` holds the steps so far if recording."""
+
+    def __init__(self, task: PushingTask, controller: Controller, seed: int, trace: bool = True,
+                 meters: Sequence[Meter] = ()):
+        self.task, self.controller, self.seed, self.meters = task, controller, int(seed), list(meters)
+        task_rng, controller_rng = episode_rngs(seed)
+        self.obs = task.reset(task_rng)
+        controller.reset(controller_rng)
+        self.metrics = EpisodeMetrics(task.sim.dt, task.tracker.target)
+        for m in self.meters:
+            m.start(task, controller)
+        self.trace: dict[str, list] | None = {k: [] for k in TRACE_COLUMNS} if trace else None
+        self.result: StepResult | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None and bool(self.result.outcome)
+
+    def step(self) -> StepResult:
+        task, controller, sim = self.task, self.controller, self.task.sim
         flow_speed = sim.flow.speed  # the speed acting during this step
-        u = controller.act(obs)
-        result = task.step(u)
+        u = controller.act(self.obs)
+        result = self.result = task.step(u)
         applied = sim.u_applied
         contact = sim.in_contact
-        metrics.add(applied, result.cte, contact)
-        for m in meters:
+        self.metrics.add(applied, result.cte, contact)
+        for m in self.meters:
             m.add(result, task, controller)
-        if trace:
+        if self.trace is not None:
             goal = task.tracker.goal
             nominal = controller.nominal
             for key, value in zip(
@@ -62,17 +72,32 @@ def run_episode(task: PushingTask, controller: Controller, seed: int, trace: boo
                  result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], flow_speed,
                  controller.phase),
             ):
-                rec[key].append(value)
-        if result.outcome:
-            break
-        obs = task.observe()
-    row = {"seed": seed, **metrics.summary(result.outcome, task.tracker.advances), **controller.episode_stats()}
-    for m in meters:
-        row.update(m.summary())
-    if trace:
-        rec = {k: np.asarray(v) for k, v in rec.items()}
-        rec["seed"] = np.full(len(rec["step"]), seed)
-    return row, (rec if trace else None)
+                self.trace[key].append(value)
+        if not result.outcome:
+            self.obs = task.observe()
+        return result
+
+    def row(self) -> dict:
+        """The episode's row of episodes.csv (once it is done)."""
+        row = {"seed": self.seed, **self.metrics.summary(self.result.outcome, self.task.tracker.advances),
+               **self.controller.episode_stats()}
+        for m in self.meters:
+            row.update(m.summary())
+        return row
+
+    def trace_columns(self) -> dict:
+        rec = {k: np.asarray(v) for k, v in self.trace.items()}
+        rec["seed"] = np.full(len(rec["step"]), self.seed)
+        return rec
+
+
+def run_episode(task: PushingTask, controller: Controller, seed: int, trace: bool = True,
+                meters: Sequence[Meter] = ()) -> tuple[dict, dict | None]:
+    """Roll out one episode; returns (metrics row, trace columns or None)."""
+    episode = Episode(task, controller, seed, trace, meters)
+    while not episode.done:
+        episode.step()
+    return episode.row(), (episode.trace_columns() if trace else None)
 
 
 _worker: tuple[PushingTask, Controller] | None = None

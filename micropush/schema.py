@@ -187,6 +187,50 @@ class SquareSchema:
     side: float = _v(gt=0, unit="px")
 
 
+@dataclass
+class EllipseSchema:
+    _target_: str = "micropush.task.curves.ellipse"
+    n_waypoints: int = _v(ge=3)
+    a: float = _v(gt=0, unit="px")
+    b: float = _v(gt=0, unit="px")
+
+
+@dataclass
+class LemniscateSchema:
+    _target_: str = "micropush.task.curves.lemniscate"
+    n_waypoints: int = _v(ge=3)
+    a: float = _v(gt=0, unit="px")
+
+
+@dataclass
+class RoseSchema:
+    _target_: str = "micropush.task.curves.rose"
+    n_waypoints: int = _v(ge=3)
+    petals: int = _v(ge=2)
+    radius: float = _v(gt=0, unit="px")
+    inner: float = _v(gt=0, lt=1)
+
+
+@dataclass
+class RoundedPolygonSchema:
+    _target_: str = "micropush.task.curves.rounded_polygon"
+    n_waypoints: int = _v(ge=3)
+    sides: int = _v(ge=3)
+    radius: float = _v(gt=0, unit="px")
+    corner_radius: float = _v(ge=0, unit="px")
+
+
+@dataclass
+class FileCurveSchema:
+    _target_: str = "micropush.task.curves.from_file"
+    path: str = MISSING
+    n_waypoints: int = _v(ge=3)
+    units: str = _v(choices=("px", "um"))
+    closed: bool = MISSING
+    centre: bool = MISSING
+    fit: Optional[float] = _opt(gt=0, unit="px")
+
+
 # --------------------------------------------------------------------------- task
 @dataclass
 class TaskSchema:
@@ -354,6 +398,11 @@ def register() -> None:
         ("curve", "circle", CircleSchema),
         ("curve", "clover", CloverSchema),
         ("curve", "square", SquareSchema),
+        ("curve", "ellipse", EllipseSchema),
+        ("curve", "lemniscate", LemniscateSchema),
+        ("curve", "rose", RoseSchema),
+        ("curve", "rounded_polygon", RoundedPolygonSchema),
+        ("curve", "file", FileCurveSchema),
         ("task", "default", TaskSchema),
         ("controller", "pid", PIDSchema),
         ("controller", "mpc", MPCSchema),

@@ -21,6 +21,7 @@ def options(group):
     return sorted(p.stem for p in (Path(CONF_DIR) / group).glob("*.yaml"))
 
 
+CURVE_FILE = ROOT / "tests" / "data" / "kidney.csv"
 GROUP_NAMES = ("simulator", "flow", "curve", "task", "controller", "eval", "train")  # stress: its own test
 COMBOS = list(itertools.product(*(options(g) for g in GROUP_NAMES)))
 
@@ -39,6 +40,8 @@ def tiny_policy(tmp_path_factory):
 @pytest.mark.parametrize("sim,flow,curve,task,controller,ev,train", COMBOS)
 def test_every_config_composes_and_builds(sim, flow, curve, task, controller, ev, train, tiny_policy):
     overrides = [f"{g}={o}" for g, o in zip(GROUP_NAMES, (sim, flow, curve, task, controller, ev, train))]
+    if curve == "file":
+        overrides.append(f"curve.path={CURVE_FILE}")
     if controller == "resrl":
         overrides.append(f"controller.policy={tiny_policy}")
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
@@ -134,7 +137,8 @@ def _targets():
     cases, seen = [], set()  # each target once, from its base option (mpc, not its variant mpc_measured)
     for group in ("simulator", "flow", "curve", "task", "controller"):
         for option in options(group):
-            node = compose_config([f"{group}={option}"])[group]
+            extra = [f"curve.path={CURVE_FILE}"] if option == "file" else []
+            node = compose_config([f"{group}={option}", *extra])[group]
             if node._target_ not in seen:
                 seen.add(node._target_)
                 cases.append((f"{group}={option}", node))

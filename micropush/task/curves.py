@@ -52,3 +52,136 @@ def tangents(waypoints: np.ndarray) -> np.ndarray:
     """Unit tangent of segment i -> i+1 (mod N) for each waypoint, shape (N, 2)."""
     d = np.roll(waypoints, -1, axis=0) - waypoints
     return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+# --------------------------------------------------------------------------- families
+def ellipse(n_waypoints: int = 140, a: float = 100.0, b: float = 50.0) -> np.ndarray:
+    """Ellipse of semi-axes a (x) and b (y) px, counter-clockwise from (a, 0), resampled by arc length."""
+    t = np.linspace(0.0, 2.0 * np.pi, 2000, endpoint=False)
+    return resample(np.stack([a * np.cos(t), b * np.sin(t)], axis=1), _check_n(n_waypoints))
+
+
+def lemniscate(n_waypoints: int = 140, a: float = 90.0) -> np.ndarray:
+    """Figure-eight (lemniscate of Gerono) of half-width a px: [a sin t, a sin t cos t], from the
+    crossing at the origin, resampled by arc length."""
+    t = np.linspace(0.0, 2.0 * np.pi, 4000, endpoint=False)
+    return resample(np.stack([a * np.sin(t), a * np.sin(t) * np.cos(t)], axis=1), _check_n(n_waypoints))
+
+
+def rose(n_waypoints: int = 140, petals: int = 5, radius: float = 90.0, inner: float = 0.5) -> np.ndarray:
+    """A rose of `petals` lobes, r(t) = radius (inner + (1 - inner) (1 + cos(petals t)) / 2): the
+    lobes reach `radius` px and the valleys `inner` radius (0-1), which keeps the curve off the
+    origin so that it stays pushable; counter-clockwise, resampled by arc length."""
+    if int(petals) != petals or petals < 2:
+        raise ValueError(f"curve.petals={petals} is not allowed: need an integer >= 2")
+    if not 0.0 < inner < 1.0:
+        raise ValueError(f"curve.inner={inner} is not allowed: must be in (0, 1)")
+    t = np.linspace(0.0, 2.0 * np.pi, 6000, endpoint=False)
+    r = radius * (inner + (1.0 - inner) * 0.5 * (1.0 + np.cos(petals * t)))
+    return resample(np.stack([r * np.cos(t), r * np.sin(t)], axis=1), _check_n(n_waypoints))
+
+
+def rounded_polygon(n_waypoints: int = 140, sides: int = 3, radius: float = 90.0, corner_radius: float = 20.0) -> np.ndarray:
+    """Regular polygon of `sides` with circumradius `radius` px and corners rounded to
+    `corner_radius` px, counter-clockwise, resampled by arc length."""
+    if int(sides) != sides or sides < 3:
+        raise ValueError(f"curve.sides={sides} is not allowed: need an integer >= 3")
+    half = np.pi / sides
+    inradius = radius * np.cos(half)
+    if not 0.0 <= corner_radius < inradius:
+        raise ValueError(f"curve.corner_radius={corner_radius} is not allowed: must be in [0, {inradius:.1f}) px "
+                         f"(the inradius of this polygon)")
+    # the rounded polygon is the inner parallel polygon offset outward by corner_radius
+    core = (inradius - corner_radius) / np.cos(half)
+    pts = []
+    for k in range(sides):
+        c = core * np.array((np.cos(2 * half * k - np.pi / 2), np.sin(2 * half * k - np.pi / 2)))
+        start, stop = 2 * half * k - np.pi / 2 - half, 2 * half * k - np.pi / 2 + half
+        for th in np.linspace(start, stop, 200, endpoint=False):
+            pts.append(c + corner_radius * np.array((np.cos(th), np.sin(th))))
+    return resample(np.array(pts), _check_n(n_waypoints))
+
+
+def resample(points: np.ndarray, n: int, closed: bool = True) -> np.ndarray:
+    """n points equally spaced by arc length along the polyline `points` (closed: back to the first)."""
+    pts = np.asarray(points, dtype=float)
+    ring = np.vstack([pts, pts[:1]]) if closed else pts
+    seg = np.hypot(*np.diff(ring, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], n, endpoint=not closed)
+    return np.stack([np.interp(s, cum, ring[:, 0]), np.interp(s, cum, ring[:, 1])], axis=1)
+
+
+UM_PER_PX = 0.345
+
+
+def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool = True, centre: bool = False,
+              fit: float | None = None) -> np.ndarray:
+    """A curve from a CSV (columns x, y, with or without a header) or a .npy (N, 2) file.
+
+    Args:
+        path: the file; units: "px" or "um" (converted at 0.345 um/px).
+        n_waypoints: resampled to this many waypoints, equally spaced by arc length.
+        closed: the curve returns to its first point (only closed curves are supported so far).
+        centre: move the curve's bounding-box centre to the origin.
+        fit: scale the curve so that its larger bounding-box half-size is this many px.
+    Raises one-line ValueErrors naming the file and what is wrong.
+    """
+    from pathlib import Path
+
+    where = f"curve.path={str(path)!r}"
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{where} is not allowed: no such file")
+    if units not in ("px", "um"):
+        raise ValueError(f"curve.units={units!r} is not allowed: must be px or um")
+    if not closed:
+        raise ValueError("curve.closed=false is not allowed yet: only closed curves are supported")
+    try:
+        if p.suffix == ".npy":
+            pts = np.load(p, allow_pickle=False)
+        else:
+            import pandas as pd
+
+            raw = pd.read_csv(p, header=None, comment="#", skipinitialspace=True)
+            if not raw.empty and not _is_number(raw.iloc[0, 0]):
+                raw = pd.read_csv(p, comment="#", skipinitialspace=True)
+                raw.columns = [str(c).strip().lower() for c in raw.columns]
+                if {"x", "y"} <= set(raw.columns):
+                    raw = raw[["x", "y"]]
+            pts = raw.apply(pd.to_numeric, errors="raise").to_numpy(dtype=float)
+    except (ValueError, OSError, UnicodeDecodeError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"{where} is not allowed: unreadable or non-numeric rows ({first[:100]})") from None
+    pts = np.asarray(pts, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] < 2:
+        raise ValueError(f"{where} is not allowed: need two columns x, y (got shape {pts.shape})")
+    pts = pts[:, :2]
+    if not np.isfinite(pts).all():
+        raise ValueError(f"{where} is not allowed: it holds NaN or infinite values")
+    distinct = np.unique(pts, axis=0)
+    if len(distinct) < 3:
+        raise ValueError(f"{where} is not allowed: fewer than 3 distinct points ({len(distinct)})")
+    if units == "um":
+        pts = pts / UM_PER_PX
+    if centre:
+        pts = pts - (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    if fit is not None:
+        half = float(np.max(pts.max(axis=0) - pts.min(axis=0))) / 2.0
+        pts = pts * (fit / half)
+    keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 0])  # repeated points add no length
+    pts = pts[keep]
+    if len(pts) > 1 and np.array_equal(pts[0], pts[-1]):
+        pts = pts[:-1]  # a closed file may repeat its first point at the end
+    length = float(np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T).sum())
+    if length <= 0.0:
+        raise ValueError(f"{where} is not allowed: zero length")
+    return resample(pts, _check_n(n_waypoints))
+
+
+def _is_number(v) -> bool:
+    try:
+        float(v)
+        return True
+    except (TypeError, ValueError):
+        return False

@@ -1,0 +1,85 @@
+"""Curves: the parametric families and curves from files (resampling, units, fitting, errors)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from micropush.task import curves
+
+ROOT = Path(__file__).resolve().parent.parent
+KIDNEY = ROOT / "tests" / "data" / "kidney.csv"
+
+
+def spacing(w):
+    return np.hypot(*np.diff(np.vstack([w, w[:1]]), axis=0).T)
+
+
+@pytest.mark.parametrize("make", [lambda: curves.ellipse(140, 100, 50), lambda: curves.lemniscate(140, 90),
+                                  lambda: curves.rose(140, 5, 90, 0.5), lambda: curves.rounded_polygon(140, 3, 90, 20),
+                                  lambda: curves.from_file(str(KIDNEY))])
+def test_families_are_closed_and_equally_spaced_by_arc_length(make):
+    w = make()
+    assert w.shape == (140, 2) and np.isfinite(w).all()
+    d = spacing(w)
+    assert d.std() / d.mean() < 0.02  # arc-length resampling (chords of a curved path vary a little)
+
+
+def test_family_shapes():
+    e = curves.ellipse(140, 100, 50)
+    assert np.abs(e[:, 0]).max() == pytest.approx(100, rel=1e-3) and np.abs(e[:, 1]).max() == pytest.approx(50, rel=1e-2)
+    r = curves.rose(700, 5, 90, 0.5)
+    radius = np.hypot(*r.T)
+    assert radius.max() == pytest.approx(90, rel=1e-3) and radius.min() == pytest.approx(45, rel=1e-2)
+    p = curves.rounded_polygon(300, 3, 90, 20)
+    assert np.hypot(*p.T).max() < 90  # the corners are cut
+    with pytest.raises(ValueError, match="curve.corner_radius=60"):
+        curves.rounded_polygon(140, 3, 90, 60)
+
+
+def test_a_file_curve_in_micrometres_centred_and_fitted(tmp_path):
+    px = curves.from_file(str(KIDNEY))
+    um = tmp_path / "um.npy"
+    np.save(um, np.loadtxt(KIDNEY, delimiter=",", skiprows=2) * 0.345 + 40.0)
+    w = curves.from_file(str(um), units="um", centre=True)
+    assert np.allclose(w, px - (px.min(0) + px.max(0)) / 2 + (w.min(0) + w.max(0)) / 2, atol=0.05)
+    fitted = curves.from_file(str(KIDNEY), centre=True, fit=50.0)
+    assert np.max(fitted.max(0) - fitted.min(0)) / 2 == pytest.approx(50.0, rel=0.02)
+
+
+BAD = [
+    ("missing.csv", None, "no such file"),
+    ("words.csv", "x,y\n1,2\nthree,4\n5,6\n", "unreadable or non-numeric rows"),
+    ("two.csv", "1,1\n2,2\n1,1\n", "fewer than 3 distinct points"),
+    ("nan.csv", "0,0\n10,0\nnan,5\n0,10\n", "NaN or infinite"),
+    ("one_column.csv", "1\n2\n3\n", "need two columns"),
+]
+
+
+@pytest.mark.parametrize("name,text,message", BAD)
+def test_bad_curve_files_fail_in_one_line_naming_the_file(tmp_path, name, text, message):
+    path = tmp_path / name
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(ValueError, match=message) as e:
+        curves.from_file(str(path))
+    assert name in str(e.value) and "\n" not in str(e.value)
+
+
+def test_curve_files_through_the_entry_point(tmp_path):
+    run = lambda *a: subprocess.run([sys.executable, "-m", "micropush.run", "controller=pid", "eval.episodes=1",  # noqa: E731
+                                     "task.max_steps=50", "eval.progress=false", *a], capture_output=True, text=True,
+                                    cwd=ROOT, timeout=300)
+    p = run("curve=file", f"curve.path={KIDNEY}", f"hydra.run.dir={tmp_path}/ok")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert (tmp_path / "ok" / "episodes.csv").exists()
+    big = tmp_path / "big.csv"
+    big.write_text("\n".join(f"{300 * np.cos(t):.2f},{300 * np.sin(t):.2f}" for t in np.linspace(0, 6.2, 50)))
+    for args, message in (([f"curve.path={big}"], "beyond the"), ([f"curve.path={tmp_path}/none.csv"], "no such file"),
+                          (["curve.path=" + str(big), "curve.units=inch"], "curve.units='inch' is not allowed")):
+        p = run("curve=file", *args, f"hydra.run.dir={tmp_path}/bad")
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        assert p.returncode != 0 and len(lines) == 1 and message in lines[0], p.stderr
+        assert not (tmp_path / "bad" / "episodes.csv").exists()
