@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness test-slurm tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -83,15 +83,21 @@ main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC
 
 robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 21 stress levels x 20 seeds (about 35 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=robustness
-	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds ''
+	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds '' --format parquet
+
+generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds (about 8 min); refreshes analysis/results
+	$(BIN)/python -m micropush.run experiment=generalisation
+	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
 
 tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
+	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
+	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
 	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)

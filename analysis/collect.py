@@ -1,4 +1,5 @@
-"""Collect every `episodes.csv` under run directories into one tidy table."""
+"""Collect every `episodes.csv` (or a published study's `episodes.parquet`) under run directories
+into one tidy table."""
 
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ import pandas as pd
 
 
 def collect(*roots: str | Path) -> pd.DataFrame:
-    """Concatenate the episodes.csv files found under `roots`; adds a `run_dir` column."""
+    """Concatenate the episodes.csv / episodes.parquet files found under `roots`; adds a `run_dir` column."""
     frames = []
     for root in roots:
-        for f in sorted(Path(root).rglob("episodes.csv")):
-            df = pd.read_csv(f)
+        files = sorted([*Path(root).rglob("episodes.csv"), *Path(root).rglob("episodes.parquet")])
+        for f in files:
+            df = pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)
             frames.append(pd.concat([pd.DataFrame({"run_dir": [str(f.parent)] * len(df)}), df], axis=1))
     if not frames:
         raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")

@@ -5,7 +5,7 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
     python -m analysis.publish alpha_sweep runs/alpha_sweep
     python -m analysis.publish training runs/train                     (each training's eval.csv)
 
-Writes, per study: episodes.csv (every episode row, the config columns included, in a stable
+Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
 holding only the seeds the figures draw. `training` copies each train.dir's eval.csv to
 training/<train dir name>/eval.csv. Files are written atomically; a rerun with the same runs
@@ -32,12 +32,15 @@ def stable(df: pd.DataFrame) -> pd.DataFrame:
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
 
-def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS) -> list[Path]:
+def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
+                 fmt: str = "csv") -> list[Path]:
     from analysis.tables import failed_jobs
 
     dest = out / study
     episodes = stable(collect(*roots).drop(columns=["run_dir"]))
-    written = [write_atomic(episodes, dest / "episodes.csv")]
+    for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
+        (dest / stale).unlink(missing_ok=True)
+    written = [write_atomic(episodes, dest / f"episodes.{fmt}")]
     failed = pd.DataFrame(sorted(failed_jobs(roots), key=str), columns=["controller", "curve", "alpha"])
     written.append(write_atomic(failed, dest / "failed.csv"))
     frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]
@@ -65,12 +68,14 @@ def main() -> None:
     p.add_argument("roots", nargs="+", help="the study's run or sweep directories")
     p.add_argument("--trace-seeds", default="0", help="seeds whose per-step traces are kept (comma-separated; '' for none)")
     p.add_argument("--out", type=Path, default=RESULTS)
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv",
+                   help="of episodes (parquet for large grids: every row repeats the config columns)")
     args = p.parse_args()
     if args.study == "training":
         written = publish_training(args.roots, args.out)
     else:
         seeds = [int(s) for s in args.trace_seeds.split(",") if s.strip()]
-        written = publish_eval(args.study, args.roots, seeds, args.out)
+        written = publish_eval(args.study, args.roots, seeds, args.out, args.format)
     for path in written:
         print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
 

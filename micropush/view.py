@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from micropush.sim.channel import Channel
+
 TRAIL_S = 3.0  # s of trail behind each body
 
 
@@ -71,8 +73,7 @@ class LiveSource:
             raise SystemExit(f"micropush.view: error: {e}") from None
         self.episode = Episode(build_task(self.cfg), build_controller(self.cfg), seed)
         self.columns = TRACE_COLUMNS
-        self.title = " ".join(overrides) or "defaults" + f", seed {seed}"
-        self.title += f" (seed {seed}, live)"
+        self.title = f"{' '.join(overrides) or 'defaults'} (seed {seed}, live)"
         self.cols: dict[str, np.ndarray] = {c: np.zeros(0) for c in TRACE_COLUMNS}
         self.ensure(0)
 
@@ -120,8 +121,8 @@ class Viewer:
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
         gx, gy = np.meshgrid(np.linspace(-0.9 * half, 0.9 * half, 9), np.linspace(-0.9 * half, 0.9 * half, 9))
-        s = (-(gx) * self.d[1] + (gy - self.y0) * self.d[0]) / self.width
-        self.profile = np.where(s * s < 1.0, 1.0 - s * s, 0.0)
+        channel = Channel(self.width, self.y0, np.degrees(axis))
+        self.profile = np.vectorize(channel.profile)(gx, gy)
         self.gx, self.gy = gx, gy
         self.quiver = ax.quiver(gx, gy, np.zeros_like(gx), np.zeros_like(gy), color="0.75", scale=8 * self.u_scale,
                                 width=0.004, zorder=0)
@@ -247,6 +248,49 @@ class Viewer:
         return self.dynamic()
 
 
+def benchmark(viewer: Viewer, source) -> None:
+    """Print the frame rate of playing: the static figure once, then per frame only the moving
+    artists (blitting), on every control step of the episode; and a full redraw's for comparison."""
+    n = source.ensure(10**9) + 1
+    viewer.draw()
+    canvas = viewer.fig.canvas
+    for a in viewer.dynamic():
+        a.set_animated(True)
+    canvas.draw()
+    background = canvas.copy_from_bbox(viewer.fig.bbox)
+    t0 = time.perf_counter()
+    for k in range(n):
+        viewer.k = k
+        viewer.draw()
+        canvas.restore_region(background)
+        for a in viewer.dynamic():
+            a.axes.draw_artist(a)
+        canvas.blit(viewer.fig.bbox)
+    dt = time.perf_counter() - t0
+    print(f"played {n} frames (every control step of a {n}-step episode) in {dt:.1f} s: {n / dt:.1f} frames/s "
+          f"(a full redraw per frame: {1.0 / _full_redraw_s(viewer):.1f} frames/s)")
+
+
+def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> None:
+    """A still (.png, at time `at` s or the end) or the whole episode (.gif, .mp4; a frame every `every` steps)."""
+    if path.suffix.lower() == ".png":
+        end = source.ensure(10**9)
+        viewer.seek(end if at is None else int(round(at / viewer.dt())))
+        viewer.fig.savefig(path, dpi=100)
+        return
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+    frames = list(range(0, source.ensure(10**9) + 1, every))
+
+    def frame(k):
+        viewer.k = k
+        viewer.draw()
+        return []
+
+    anim = FuncAnimation(viewer.fig, frame, frames=frames, blit=False)
+    anim.save(path, writer=PillowWriter(fps=15) if path.suffix.lower() == ".gif" else FFMpegWriter(fps=15), dpi=80)
+
+
 def _full_redraw_s(viewer, n: int = 10) -> float:
     for a in viewer.dynamic():
         a.set_animated(False)
@@ -267,6 +311,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--every", type=int, default=4, help="control steps per frame of a saved animation")
     p.add_argument("--benchmark", action="store_true", help="time drawing every frame of the episode, print frames/s")
     args = p.parse_args(argv)
+    if args.save is not None and args.save.suffix.lower() not in (".png", ".gif", ".mp4"):
+        p.error(f"--save {args.save}: the suffix must be .png, .gif or .mp4")
     overrides = [a for a in args.target if "=" in a]
     if overrides or not args.target:
         source = LiveSource(overrides, args.seed if args.seed is not None else 0)
@@ -283,47 +329,10 @@ def main(argv: list[str] | None = None) -> None:
 
     viewer = Viewer(source, interactive=not headless)
     if args.benchmark:
-        # what playing does: the static figure once, then per frame only the moving artists (blitting)
-        n = source.ensure(10**9) + 1
-        viewer.draw()
-        canvas = viewer.fig.canvas
-        for a in viewer.dynamic():
-            a.set_animated(True)
-        canvas.draw()
-        background = canvas.copy_from_bbox(viewer.fig.bbox)
-        t0 = time.perf_counter()
-        for k in range(n):
-            viewer.k = k
-            viewer.draw()
-            canvas.restore_region(background)
-            for a in viewer.dynamic():
-                a.axes.draw_artist(a)
-            canvas.blit(viewer.fig.bbox)
-        dt = time.perf_counter() - t0
-        print(f"played {n} frames (every control step of a {n}-step episode) in {dt:.1f} s: {n / dt:.1f} frames/s "
-              f"(a full redraw per frame: {1.0 / _full_redraw_s(viewer):.1f} frames/s)")
+        benchmark(viewer, source)
         return
     if args.save is not None:
-        suffix = args.save.suffix.lower()
-        if suffix == ".png":
-            end = source.ensure(10**9)
-            viewer.seek(end if args.time is None else int(round(args.time / viewer.dt())))
-            viewer.fig.savefig(args.save, dpi=100)
-        elif suffix in (".gif", ".mp4"):
-            from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
-
-            n = source.ensure(10**9) + 1
-            frames = list(range(0, n, args.every))
-
-            def frame(k):
-                viewer.k = k
-                viewer.draw()
-                return []
-
-            anim = FuncAnimation(viewer.fig, frame, frames=frames, blit=False)
-            anim.save(args.save, writer=PillowWriter(fps=15) if suffix == ".gif" else FFMpegWriter(fps=15), dpi=80)
-        else:
-            p.error(f"--save {args.save}: the suffix must be .png, .gif or .mp4")
+        save(viewer, source, args.save, args.time, args.every)
         print(f"wrote {args.save}")
         return
     from matplotlib.animation import FuncAnimation

@@ -109,17 +109,23 @@ RESULTS = ROOT / "analysis" / "results"
 def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_results(tmp_path):
     """What `make figures` and `make tables` run, on the committed results, gives the committed bytes."""
     figs, tables = tmp_path / "figures", tmp_path / "tables"
-    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(RESULTS / "main_table"),
-                        "--train", str(RESULTS / "training"), "--out", str(figs)],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert p.returncode == 0, p.stderr
-    p = subprocess.run([sys.executable, "-m", "analysis.tables", str(RESULTS / "main_table"), "--sweep",
-                        str(RESULTS / "alpha_sweep"), "--out", str(tables)], capture_output=True, text=True, cwd=ROOT,
-                       timeout=300)
-    assert p.returncode == 0, p.stderr
+    commands = [
+        ["analysis.figures", "--runs", RESULTS / "main_table", "--train", RESULTS / "training", "--out", figs],
+        ["analysis.tables", RESULTS / "main_table", "--sweep", RESULTS / "alpha_sweep", "--out", tables],
+        ["analysis.robustness", RESULTS / "robustness", "--tables", tables, "--figures", figs],
+        ["analysis.generalisation", RESULTS / "generalisation", "--tables", tables, "--figures", figs],
+        ["analysis.curves_figure", "--out", figs],
+    ]
+    for command in commands:
+        p = subprocess.run([sys.executable, "-m", *map(str, command)], capture_output=True, text=True, cwd=ROOT,
+                           timeout=300)
+        assert p.returncode == 0, (command, p.stderr[-2000:])
     drawn = sorted(f.name for f in figs.iterdir())
-    assert {"quantitative.png", "rollouts.pdf", "snapshot.png", "poiseuille.pdf"} <= set(drawn)
+    assert {"quantitative.png", "rollouts.pdf", "snapshot.png", "poiseuille.pdf", "robustness.png",
+            "generalisation.png", "curves.png"} <= set(drawn)
     for name in drawn:
         assert (figs / name).read_bytes() == (ROOT / "figures" / name).read_bytes(), name
-    for name in ("comparison.md", "comparison.tex", "alpha_sweep.md", "alpha_sweep.tex"):
+    written = sorted(f.name for f in tables.iterdir())
+    assert {"comparison.md", "alpha_sweep.tex", "robustness.md", "generalisation.tex"} <= set(written)
+    for name in written:
         assert (tables / name).read_text() == (ROOT / "tables" / name).read_text(), name

@@ -31,7 +31,12 @@ class Channel:
     def profile(self, x: float, y: float) -> float:
         """Fraction of the centreline speed at (x, y) px: 1 - (s/R)^2 inside the channel, else 0,
         with s the signed cross-channel distance from the centreline."""
-        return poiseuille_profile((-(x) * self.dy + (y - self.centreline_y) * self.dx) / self.half_width)
+        return profile_at(x, y, self.dx, self.dy, self.centreline_y, self.half_width)
+
+
+def profile_at(x: float, y: float, dx: float, dy: float, centreline_y: float, half_width: float) -> float:
+    """The profile at (x, y) px of a channel of axis (dx, dy) through (0, centreline_y), half-width px."""
+    return poiseuille_profile((-(x) * dy + (y - centreline_y) * dx) / half_width)
 
 
 def poiseuille_profile(q: float) -> float:

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from micropush.sim.channel import Channel, poiseuille_profile
+from micropush.sim.channel import Channel, profile_at
 from micropush.sim.noise import NormalStream
 
 
@@ -45,7 +45,7 @@ class Flow:
 
     def profile(self, x: float, y: float) -> float:
         """Fraction of the centreline speed at (x, y) px about the current axis."""
-        return poiseuille_profile((-(x) * self.dy + (y - self.centreline_y) * self.dx) / self.half_width)
+        return profile_at(x, y, self.dx, self.dy, self.centreline_y, self.half_width)
 
     def velocity(self, x: float, y: float) -> tuple[float, float]:
         """Flow velocity (px/s) at (x, y) px at the current step."""

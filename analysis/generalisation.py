@@ -1,0 +1,57 @@
+"""The held-out generalisation set's table and figure, from its episode rows.
+
+    python -m analysis.generalisation analysis/results/generalisation --tables tables --figures figures
+
+Per unseen curve and controller (20 seeds, the paper's flow): success, completion time and CTE
+over successes, progress, with 95% bootstrap CIs, and the paired-seed probabilities that
+ResRL-MPC beats each baseline (as in the main comparison); the figure shows success and
+CTE_succ per curve and controller with their CIs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from analysis.collect import collect  # noqa: E402
+from analysis.figures import save  # noqa: E402
+from analysis.tables import comparison, failed_jobs, fmt, legend, write  # noqa: E402
+
+CURVES = ["ellipse", "lemniscate", "rose", "rounded_polygon", "circle_small", "circle_large"]
+CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+")
+    p.add_argument("--tables", default="tables")
+    p.add_argument("--figures", default="figures")
+    args = p.parse_args()
+    sns.set_theme(style="whitegrid", context="paper")
+    df = collect(*args.roots)
+    curves = [c for c in CURVES if c in set(df.curve)]
+    table = fmt(comparison(df, "resrl", CONTROLLERS, curves, failed_jobs(args.roots)))
+    write(table, Path(args.tables) / "generalisation", legend("resrl") + " Curves none of the controllers was tuned or trained on.")
+    order = [c for c in CONTROLLERS if c in set(df.controller)]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
+    for ax, (col, label, data) in zip(axes, (("success", "success rate", df),
+                                             ("cte_mean", "CTE over successes (px)", df[df.success == 1]))):
+        sns.barplot(data=data, x="curve", y=col, hue="controller", order=curves, hue_order=order, errorbar=("ci", 95),
+                    n_boot=2000, seed=0, ax=ax)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("")
+        ax.tick_params(axis="x", labelsize=7)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    save(fig, Path(args.figures), "generalisation")
+    print(table.to_markdown(index=False))
+
+
+if __name__ == "__main__":
+    main()
