@@ -126,6 +126,7 @@ def figure(t: pd.DataFrame, out: Path) -> None:
                 ax.fill_between(x, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[ctl], alpha=0.15, lw=0)
             if axis == "turning_flow":
                 ax.set_xticks([0], ["turning"])
+                ax.set_xlim(-0.5, 0.5)
             if i == 0:
                 ax.set_title(label, fontsize=8)
                 ax.set_ylim(-0.05, 1.05)

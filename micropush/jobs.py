@@ -14,7 +14,7 @@ from micropush.build import Builder
 from micropush.evaluate import iter_episodes
 from micropush.results import flatten, write_atomic
 
-GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress")
+GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant")
 
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
