@@ -23,7 +23,21 @@ def build_task(cfg: DictConfig, **overrides: Any) -> PushingTask:
     flow = instantiate(cfg.flow)
     sim = instantiate(cfg.simulator, flow=flow)
     waypoints = instantiate(cfg.curve)
+    check_in_workspace(waypoints, cfg)
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, **overrides)
+
+
+def check_in_workspace(waypoints, cfg: DictConfig) -> None:
+    """The cell on any waypoint with the robot behind it must fit inside the walls (one-line error)."""
+    import numpy as np
+
+    sim = cfg.simulator
+    room = sim.half_extent - sim.cell_radius - 2.0 * sim.robot_radius - cfg.task.spawn_gap
+    reach = float(np.abs(np.asarray(waypoints)).max())
+    if reach > room:
+        raise ValueError(f"curve is not allowed: it reaches {reach:.1f} px from the centre, beyond the {room:.1f} px the "
+                         f"workspace leaves (half_extent {sim.half_extent:g} - cell radius - robot diameter - spawn gap); "
+                         "scale it down (curve.fit for a file)")
 
 
 def nominal_model(cfg: DictConfig) -> NominalModel:

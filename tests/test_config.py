@@ -79,7 +79,7 @@ def test_validate_names_key_value_and_range():
 
 BAD = [
     ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, pid, resrl"),
-    ("curve=spiral", "curve=spiral", "circle, clover, square"),
+    ("curve=spiral", "curve=spiral", "circle, circle_large, circle_small, clover, ellipse, file"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),
     ("simulator.v_max=0", "simulator.v_max=0.0", "> 0"),
@@ -88,7 +88,7 @@ BAD = [
     ("simulator.mu_static=nan", "simulator.mu_static=nan", ">= 0"),
     ("controller=pid controller.kp=fast", "controller.kp=fast", "Float"),
     ("controller=mpc controller.flow_model=psychic", "controller.flow_model='psychic'", "none, measured"),
-    ("-m curve=circle,spiral", "curve=spiral", "circle, clover, square"),
+    ("-m curve=circle,spiral", "curve=spiral", "circle, circle_large, circle_small, clover, ellipse, file"),
     ("mode=train controller=resrl train.loss=jax", "train.loss='jax'", "fused, torchrl"),
     ("controller=resrl controller.alpha=0.3", "controller.alpha=0.3", "trained with alpha=0.15"),
 ]

@@ -108,13 +108,6 @@ class PushingTask:
     ):
         self.sim = simulator
         self.base_waypoints = np.asarray(waypoints, dtype=float)
-        # the cell on any waypoint, the robot behind it, both inside the walls
-        room = simulator.half_extent - simulator.a_c - 2.0 * simulator.a_r - float(spawn_gap)
-        reach = float(np.abs(self.base_waypoints).max()) if len(self.base_waypoints) else 0.0
-        if reach > room:
-            raise ValueError(f"curve is not allowed: it reaches {reach:.1f} px from the centre, beyond the {room:.1f} px the "
-                             f"workspace leaves (half_extent {simulator.half_extent:g} - cell radius - robot diameter - "
-                             f"spawn gap); scale it down (curve.fit for a file)")
         self.reach_radius, self.max_cte, self.max_steps = float(reach_radius), float(max_cte), int(max_steps)
         self.spawn_gap = float(spawn_gap)
         self.randomize = bool(randomize)
