@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation test-slurm tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -84,6 +84,9 @@ main-table: $(STAMP) ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC
 robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 21 stress levels x 20 seeds (about 35 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=robustness
 	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds '' --format parquet
+
+stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (6 trainings, paper protocol, hours; rerun to resume), then their test-seed evaluations
+	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false
 
 generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds (about 8 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=generalisation
