@@ -24,7 +24,8 @@ def build_task(cfg: DictConfig, **overrides: Any) -> PushingTask:
     sim = instantiate(cfg.simulator, flow=flow)
     waypoints = instantiate(cfg.curve)
     check_in_workspace(waypoints, cfg)
-    return instantiate(cfg.task, simulator=sim, waypoints=waypoints, **overrides)
+    closed = bool(cfg.curve.get("closed", True))  # only a file curve can be open
+    return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 
 def check_in_workspace(waypoints, cfg: DictConfig) -> None:

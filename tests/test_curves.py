@@ -83,3 +83,28 @@ def test_curve_files_through_the_entry_point(tmp_path):
         lines = [line for line in p.stderr.splitlines() if line.strip()]
         assert p.returncode != 0 and len(lines) == 1 and message in lines[0], p.stderr
         assert not (tmp_path / "bad" / "episodes.csv").exists()
+
+
+def test_an_open_curve_ends_at_its_last_waypoint(tmp_path):
+    from micropush.control.mpc import MPCController
+    from micropush.control.pid import PIDController
+    from micropush.evaluate import run_episode
+    from micropush.sim.flow import NoFlow
+    from micropush.sim.simulator import Simulator
+    from micropush.task.pushing import PushingTask
+    from micropush.task.waypoints import WaypointTracker
+
+    arc = tmp_path / "arc.csv"
+    t = np.linspace(0, np.pi, 40)
+    arc.write_text("x,y\n" + "\n".join(f"{80 * np.cos(s):.3f},{80 * np.sin(s):.3f}" for s in t))
+    w = curves.from_file(str(arc), n_waypoints=50, closed=False)
+    assert np.allclose(w[0], (80, 0), atol=1e-3) and np.allclose(w[-1], (-80, 0), atol=1e-3)  # both ends kept
+    tr = WaypointTracker(w, closed=False)
+    tr.reset(1)
+    assert tr.target == 49 and np.allclose(tr.tangents[-1], tr.tangents[-2])
+    for controller in (PIDController(), MPCController()):
+        task = PushingTask(Simulator(flow=NoFlow()), w, closed=False)
+        row, trace = run_episode(task, controller, seed=0)
+        assert row["outcome"] == "success" and row["progress"] == 1.0
+        assert trace["waypoint"].max() == 49  # no wrap-around to the start
+        assert np.hypot(trace["cell_x"][-1] + 80, trace["cell_y"][-1]) <= 2.0 + 1e-9  # ends on the last waypoint

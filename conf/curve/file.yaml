@@ -7,6 +7,6 @@ defaults:
 n_waypoints: 140          # N
 path: ???                 # the file (required)
 units: px                 # px, or um (0.345 um per px)
-closed: true              # the curve returns to its first point (open curves: not yet)
+closed: true              # the curve returns to its first point; false: it ends at its last (success there)
 centre: false             # move the bounding-box centre to the origin
 fit: null                 # scale so that the larger bounding-box half-size is this many px

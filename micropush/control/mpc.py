@@ -153,7 +153,8 @@ class MPCController(Controller):
 
     def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
-        idx = (obs.index + self._ahead) % len(obs.waypoints)
+        n = len(obs.waypoints)
+        idx = (obs.index + self._ahead) % n if obs.closed else np.minimum(obs.index + self._ahead, n - 1)
         pts = np.empty((self.path_points + 1, 2))
         pts[0] = obs.p_c
         pts[1:] = obs.waypoints[idx]

@@ -48,9 +48,12 @@ def square(n_waypoints: int = 140, side: float = 150.0) -> np.ndarray:
     return np.concatenate(sides)
 
 
-def tangents(waypoints: np.ndarray) -> np.ndarray:
-    """Unit tangent of segment i -> i+1 (mod N) for each waypoint, shape (N, 2)."""
+def tangents(waypoints: np.ndarray, closed: bool = True) -> np.ndarray:
+    """Unit tangent of segment i -> i+1 (mod N) for each waypoint, shape (N, 2); on an open curve
+    the last waypoint keeps the last segment's tangent."""
     d = np.roll(waypoints, -1, axis=0) - waypoints
+    if not closed:
+        d[-1] = d[-2]
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
@@ -122,7 +125,8 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
     Args:
         path: the file; units: "px" or "um" (converted at 0.345 um/px).
         n_waypoints: resampled to this many waypoints, equally spaced by arc length.
-        closed: the curve returns to its first point (only closed curves are supported so far).
+        closed: the curve returns to its first point; an open curve ends at its last (the task then
+            succeeds when the last waypoint is reached).
         centre: move the curve's bounding-box centre to the origin.
         fit: scale the curve so that its larger bounding-box half-size is this many px.
     Raises one-line ValueErrors naming the file and what is wrong.
@@ -135,8 +139,6 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
         raise ValueError(f"{where} is not allowed: no such file")
     if units not in ("px", "um"):
         raise ValueError(f"curve.units={units!r} is not allowed: must be px or um")
-    if not closed:
-        raise ValueError("curve.closed=false is not allowed yet: only closed curves are supported")
     try:
         if p.suffix == ".npy":
             pts = np.load(p, allow_pickle=False)
@@ -171,12 +173,13 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
         pts = pts * (fit / half)
     keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 0])  # repeated points add no length
     pts = pts[keep]
-    if len(pts) > 1 and np.array_equal(pts[0], pts[-1]):
+    if closed and len(pts) > 1 and np.array_equal(pts[0], pts[-1]):
         pts = pts[:-1]  # a closed file may repeat its first point at the end
-    length = float(np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T).sum())
+    ring = np.vstack([pts, pts[:1]]) if closed else pts
+    length = float(np.hypot(*np.diff(ring, axis=0).T).sum())
     if length <= 0.0:
         raise ValueError(f"{where} is not allowed: zero length")
-    return resample(pts, _check_n(n_waypoints))
+    return resample(pts, _check_n(n_waypoints), closed=closed)
 
 
 def _is_number(v) -> bool:

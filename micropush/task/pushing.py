@@ -32,6 +32,7 @@ class TaskObservation(Observation):
     waypoints: np.ndarray = None
     tangents: np.ndarray = None
     index: int = 0
+    closed: bool = True
 
     @property
     def goal(self) -> np.ndarray:
@@ -39,8 +40,9 @@ class TaskObservation(Observation):
         return self.waypoints[self.index]
 
     def lookahead(self, k: int) -> np.ndarray:
-        """Waypoint k places after the active one (px)."""
-        return self.waypoints[(self.index + k) % len(self.waypoints)]
+        """Waypoint k places after the active one (px); an open curve stops at its last."""
+        n = len(self.waypoints)
+        return self.waypoints[(self.index + k) % n if self.closed else min(self.index + k, n - 1)]
 
     @property
     def tangent(self) -> np.ndarray:
@@ -89,6 +91,7 @@ class PushingTask:
         angle_jitter_deg: +- range of the spawn direction (deg).
         plant_ranges: {flow_scale, latency_steps, gain_factor: [low, high]} drawn at each reset
             (training under stress); None leaves the plant as built.
+        closed: the curve is a loop (success: one lap); open: success on reaching its last waypoint.
     """
 
     def __init__(
@@ -105,6 +108,7 @@ class PushingTask:
         pose_jitter: float = 1.0,
         angle_jitter_deg: float = 10.0,
         plant_ranges: dict | None = None,
+        closed: bool = True,
     ):
         self.sim = simulator
         self.base_waypoints = np.asarray(waypoints, dtype=float)
@@ -114,7 +118,8 @@ class PushingTask:
         self.centre_jitter = float(centre_jitter)
         self.scale_range = (float(scale_range[0]), float(scale_range[1]))
         self.pose_jitter, self.angle_jitter_deg = float(pose_jitter), float(angle_jitter_deg)
-        self.tracker = WaypointTracker(self.base_waypoints, self.reach_radius)
+        self.closed = bool(closed)
+        self.tracker = WaypointTracker(self.base_waypoints, self.reach_radius, closed=self.closed)
         self.plant_ranges = {k: tuple(v) for k, v in plant_ranges.items()} if plant_ranges else None
         self.outcome = ""
 
@@ -137,7 +142,9 @@ class PushingTask:
             turn = math.radians(reset_rng.uniform(-self.angle_jitter_deg, self.angle_jitter_deg))
         else:
             start, scale, centre, jitter, turn = 0, 1.0, np.zeros(2), np.zeros(2), 0.0
-        self.tracker = WaypointTracker(self.base_waypoints * scale + centre, self.reach_radius)
+        if not self.closed:
+            start = min(start, n - 2)  # an open curve needs a waypoint ahead of the start
+        self.tracker = WaypointTracker(self.base_waypoints * scale + centre, self.reach_radius, closed=self.closed)
         self.tracker.reset(start + 1)
         cell = self.tracker.waypoints[start]
         t = self.tracker.tangents[start]
@@ -165,6 +172,7 @@ class PushingTask:
         return TaskObservation(
             t=o.t, p_r=o.p_r, p_c=o.p_c, v_r=o.v_r, v_c=o.v_c, heading=o.heading, flow_speed=o.flow_speed,
             waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
+            closed=self.tracker.closed,
         )
 
     def step(self, u: np.ndarray) -> StepResult:

@@ -16,7 +16,7 @@ def signed_cte(px: float, py: float, wx: float, wy: float, tx: float, ty: float)
 
 
 class WaypointTracker:
-    """Active waypoint index i_k and cumulative advances A_k along a closed waypoint list.
+    """Active waypoint index i_k and cumulative advances A_k along a closed (or open) waypoint list.
 
     A waypoint is reached when the cell centre is within `reach_radius` (px); the index then
     advances, as many times in one step as consecutive waypoints are reached.
@@ -24,13 +24,16 @@ class WaypointTracker:
     Args:
         waypoints: (N, 2) px.
         reach_radius: r_wp (px).
-        target: A_target, advances that count as success (default N, one lap).
+        target: A_target, advances that count as success (default N, one lap; open: to the end).
+        closed: the list is a loop; an open one ends at its last waypoint (no wrap-around).
     """
 
-    def __init__(self, waypoints: np.ndarray, reach_radius: float = 2.0, target: int | None = None):
+    def __init__(self, waypoints: np.ndarray, reach_radius: float = 2.0, target: int | None = None,
+                 closed: bool = True):
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.n = len(self.waypoints)
-        self.tangents = tangents(self.waypoints)
+        self.closed = bool(closed)
+        self.tangents = tangents(self.waypoints, self.closed)
         self.r_wp = float(reach_radius)
         self.target = self.n if target is None else int(target)
         self._wp = self.waypoints.tolist()
@@ -38,9 +41,12 @@ class WaypointTracker:
         self.reset(1)
 
     def reset(self, index: int) -> None:
-        """Make waypoint `index` active and zero the advance counter."""
-        self.index = int(index) % self.n
+        """Make waypoint `index` active and zero the advance counter (open: the target becomes the
+        waypoints left to the end)."""
+        self.index = int(index) % self.n if self.closed else min(int(index), self.n - 1)
         self.advances = 0
+        if not self.closed:
+            self.target = self.n - self.index
 
     @property
     def goal(self) -> np.ndarray:
@@ -64,8 +70,11 @@ class WaypointTracker:
             wx, wy = self._wp[self.index]
             if math.hypot(cx - wx, cy - wy) > self.r_wp:
                 break
-            self.index = (self.index + 1) % self.n
             self.advances += 1
+            if self.closed:
+                self.index = (self.index + 1) % self.n
+            elif self.index < self.n - 1:
+                self.index += 1
             advanced += 1
         return advanced
 
