@@ -48,6 +48,11 @@ class ResidualMPCController(Controller):
                 # the policy's actions are fractions of its training bound: another alpha rescales them silently
                 raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
+            import torch
+
+            # one torch thread: a multi-threaded pool in this process would deadlock the worker
+            # processes that eval.workers forks from it
+            torch.set_num_threads(1)
             self.policy = load_policy(path)
             settings = policy_settings(path)
             for key, value in (("gate", self.gate), ("observe_flow", self.observe_flow)):
