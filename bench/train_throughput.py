@@ -15,7 +15,6 @@ how far any loop on this machine could go.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
