@@ -1,5 +1,9 @@
 """MPC step time: the controller's fast path against a plain cvxpy solve of the same problem.
 
+The fast path hands Clarabel the condensed problem (the commands only, `CondensedFastPath`);
+cvxpy canonicalises the same problem with its auxiliary variables. Both are also compared with
+the exact optimum (`kkt_solution`), which says how far each tolerance leaves the plan.
+
 Records the observations of one MPC episode (clover, the paper's flow), then times, on the same
 observations, (a) one `MPCController.act` step (phase, parameters, direct Clarabel solve, u),
 (b) Clarabel's own solve inside it (so the part outside Clarabel is (a) minus (b)) and (c) the
@@ -55,6 +59,23 @@ def time_steps(ctl, observations: list) -> tuple[np.ndarray, np.ndarray]:
     return out * 1e3, solve * 1e3, update * 1e3
 
 
+def accuracy(observations: list) -> tuple[list, list]:
+    """Max |u - u*| (px/s) of the fast path and of cvxpy's solve, u* the certified optimum."""
+    ctl, tight = MPCController(), MPCController(solver_tol=1e-9)
+    fast_err, cvxpy_err = [], []
+    for obs in observations:
+        _, values = ctl.parameters(obs)
+        _, u_tight = tight.fast.solve(values)
+        exact = None if u_tight is None else ctl.fast.kkt_solution(values, u_tight)
+        _, u = ctl.fast.solve(values)
+        ctl.problem.set(values)
+        _, u_cvxpy = ctl.problem.solve(**ctl.solver_opts)
+        if exact is not None and u is not None and u_cvxpy is not None:
+            fast_err.append(np.abs(u - exact).max())
+            cvxpy_err.append(np.abs(u_cvxpy - exact).max())
+    return fast_err, cvxpy_err
+
+
 def line(name: str, t: np.ndarray) -> str:
     return f"  {name:34s} median {np.median(t):6.3f} ms   p95 {np.percentile(t, 95):6.3f} ms"
 
@@ -78,6 +99,9 @@ def main() -> None:
     print(line("plain cvxpy re-solve (baseline)", plain))
     share = np.median(python) / np.median(step)
     both = np.median(python + clarabel_update) / np.median(step)
+    fast_err, cvxpy_err = accuracy(observations[::10])
+    print(f"  plan vs the exact (KKT-certified) optimum, max |du| over {len(fast_err)} states: fast path "
+          f"{max(fast_err):.1e} px/s, cvxpy at the same tolerance {max(cvxpy_err):.1e} px/s")
     print(f"  speed-up {np.median(plain) / np.median(step):.1f}x over cvxpy (median); our Python {100 * share:.0f}% of "
           f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.0f}% with Clarabel's data "
           f"update counted outside; step {'meets' if np.median(step) <= TARGET_MS else 'misses'} the {TARGET_MS} ms target")

@@ -84,21 +84,61 @@ def test_goes_round_a_cell_approached_from_the_wrong_side():
     assert task.tracker.advances >= 3
 
 
-@pytest.mark.parametrize("flow_model", ["none", "measured"])
-def test_fast_path_matches_cvxpy_on_episode_states(flow_model):
+def episode_parameters(flow_model: str, every: int = 10) -> tuple[MPCController, list]:
+    """The MPC's problem parameters at every `every`-th state of a square episode (all phases)."""
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.square())
-    # tight tolerances: both paths then sit on the optimum, not on two nearby stopping iterates
-    ctl = MPCController(flow_model=flow_model, solver_tol=1e-10)
+    ctl = MPCController(flow_model=flow_model)
     log = rollout(task, ctl, seed=2, steps=400)
+    return ctl, [ctl.parameters(obs) for obs, _, _ in log[::every]]
+
+
+@pytest.mark.parametrize("flow_model", ["none", "measured"])
+def test_condensed_problem_is_the_cvxpy_problem(flow_model):
+    """The fast path's P, q, A, b define cvxpy's objective (up to its constant) and constraints."""
+    ctl, states = episode_parameters(flow_model)
+    problem, H = ctl.problem, ctl.H
+    rng = np.random.default_rng(0)
+    assert {phase for phase, _ in states} == {"around", "approach", "push"}
+    for _, values in states:
+        P, q, A, b = ctl.fast.data(values)
+        problem.set(values)
+        n, m, bound = (problem.params[k].value for k in ("n", "m", "b"))
+
+        def cvxpy_cost(u):
+            problem.u.value, problem.s.value = u, u @ n
+            return problem.problem.objective.value
+
+        u1, u2 = rng.normal(0.0, 30.0, (2, H, 2))
+        ours = [0.5 * u.ravel() @ P @ u.ravel() + q @ u.ravel() for u in (u1, u2)]
+        theirs = [cvxpy_cost(u) for u in (u1, u2)]
+        assert abs((ours[0] - ours[1]) - (theirs[0] - theirs[1])) <= 1e-9 * (1.0 + abs(theirs[0] - theirs[1]))
+        slack = b - A @ u1.ravel()
+        assert np.allclose(slack[:H], u1 @ n, atol=1e-12)                                  # n.u_t >= 0
+        assert np.allclose(slack[H:2 * H], np.cumsum(u1, axis=0) * ctl.model_dt @ m - bound, atol=1e-12)
+        cone = slack[2 * H:].reshape(H, 3)
+        assert np.allclose(cone[:, 0], ctl.v_max) and np.allclose(cone[:, 1:], u1)      # |u_t| <= v_max
+
+
+@pytest.mark.parametrize("flow_model", ["none", "measured"])
+def test_fast_path_and_cvxpy_reach_the_same_optimum(flow_model):
+    """Both paths, solved tightly and each polished to a certified KKT point, give one optimum;
+    the fast path at its working tolerance is within 1e-2 px/s of it. (The solvers' own answers
+    differ from it by up to ~1e-3 px/s at 1e-9: the cost is flat along the plan's tail.)"""
+    ctl, states = episode_parameters(flow_model)
+    tight = MPCController(flow_model=flow_model, solver_tol=1e-9)
     checked = 0
-    for obs, _, _ in log[::10]:
-        _, values = ctl.parameters(obs)
-        fast_status, fast_u = ctl.fast.solve(values)
-        ctl.problem.set(values)
-        status, ref_u = ctl.problem.solve(**ctl.solver_opts)
+    for _, values in states:
+        fast_status, fast_u = tight.fast.solve(values)
+        tight.problem.set(values)
+        status, ref_u = tight.problem.solve(**tight.solver_opts)
         assert fast_status == "Solved" and status == "optimal"
-        assert np.abs(fast_u[0] - ref_u[0]).max() <= 1e-5  # px/s: the command the controller applies
-        assert np.abs(fast_u - ref_u).max() <= 1e-3  # the plan's tail is weakly determined (flat cost)
+        exact_fast, exact_ref = tight.fast.kkt_solution(values, fast_u), tight.fast.kkt_solution(values, ref_u)
+        if exact_fast is None or exact_ref is None:
+            continue
+        assert np.abs(exact_fast - exact_ref).max() <= 1e-6  # px/s
+        assert np.abs(fast_u - exact_fast).max() <= 3e-3 and np.abs(ref_u - exact_ref).max() <= 3e-3
+        _, working = ctl.fast.solve(values)
+        assert np.abs(working - exact_fast).max() <= 1e-2
         checked += 1
     assert checked >= 30
 

@@ -9,6 +9,8 @@
 # which the going-back reference (return_gain {3,10,20}: 27, 30, 29/30; 60/60 at 10) removes.
 # Finally H = 6 with Clarabel tolerances 1e-6 (59/60 under flow, 60/60 without) was taken over
 # H = 10 at 1e-8 (60/60): the same within seed noise, and it halves the solve (0.5 vs 1.0 ms).
+# Since the condensed fast path (a 3x cheaper solve), the tolerance is 1e-8: its plans are within
+# 5e-3 px/s of the exact optimum, where 1e-6 left up to 8e-2 (1,000 stress-flow states).
 defaults:
   - /schema/controller/mpc@_here_
   - _self_
@@ -32,6 +34,6 @@ clearance: 4.0            # surface gap of the way round, px
 orbit_step_deg: 40.0      # arc look-ahead on the way round, deg
 contact_gap: 1.5          # sensed gap below which it reports contact and pushes, px
 flow_model: none          # none: the paper's nominal MPC; measured: uses the measured centreline speed
-fast_path: true           # direct Clarabel on data extracted once from cvxpy (same solution, ~5x faster)
+fast_path: true           # direct Clarabel on the condensed problem (same problem as the cvxpy one, ~20x faster)
 solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
-solver_tol: 1.0e-6        # Clarabel gap and feasibility tolerances
+solver_tol: 1.0e-8        # Clarabel gap and feasibility tolerances (plan within ~5e-3 px/s of the optimum)

@@ -29,7 +29,7 @@ import numpy as np
 from micropush.control.base import Controller
 from micropush.control.geometry import alignment_gate, misalignment, orbit_target, unit
 from micropush.control.model import NominalModel
-from micropush.control.mpc_problem import ConicFastPath, PushParams, PushProblem, Weights
+from micropush.control.mpc_problem import CondensedFastPath, PushParams, PushProblem, Weights
 from micropush.control.pid import PIDController
 from micropush.task.pushing import TaskObservation
 
@@ -68,7 +68,7 @@ class MPCController(Controller):
             the PID (deg, px).
         contact_gap: sensed gap below which the controller reports contact and pushes (px).
         flow_model: "none" or "measured".
-        fast_path: solve with `ConicFastPath` (True) or through cvxpy's `solve` (False).
+        fast_path: solve with `CondensedFastPath` (True) or through cvxpy's `solve` (False).
         solver_max_iter: Clarabel's iteration limit; solver_tol: its gap and feasibility tolerance.
     """
 
@@ -93,7 +93,7 @@ class MPCController(Controller):
         flow_model: str = "none",
         fast_path: bool = True,
         solver_max_iter: int = 50,
-        solver_tol: float = 1e-6,
+        solver_tol: float = 1e-8,
     ):
         super().__init__()
         if flow_model not in FLOW_MODELS:
@@ -116,7 +116,7 @@ class MPCController(Controller):
         settings = {"max_iter": int(solver_max_iter), "tol_gap_abs": solver_tol, "tol_gap_rel": solver_tol,
                     "tol_feas": solver_tol}
         self.solver_opts = settings
-        self.fast = ConicFastPath(self.problem, settings) if fast_path else None
+        self.fast = CondensedFastPath(self.problem, settings) if fast_path else None
         self.pid = PIDController(model, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
@@ -132,6 +132,7 @@ class MPCController(Controller):
 
     def reset(self, rng: np.random.Generator) -> None:
         self.pid.reset(rng)
+        self._path_waypoints, self._path_index = None, -1
         self.u_prev = np.zeros(2)
         self.plan: np.ndarray | None = None
         self.plan_age = 0
@@ -153,14 +154,22 @@ class MPCController(Controller):
 
     def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
-        n = len(obs.waypoints)
-        idx = (obs.index + self._ahead) % n if obs.closed else np.minimum(obs.index + self._ahead, n - 1)
+        # the waypoint part only changes with the active index: kept until it does (the episode's
+        # waypoints are one array, replaced, never modified, at each reset)
+        if obs.waypoints is not self._path_waypoints or obs.index != self._path_index:
+            n = len(obs.waypoints)
+            idx = (obs.index + self._ahead) % n if obs.closed else np.minimum(obs.index + self._ahead, n - 1)
+            tail = obs.waypoints[idx]
+            d = tail[1:] - tail[:-1]
+            self._path_tail, self._path_tail_cum = tail, np.concatenate(((0.0,), np.cumsum(np.hypot(d[:, 0], d[:, 1]))))
+            self._path_waypoints, self._path_index = obs.waypoints, obs.index
+        tail = self._path_tail
         pts = np.empty((self.path_points + 1, 2))
         pts[0] = obs.p_c
-        pts[1:] = obs.waypoints[idx]
-        d = pts[1:] - pts[:-1]
-        cum = np.zeros(len(pts))
-        np.cumsum(np.hypot(d[:, 0], d[:, 1]), out=cum[1:])
+        pts[1:] = tail
+        cum = np.empty(self.path_points + 1)
+        cum[0] = 0.0
+        cum[1:] = math.hypot(tail[0, 0] - obs.p_c[0], tail[0, 1] - obs.p_c[1]) + self._path_tail_cum
         return pts, cum
 
     @staticmethod

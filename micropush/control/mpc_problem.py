@@ -21,14 +21,18 @@ cones), s_t >= 0 (a push cannot pull) and m.(dt sum_k<=t u_k) >= b_t, the half-p
 m.p_r,t >= m.p_c0 + c that keeps an approaching robot (n = 0) off the cell, with the known terms
 moved into b_t.
 
-`ConicFastPath` solves the same problem without cvxpy in the loop: the map from parameter values
-to Clarabel's data (q, A, b) is affine under DPP, so it is extracted once from cvxpy's own
-canonicalisation and then applied with one small matrix product per step; Clarabel is called
-directly and only its data is updated.
+`CondensedFastPath` solves the same problem without cvxpy in the loop. cvxpy's canonical form
+keeps the predictions and the residuals as auxiliary variables (60 variables, 42 equalities for
+H = 6); eliminating them by hand leaves only the 2H commands: the cost is 1/2 x'P(n)x + q'x with
+P = P_0 + c(n) (G kron n n') in closed form, the constraints are the 2H rows n.u_t >= 0 and the
+half-planes plus H cones. Clarabel's interior-point iterations on that are about 3x cheaper.
+`tests/test_mpc.py` checks that both define the same objective and constraints at random points
+and that their solutions agree.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -37,7 +41,6 @@ import clarabel
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,7 @@ class PushProblem:
     def __init__(self, horizon: int, dt: float, v_max: float, w_r: float, w_c: float, weights: Weights):
         H = self.horizon = int(horizon)
         self.dt, self.v_max = float(dt), float(v_max)
+        self.w_r, self.w_c, self.weights = float(w_r), float(w_c), weights
         P = {
             "p_r0": cp.Parameter(2, name="p_r0"), "p_c0": cp.Parameter(2, name="p_c0"),
             "n": cp.Parameter(2, name="n"), "r": cp.Parameter((H, 2), name="r"),
@@ -88,7 +92,7 @@ class PushProblem:
         }
         self.params = P
         u = self.u = cp.Variable((H, 2), name="u")
-        s = cp.Variable(H, name="s")
+        s = self.s = cp.Variable(H, name="s")
         cons = [s == u @ P["n"], s >= 0, cp.norm(u, 2, axis=1) <= self.v_max]
         pc_rows, pr_rows, moved = [], [], []
         pc_t, pr_t, moved_t = P["p_c0"], P["p_r0"], 0
@@ -139,75 +143,75 @@ class PushProblem:
         return self.problem.status, (self.u.value.copy() if ok else None)
 
 
-class ConicFastPath:
-    """Clarabel called directly on data from an affine map extracted once from cvxpy.
+class CondensedFastPath:
+    """Clarabel called directly on the condensed problem (variables: the H commands only).
+
+    With the pushed normal n frozen, the cell's and the robot's predictions are affine in the
+    commands x = (u_0, ..., u_H-1) (row-major, px/s):
+
+        p_c = c_0 + dt w_c (L kron n n') x,    p_r - p_c = e_0 + dt (L kron (I - a n n')) x,
+
+    (L: the lower-triangular ones, a = w_r + w_c), so the cost's Hessian is
+    P_0 + c(n) (2 dt^2 L'L kron n n') with c(n) = q_c w_c^2 |n|^2 + q_r (a^2 |n|^2 - 2a), and its
+    linear term two small matrix products. Only P, q, the parameter-dependent rows of A and b are
+    passed to Clarabel at each step.
 
     Args:
-        problem: the cvxpy definition (not modified apart from its parameter values).
+        problem: the definition (its horizon, dt, v_max, mobility weights and cost weights).
         settings: Clarabel settings overrides, e.g. {"max_iter": 50}.
     """
 
     def __init__(self, problem: PushProblem, settings: dict | None = None):
-        self.problem = problem
-        saved = problem.values()
-        sizes = [problem.params[k].size for k in PushProblem.PARAMS]
-        shapes = [problem.params[k].shape for k in PushProblem.PARAMS]
-        self._sizes, self._shapes = sizes, shapes
-        n_theta = int(sum(sizes))
-
-        def data_at(theta: np.ndarray):
-            vals, i = [], 0
-            for size, shape in zip(sizes, shapes):
-                vals.append(theta[i:i + size].reshape(shape))
-                i += size
-            problem.set(PushParams(*vals))
-            data, chain, inverse = problem.problem.get_problem_data(cp.CLARABEL)
-            return data, chain, inverse
-
-        # sample the data at 0 and at each unit vector: the map is affine in theta
-        base, _, inverse = data_at(np.zeros(n_theta))
-        A0 = base["A"].toarray()
-        cols_A, cols_q, cols_b = [], [], []
-        for j in range(n_theta):
-            e = np.zeros(n_theta)
-            e[j] = 1.0
-            d, _, _ = data_at(e)
-            cols_A.append(d["A"].toarray() - A0)
-            cols_q.append(d["c"] - base["c"])
-            cols_b.append(d["b"] - base["b"])
-        support = (np.abs(A0) > 0) | np.any([np.abs(c) > 0 for c in cols_A], axis=0)
-        rows, cols = np.nonzero(support.T)  # column-major order = CSC data order
-        self._A_rows, self._A_cols = cols, rows
-        self._A0 = A0[cols, rows]
-        self._MA = np.stack([c[cols, rows] for c in cols_A], axis=1)
-        # only the entries of A that depend on a parameter (the contact normal's and the
-        # half-plane's) are recomputed and passed to Clarabel each step, as a partial update
-        self._A_var = np.nonzero(np.any(self._MA != 0.0, axis=1))[0]
-        self._A0_var, self._MA_var = self._A0[self._A_var], self._MA[self._A_var]
-        self._q0, self._Mq = base["c"].copy(), np.stack(cols_q, axis=1)
-        self._b0, self._Mb = base["b"].copy(), np.stack(cols_b, axis=1)
-        self._shape_A = A0.shape
-        P = base.get("P")
-        self._P = sp.triu(P if P is not None else sp.csc_matrix((len(self._q0),) * 2)).tocsc()
-        self._cones = dims_to_solver_cones(base["dims"])
-        offsets = [inv for inv in inverse if hasattr(inv, "var_offsets")][-1]
-        start = offsets.var_offsets[problem.u.id]
-        self._u_slice = slice(start, start + problem.u.size)
-        self._u_shape = problem.u.shape
+        H, dt = problem.horizon, problem.dt
+        self.H, self.dt, self.v_max = H, dt, problem.v_max
+        self.w_r, self.w_c, self.weights = problem.w_r, problem.w_c, problem.weights
+        W = problem.weights
+        L = np.tril(np.ones((H, H)))
+        D = np.eye(H) - np.eye(H, k=-1)
+        I2 = np.eye(2)
+        self._Lt = np.ascontiguousarray(L.T)
+        self._I2 = I2
+        G = 2.0 * dt * dt * (L.T @ L)
+        P0 = 2.0 * (dt * dt * W.robot * np.kron(L.T @ L, I2) + W.effort * np.eye(2 * H)
+                          + W.smooth * np.kron(D.T @ D, I2))
+        self._a = problem.w_r + problem.w_c
+        self._steps = dt * np.arange(1, H + 1)[:, None]
+        # P: the full upper triangle (every entry can be non-zero through n n'), in CSC order; its
+        # data is P_0 + c(n) G[i/2, j/2] (n n')[i%2, j%2], computed on the 2H(2H+1)/2 entries only
+        rows, cols = np.triu_indices(2 * H)
+        order = np.lexsort((rows, cols))
+        self._P_rows, self._P_cols = rows[order], cols[order]
+        self._P0_data = P0[self._P_rows, self._P_cols]
+        self._G_data = G[self._P_rows // 2, self._P_cols // 2]
+        self._nn_index = 2 * (self._P_rows % 2) + self._P_cols % 2
+        # A (5H x 2H): H rows -n.u_t <= 0, H rows -dt m.sum_k<=t u_k <= -b_t, H cones (v_max, u_t)
+        pattern = np.zeros((5 * H, 2 * H), dtype=bool)
+        for t in range(H):
+            pattern[t, 2 * t:2 * t + 2] = True
+            pattern[H + t, :2 * t + 2] = True
+            pattern[2 * H + 3 * t + 1, 2 * t] = pattern[2 * H + 3 * t + 2, 2 * t + 1] = True
+        a_cols, a_rows = np.nonzero(pattern.T)  # column-major = CSC data order
+        self._A_rows, self._A_cols = a_rows, a_cols
+        self._A_data = np.where(a_rows >= 2 * H, -1.0, 0.0)  # the cones' -I; the rest set per step
+        self._A_var = np.nonzero(a_rows < 2 * H)[0]  # entries set by n and m
+        # each of them is one of (-n_x, -n_y, -dt m_x, -dt m_y)
+        self._A_source = 2 * (a_rows[self._A_var] >= H) + a_cols[self._A_var] % 2
+        self._b = np.zeros(5 * H)
+        self._b[2 * H::3] = self.v_max
+        self._shape_A = pattern.shape
+        self._cones = [clarabel.NonnegativeConeT(2 * H)] + [clarabel.SecondOrderConeT(3)] * H
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.presolve_enable = False
-        self.settings.input_sparse_dropzeros = False
+        self.settings.input_sparse_dropzeros = False  # keep the pattern when n or m is zero
+        # measured on 1,000 stress-flow states against the exact KKT optimum: refinement changes
+        # the plan by < 1e-3 px/s here and costs a fifth of the solve
+        self.settings.iterative_refinement_enable = False
         for k, v in (settings or {}).items():
             setattr(self.settings, k, v)
         self._solver = None
-        # theta is filled in place through one view per parameter (broadcasting (2,) rows)
-        self._theta = np.zeros(n_theta)
-        bounds = np.cumsum([0, *sizes])
-        self._views = [self._theta[a:b].reshape(shape) for a, b, shape in zip(bounds[:-1], bounds[1:], shapes)]
         # Clarabel's own time, summed (for the benchmark's split): its data update and its solve
         self.update_seconds = self.solve_seconds = 0.0
-        problem.set(saved)
 
     def set_settings(self, **settings) -> None:
         """Change Clarabel settings (e.g. max_iter); the solver is rebuilt at the next solve."""
@@ -215,26 +219,50 @@ class ConicFastPath:
             setattr(self.settings, k, v)
         self._solver = None
 
-    def theta(self, values: PushParams) -> np.ndarray:
-        """The parameter values as one vector (the fields of PushParams in order, row-major)."""
-        for view, v in zip(self._views, values):
-            view[...] = v
-        return self._theta
+    def vectors(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Clarabel's data for the parameter values: P's upper-triangle entries and A's entries
+        (CSC order), q and b."""
+        p_r0, p_c0, n, r, o, m, b, u_prev, v_r, v_c = values
+        W, dt, a = self.weights, self.dt, self._a
+        nx, ny = float(n[0]), float(n[1])
+        nn4 = np.array((nx * nx, nx * ny, nx * ny, ny * ny))
+        nn = nn4.reshape(2, 2)
+        n2 = nx * nx + ny * ny
+        c = W.cell * self.w_c * self.w_c * n2 + W.robot * (a * a * n2 - 2.0 * a)
+        p_data = self._P0_data + c * self._G_data * nn4[self._nn_index]
+        cell = p_c0 + self._steps * v_c - r  # p_c - r at x = 0, (H, 2)
+        robot = p_r0 - p_c0 + self._steps * (v_r - v_c) - o  # p_r - p_c - o at x = 0
+        Lt = self._Lt
+        q = (2.0 * dt) * (W.cell * self.w_c * (Lt @ cell) @ nn + W.robot * (Lt @ robot) @ (self._I2 - a * nn))
+        q[0] -= 2.0 * W.smooth * u_prev
+        a_data = self._A_data
+        a_data[self._A_var] = np.array((-nx, -ny, -dt * m[0], -dt * m[1]))[self._A_source]
+        bb = self._b
+        bb[self.H:2 * self.H] = -np.asarray(b)
+        return p_data, q.ravel(), a_data, bb
+
+    def data(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The condensed problem, dense: (P, q, A, b) of min 1/2 x'Px + q'x subject to b - Ax in
+        the cones (nonnegative 2H, then H second-order cones of dimension 3)."""
+        p_data, q, a_data, b = self.vectors(values)
+        P = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * self.H,) * 2).toarray()
+        P = P + np.triu(P, 1).T
+        A = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A).toarray()
+        return P, q.copy(), A, b.copy()
 
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
-        """Solve for the parameter values; returns (Clarabel status, u plan or None)."""
-        th = self.theta(values)
-        q = self._q0 + self._Mq @ th
-        b = self._b0 + self._Mb @ th
+        """Solve for the parameter values; returns (Clarabel status, u plan (H, 2) or None)."""
+        p_data, q, a_data, b = self.vectors(values)
         if self._solver is None:
-            a = self._A0 + self._MA @ th
-            A = sp.csc_matrix((a, (self._A_rows, self._A_cols)), shape=self._shape_A)
-            A.sort_indices()
-            self._solver = clarabel.DefaultSolver(self._P, q, A, b, self._cones, self.settings)
+            P_csc = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * self.H,) * 2)
+            A_csc = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A)
+            P_csc.sort_indices()
+            A_csc.sort_indices()
+            self._solver = clarabel.DefaultSolver(P_csc, q, A_csc, b, self._cones, self.settings)
         else:
-            a_var = self._A0_var + self._MA_var @ th
+            var = self._A_var
             t0 = time.perf_counter()
-            self._solver.update(q=q, A=(self._A_var, a_var), b=b)
+            self._solver.update(P=p_data, q=q, A=(var, a_data[var]), b=b)
             self.update_seconds += time.perf_counter() - t0
         t0 = time.perf_counter()
         sol = self._solver.solve()
@@ -242,5 +270,43 @@ class ConicFastPath:
         status = str(sol.status)
         if status != "Solved":
             return status, None
-        x = np.asarray(sol.x)
-        return status, x[self._u_slice].reshape(self._u_shape, order="F")
+        return status, np.asarray(sol.x).reshape(self.H, 2)
+
+    def kkt_solution(self, values: PushParams, x0: np.ndarray, tol: float = 1e-10) -> np.ndarray | None:
+        """The exact optimum near a solver's answer `x0` (H, 2), or None if it cannot be certified.
+
+        Takes the constraints active at x0 (cones |u_t| = v_max, half-planes, push signs), solves
+        the KKT equations on them by Newton's method, and accepts the result only if it is a KKT
+        point of the whole problem (feasible, multipliers >= 0): for this strictly convex problem
+        that is the optimum, to rounding. A reference for tests and the benchmark, not the loop.
+        """
+        P, q, A, b = self.data(values)
+        H, v2 = self.H, self.v_max * self.v_max
+        x = np.asarray(x0, dtype=float).ravel().copy()
+        cones = [t for t in range(H) if math.hypot(x[2 * t], x[2 * t + 1]) > self.v_max * (1.0 - 1e-5)]
+        rows = [i for i in range(2 * H) if A[i].any() and b[i] - A[i] @ x <= 1e-5 * (1.0 + abs(b[i]))]
+        lam, nu = np.zeros(len(cones)), np.zeros(len(rows))
+        for _ in range(30):
+            grad, hess = P @ x + q + A[rows].T @ nu, P.copy()
+            jac = np.zeros((len(cones), 2 * H))
+            for k, t in enumerate(cones):
+                u = x[2 * t:2 * t + 2]
+                grad[2 * t:2 * t + 2] += 2.0 * lam[k] * u
+                hess[2 * t:2 * t + 2, 2 * t:2 * t + 2] += 2.0 * lam[k] * np.eye(2)
+                jac[k, 2 * t:2 * t + 2] = 2.0 * u
+            jac = np.vstack([jac, A[rows]])
+            resid = np.concatenate([grad, [x[2 * t:2 * t + 2] @ x[2 * t:2 * t + 2] - v2 for t in cones],
+                                    A[rows] @ x - b[rows]])
+            if np.abs(resid).max() < tol * (1.0 + np.abs(q).max()):
+                break
+            m = len(cones) + len(rows)
+            kkt = np.block([[hess, jac.T], [jac, np.zeros((m, m))]])
+            step = np.linalg.lstsq(kkt, -resid, rcond=None)[0]
+            x += step[:2 * H]
+            lam += step[2 * H:2 * H + len(cones)]
+            nu += step[2 * H + len(cones):]
+        else:
+            return None
+        u = x.reshape(H, 2)
+        feasible = bool(np.all(A[:2 * H] @ x <= b[:2 * H] + 1e-9) and np.all(np.hypot(u[:, 0], u[:, 1]) <= self.v_max + 1e-9))
+        return u if feasible and np.all(lam >= -1e-9) and np.all(nu >= -1e-9) else None
