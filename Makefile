@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training test-slurm tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -88,6 +88,11 @@ robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 2
 stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (6 trainings, paper protocol, hours; rerun to resume), then their test-seed evaluations
 	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false
 
+stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); refreshes analysis/results
+	$(BIN)/python -m micropush.run experiment=stress_eval
+	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet
+	$(BIN)/python -m analysis.publish stress_training runs/train
+
 generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds (about 8 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=generalisation
 	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
@@ -96,11 +101,13 @@ tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + La
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
+	$(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
+	$(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures
 	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)

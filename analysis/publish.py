@@ -4,6 +4,7 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
     python -m analysis.publish main_table runs/main_table            [--trace-seeds 0]
     python -m analysis.publish alpha_sweep runs/alpha_sweep
     python -m analysis.publish training runs/train                     (each training's eval.csv)
+    python -m analysis.publish stress_training runs/train              (those of train dirs stress_*)
 
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
@@ -52,11 +53,12 @@ def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path
     return written
 
 
-def publish_training(roots: list[str], out: Path = RESULTS) -> list[Path]:
+def publish_training(roots: list[str], out: Path = RESULTS, study: str = "training", pattern: str = "*") -> list[Path]:
     written = []
     for root in roots:
         for log in sorted(Path(root).rglob("eval.csv")):
-            written.append(write_atomic(pd.read_csv(log), out / "training" / log.parent.name / "eval.csv"))
+            if Path(log.parent.name).match(pattern):
+                written.append(write_atomic(pd.read_csv(log), out / study / log.parent.name / "eval.csv"))
     if not written:
         raise SystemExit(f"no eval.csv under {', '.join(roots)}")
     return written
@@ -73,6 +75,8 @@ def main() -> None:
     args = p.parse_args()
     if args.study == "training":
         written = publish_training(args.roots, args.out)
+    elif args.study == "stress_training":
+        written = publish_training(args.roots, args.out, "stress_training", "stress_*")
     else:
         seeds = [int(s) for s in args.trace_seeds.split(",") if s.strip()]
         written = publish_eval(args.study, args.roots, seeds, args.out, args.format)

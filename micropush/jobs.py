@@ -11,10 +11,11 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from micropush.build import Builder
+from micropush.control.policy_file import policy_columns
 from micropush.evaluate import iter_episodes
 from micropush.results import flatten, write_atomic
 
-GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant")
+GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant", "contender")
 
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
@@ -22,6 +23,8 @@ def config_columns(cfg: DictConfig, choices: dict) -> dict:
     cols = {g: choices.get(g) for g in GROUPS}
     tree = OmegaConf.to_container(cfg, resolve=True)
     cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
+    if cols.get("controller.policy"):
+        cols.update(policy_columns(str(cols["controller.policy"])))
     return cols
 
 

@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from micropush.build import build_controller, build_task
+from micropush.config import compose_config
 from micropush.run import CONF_DIR
 from micropush.schema import ConfigError, validate
 
@@ -224,3 +226,35 @@ def test_the_robustness_experiment_sweeps_every_stress_controller_and_curve():
     params = cfg.hydra.sweeper.params
     assert params["stress"] == "glob(*)" and set(params["controller"].split(",")) == {"pid", "mpc", "mpc_measured", "resrl"}
     assert set(params["curve"].split(",")) == {"clover", "square"} and cfg.task.max_steps == 3000
+
+
+CONTENDERS = options("contender")
+
+
+@pytest.mark.parametrize("contender", CONTENDERS)
+def test_every_contender_composes_as_its_controller_or_variant(contender):
+    cfg = compose_config([f"+contender={contender}"])
+    target = cfg.controller._target_.rsplit(".", 1)[-1]
+    if contender.startswith("stress_"):
+        variant = OmegaConf.load(Path(CONF_DIR) / "variant" / f"{contender.removeprefix('stress_')}.yaml")
+        assert target == "ResidualMPCController"
+        assert cfg.controller.policy == f"{variant.train.dir}/policy.pt"
+        for key in ("alpha", "gate", "observe_flow"):
+            assert cfg.controller[key] == variant.controller[key], key
+    else:
+        expected = {"pid": "PIDController", "mpc": "MPCController", "mpc_measured": "MPCController",
+                    "resrl_nominal": "ResidualMPCController"}[contender]
+        assert target == expected
+        assert contender != "mpc_measured" or cfg.controller.flow_model == "measured"
+
+
+def test_every_variant_has_its_contender_and_the_stress_eval_sweeps_them_on_the_flow_axis():
+    variants = sorted(p.stem for p in (Path(CONF_DIR) / "variant").glob("*.yaml"))
+    assert {f"stress_{v}" for v in variants} <= set(CONTENDERS)
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=stress_eval"], return_hydra_config=True)
+    params = cfg.hydra.sweeper.params
+    assert params["+contender"] == "glob(*)" and set(params["curve"].split(",")) == {"clover", "square", "circle"}
+    levels = params["stress"].split(",")
+    assert levels[0] == "nominal" and all((Path(CONF_DIR) / "stress" / f"{s}.yaml").exists() for s in levels)
+    assert [compose_config([f"stress={s}"]).flow.scale for s in levels] == [1.0, 1.25, 1.5, 2.0, 3.0]

@@ -199,3 +199,15 @@ def test_mpc_competence_without_flow(curve):
     ctl = MPCController()
     outcomes = [run_episode(task, ctl, seed=s, trace=False)[0]["outcome"] for s in range(20)]
     assert outcomes.count("success") >= 19, outcomes
+
+
+def test_path_point_walk_equals_linear_interpolation():
+    rng = np.random.default_rng(0)
+    pts = np.cumsum(rng.normal(0.0, 5.0, (7, 2)), axis=0)
+    cum = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    for s in [0.0, cum[-1], cum[-1] + 3.0, *rng.uniform(0.0, cum[-1], 50)]:
+        want = [np.interp(min(s, cum[-1]), cum, pts[:, k]) for k in (0, 1)]
+        assert np.allclose(MPCController.path_point((pts, cum), s), want, atol=1e-12)
+    many = rng.uniform(0.0, cum[-1] + 5.0, 6)
+    assert np.allclose(MPCController.path_point((pts, cum), many),
+                       [[np.interp(min(x, cum[-1]), cum, pts[:, k]) for k in (0, 1)] for x in many], atol=1e-12)

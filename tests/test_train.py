@@ -87,7 +87,12 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert not (out / "policy.pt").exists(), "the run finished before it could be killed"
+    # what a kill leaves: the policy of the last checkpoint, its sidecar saying how far it got
+    partial = json.loads((out / "policy.json").read_text())
+    assert partial["steps"] < 600, "the run finished before it could be killed"
+    # (the kill may land between a checkpoint and its export: then it is the one before)
+    assert 100 <= partial["steps"] <= torch.load(out / "checkpoint" / "state.pt", weights_only=False)["step"]
+    load_policy(out / "policy.pt")
     killed_at = len(pd.read_csv(out / "eval.csv"))
     assert 2 <= killed_at < 6
 

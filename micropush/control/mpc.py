@@ -176,9 +176,15 @@ class MPCController(Controller):
     def path_point(path: tuple[np.ndarray, np.ndarray], s: np.ndarray | float) -> np.ndarray:
         """Point(s) at arc length s (px) along a `path` (clipped at its end)."""
         pts, cum = path
+        if np.ndim(s) == 0:  # one point: a walk along the few segments beats two np.interp calls
+            arc = cum.tolist()
+            s = min(max(float(s), 0.0), arc[-1])
+            for i in range(1, len(arc)):
+                if s <= arc[i]:
+                    break
+            seg = arc[i] - arc[i - 1]
+            return pts[i - 1] + ((s - arc[i - 1]) / seg if seg > 0.0 else 1.0) * (pts[i] - pts[i - 1])
         s = np.minimum(s, cum[-1])
-        if np.ndim(s) == 0:
-            return np.array((np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])))
         out = np.empty((len(s), 2))
         out[:, 0] = np.interp(s, cum, pts[:, 0])
         out[:, 1] = np.interp(s, cum, pts[:, 1])

@@ -153,8 +153,7 @@ class CondensedFastPath:
 
     (L: the lower-triangular ones, a = w_r + w_c), so the cost's Hessian is
     P_0 + c(n) (2 dt^2 L'L kron n n') with c(n) = q_c w_c^2 |n|^2 + q_r (a^2 |n|^2 - 2a), and its
-    linear term two small matrix products. Only P, q, the parameter-dependent rows of A and b are
-    passed to Clarabel at each step.
+    linear term two small matrix products. Each step updates the data of one solver built once.
 
     Args:
         problem: the definition (its horizon, dt, v_max, mobility weights and cost weights).
@@ -207,17 +206,36 @@ class CondensedFastPath:
         # measured on 1,000 stress-flow states against the exact KKT optimum: refinement changes
         # the plan by < 1e-3 px/s here and costs a fifth of the solve
         self.settings.iterative_refinement_enable = False
+        # no equilibration: history-free solves (see _build), and no slower on this small problem
+        # (0.159 ms vs 0.167 with a fixed scaling; plans within 5.4e-3 px/s of the optimum)
+        self.settings.equilibrate_enable = False
         for k, v in (settings or {}).items():
             setattr(self.settings, k, v)
-        self._solver = None
         # Clarabel's own time, summed (for the benchmark's split): its data update and its solve
         self.update_seconds = self.solve_seconds = 0.0
+        self._build()
+
+    def _build(self) -> None:
+        """The solver, set up on fixed data; every solve then only updates it. (Clarabel keeps the
+        scaling it equilibrated the first data with through updates, so with equilibration on,
+        each solve would depend on the controller's history, by up to 2e-3 px/s measured, and an
+        episode's numbers on the episodes before it; it is off, see __init__.)"""
+        H = self.H
+        z2 = np.zeros(2)
+        fixed = PushParams(z2, z2, np.array((0.6, 0.8)), np.zeros((H, 2)), np.zeros((H, 2)), np.array((0.8, -0.6)),
+                           -np.ones(H), z2, z2, z2)
+        p_data, q, a_data, b = self.vectors(fixed)
+        P = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * H,) * 2)
+        A = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A)
+        P.sort_indices()
+        A.sort_indices()
+        self._solver = clarabel.DefaultSolver(P, q, A, b, self._cones, self.settings)
 
     def set_settings(self, **settings) -> None:
-        """Change Clarabel settings (e.g. max_iter); the solver is rebuilt at the next solve."""
+        """Change Clarabel settings (e.g. max_iter); the solver is rebuilt on its fixed data."""
         for k, v in settings.items():
             setattr(self.settings, k, v)
-        self._solver = None
+        self._build()
 
     def vectors(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Clarabel's data for the parameter values: P's upper-triangle entries and A's entries
@@ -253,17 +271,9 @@ class CondensedFastPath:
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         """Solve for the parameter values; returns (Clarabel status, u plan (H, 2) or None)."""
         p_data, q, a_data, b = self.vectors(values)
-        if self._solver is None:
-            P_csc = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * self.H,) * 2)
-            A_csc = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A)
-            P_csc.sort_indices()
-            A_csc.sort_indices()
-            self._solver = clarabel.DefaultSolver(P_csc, q, A_csc, b, self._cones, self.settings)
-        else:
-            var = self._A_var
-            t0 = time.perf_counter()
-            self._solver.update(P=p_data, q=q, A=(var, a_data[var]), b=b)
-            self.update_seconds += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        self._solver.update(P=p_data, q=q, A=a_data, b=b)
+        self.update_seconds += time.perf_counter() - t0
         t0 = time.perf_counter()
         sol = self._solver.solve()
         self.solve_seconds += time.perf_counter() - t0

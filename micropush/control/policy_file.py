@@ -186,3 +186,14 @@ def trained_alpha(policy_path: str | os.PathLike) -> float | None:
     sidecar = read_sidecar(policy_path) or {}
     alpha = sidecar.get("config", {}).get("controller", {}).get("alpha")
     return None if alpha is None else float(alpha)
+
+
+def policy_columns(policy: str) -> dict:
+    """What a result row says about the policy it ran: its training steps, of how many (a policy
+    exported at a checkpoint of an unfinished training has steps < total_steps), and its commit."""
+    try:
+        sidecar = read_sidecar(resolve_policy(policy)) or {}
+    except (FileNotFoundError, PolicyFileError):
+        sidecar = {}
+    total = sidecar.get("config", {}).get("train", {}).get("total_steps")
+    return {"policy.steps": sidecar.get("steps"), "policy.total_steps": total, "policy.commit": sidecar.get("commit")}

@@ -239,6 +239,11 @@ class SACTrainer:
                 last_save = now
                 self.save_checkpoint()
                 if self.step < cfg.total_steps:
+                    # the policy of the last checkpoint, for evaluation while the training goes on
+                    # (its sidecar's steps < total_steps); the end of the run replaces it. Building
+                    # the exported MLP draws torch's RNG: forked, so a resumed run still replays
+                    with torch.random.fork_rng(devices=[]):
+                        self.export(self.out / "policy.pt", self.log[-1] if self.log else {})
                     obs = self.env.reset()["observation"].numpy()
         bar.close()
         final = self.log[-1] if self.log else {}

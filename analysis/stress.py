@@ -1,0 +1,234 @@
+"""Does the residual help where the MPC breaks? The stress study's table and figures.
+
+    python -m analysis.stress analysis/results/stress_eval --training analysis/results/training \
+        --tables tables --figures figures
+
+From the episode rows of `experiment=stress_eval` (every contender on the flow axis, clover and
+the unseen square and circle, 20 test seeds) and the trainings' eval.csv logs. Each method is a
+contender with its training seeds pooled (stress_a030_s0, _s1, _s2 are one method, three runs; a
+classical controller is one run). Per method, flow scale and curve group (clover; unseen =
+square + circle), the interval estimates follow rliable (Agarwal et al., 2021): a stratified
+bootstrap that resamples, within each task (curve), the method's runs and the 20 episode seeds
+(the same seeds for the MPC in paired statistics). Reported: success, the paired success
+difference from the MPC, the whole-episode mean CTE, and the probability of improvement over
+the MPC, P(X > MPC): per task the share of (run, MPC) pairs whose success rate over the seeds is
+higher (ties count half), averaged over the group's tasks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import zlib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from analysis.collect import collect  # noqa: E402
+from analysis.figures import save  # noqa: E402
+from analysis.tables import N_BOOT, write  # noqa: E402
+
+# method (a contender without its training-seed suffix) -> label, in the table's order
+METHODS = {
+    "pid": "PID",
+    "mpc": "MPC",
+    "mpc_measured": "flow-aware MPC",
+    "resrl_nominal": "ResRL-MPC, nominal training (a=0.15, shipped)",
+    "stress_a030": "ResRL-MPC, stress training (a=0.30)",
+    "stress_a015": "ResRL-MPC, stress training (a=0.15)",
+    "stress_a030_nogate": "no contact gate (a=0.30)",
+    "stress_a030_flowobs": "sees the flow (a=0.30)",
+}
+GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
+BASE = "mpc"
+
+
+def method_of(contender: str) -> str:
+    return re.sub(r"_s\d+$", "", contender)
+
+
+def _rng(*key) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([0, zlib.crc32(repr(key).encode())]))
+
+
+def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | None:
+    """`col` as an array (runs, tasks, seeds); None unless every (run, task) has the same seeds."""
+    runs = sorted(rows.contender.unique())
+    seeds = sorted(rows.seed.unique())
+    table = rows.pivot_table(index=["contender", "curve"], columns="seed", values=col, aggfunc="first")
+    full = pd.MultiIndex.from_product([runs, tasks], names=["contender", "curve"])
+    table = table.reindex(index=full, columns=seeds)
+    if table.isna().to_numpy().any():
+        return None
+    return table.to_numpy(dtype=float).reshape(len(runs), len(tasks), len(seeds))
+
+
+def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator, n_boot: int = N_BOOT):
+    """stat(*cubes) and its 95% percentile interval, resampling within each task the first cube's
+    runs (the others, a baseline of one run, keep theirs) and the seeds, shared by all cubes."""
+    n_runs, n_tasks, n_seeds = cubes[0].shape
+    runs = rng.integers(0, n_runs, size=(n_boot, n_tasks, n_runs))
+    seeds = rng.integers(0, n_seeds, size=(n_boot, n_tasks, n_seeds))
+    t = np.arange(n_tasks)[None, :, None, None]
+    s = seeds[:, :, None, :]
+
+    def take(c, r):
+        return c[r[..., None], t, s]  # (n_boot, tasks, runs, seeds)
+
+    boots = [take(cubes[0], runs)] + [take(c, np.zeros((n_boot, n_tasks, c.shape[0]), dtype=int)) for c in cubes[1:]]
+    values = stat(*boots)
+    point = stat(*[c.transpose(1, 0, 2)[None] for c in cubes])  # the data itself, as (1, tasks, runs, seeds)
+    return float(point[0]), float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5))
+
+
+def mean_stat(x):
+    return x.mean(axis=(1, 2, 3))
+
+
+def paired_diff(x, base):
+    return x.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
+
+
+def prob_improvement(x, base):
+    """Per task, P(run score > the baseline's score) with ties half, averaged over tasks."""
+    xs, bs = x.mean(axis=3), base.mean(axis=3)[:, :, :1]  # (n, tasks, runs), (n, tasks, 1)
+    p = (xs > bs).astype(float) + 0.5 * (xs == bs)
+    return p.mean(axis=(1, 2))
+
+
+def steps_label(rows: pd.DataFrame) -> str:
+    if "policy.steps" not in rows or rows["policy.steps"].isna().all():
+        return "-"
+    steps = rows.groupby("contender")["policy.steps"].first()
+    total = rows.groupby("contender")["policy.total_steps"].first()
+    return ", ".join(f"{int(s) // 1000}k" + ("" if s >= t else f" of {int(t) // 1000}k") for s, t in zip(steps, total))
+
+
+def table(df: pd.DataFrame) -> pd.DataFrame:
+    df = df.assign(method=df.contender.map(method_of))
+    out = []
+    for method in [m for m in METHODS if m in set(df.method)]:
+        for scale in sorted(df["flow.scale"].unique()):
+            for group, tasks in GROUPS.items():
+                at = df[(df["flow.scale"] == scale) & df.curve.isin(tasks)]
+                rows, base = at[at.method == method], at[at.method == BASE]
+                row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(),
+                       "steps": steps_label(rows), "n": len(rows)}
+                success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
+                if success is None:
+                    continue  # a contender with missing jobs: not a complete cell
+                rng = _rng(method, float(scale), group)
+                row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
+                row["cte"], row["cte_lo"], row["cte_hi"] = stratified_bootstrap(mean_stat, [cte], rng)
+                base_success = cube(base, "success", tasks)
+                if method != BASE and base_success is not None:
+                    row["d_success"], row["d_success_lo"], row["d_success_hi"] = stratified_bootstrap(
+                        paired_diff, [success, base_success], rng)
+                    row["p_improve"], row["p_improve_lo"], row["p_improve_hi"] = stratified_bootstrap(
+                        prob_improvement, [success, base_success], rng)
+                out.append(row)
+    return pd.DataFrame(out)
+
+
+def shown(t: pd.DataFrame) -> pd.DataFrame:
+    def ci(name, digits=2, sign=False):
+        f = f"{{:{'+' if sign else ''}.{digits}f}}"
+        if name not in t:
+            return ["-"] * len(t)
+        return ["-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]"
+                for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+
+    return pd.DataFrame({
+        "method": t.method.map(METHODS), "runs": t.runs, "policy steps": t.steps,
+        "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
+        "success": ci("success"), "success - MPC": ci("d_success", sign=True),
+        "P(better than MPC)": ci("p_improve"), "CTE (px)": ci("cte", 3),
+    })
+
+
+LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the paper's flow) and curves (clover: the "
+          "training curve; unseen: square and circle), 20 test seeds per curve and run. runs: the training seeds pooled "
+          "(a classical controller is one run). Mean [95% interval, stratified bootstrap over runs and seeds within each "
+          f"curve, {N_BOOT} resamples]. success - MPC: paired on the same seeds. P(better than MPC): rliable's probability "
+          "of improvement on the per-run success rates (ties count half), averaged over the curves. CTE: whole-episode "
+          "mean |CTE|, every episode. policy steps: training steps of each run's policy (\"of 500k\": exported at a "
+          "checkpoint of an unfinished training).")
+
+
+def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
+    methods = [m for m in METHODS if m in set(t.method)]
+    palette = dict(zip(METHODS, sns.color_palette("tab10", n_colors=len(METHODS))))
+    fig, grid = plt.subplots(2, len(GROUPS), figsize=(5.2 * len(GROUPS), 6.4), squeeze=False, sharex=True)
+    per_run = (df.assign(method=df.contender.map(method_of))
+               .groupby(["method", "contender", "flow.scale", "curve"], as_index=False)[["success", "cte_mean"]].mean())
+    for j, (group, tasks) in enumerate(GROUPS.items()):
+        for i, (col, ylabel) in enumerate((("success", "success rate"), ("cte", "mean |CTE| (px)"))):
+            ax = grid[i, j]
+            for m in methods:
+                c = t[(t.method == m) & (t.curves == group)].sort_values("flow_scale")
+                ax.plot(c.flow_scale, c[col], marker="o", ms=3, lw=1.4, color=palette[m], label=METHODS[m])
+                ax.fill_between(c.flow_scale, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[m], alpha=0.12, lw=0)
+                runs = per_run[(per_run.method == m) & per_run.curve.isin(tasks)]
+                if runs.contender.nunique() > 1:  # the training seeds, one thin line each
+                    for _, r in runs.groupby("contender"):
+                        r = r.groupby("flow.scale")[["success", "cte_mean"]].mean()
+                        ax.plot(r.index, r["success" if col == "success" else "cte_mean"], lw=0.6, ls="--",
+                                color=palette[m], alpha=0.8)
+            if i == 0:
+                ax.set_title(f"{group} ({', '.join(tasks)})", fontsize=9)
+                ax.set_ylim(-0.05, 1.05)
+            else:
+                ax.set_xlabel("flow scale (x the paper's bounds and noise)")
+            if j == 0:
+                ax.set_ylabel(ylabel)
+    grid[0, 0].legend(fontsize=6.5, loc="lower left")
+    fig.text(0.5, 0.005, "bands: 95% stratified-bootstrap intervals; dashed: each training seed", ha="center", fontsize=7)
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    save(fig, out, "stress")
+
+
+def training_figure(root: Path, out: Path) -> None:
+    logs = [(d.name, pd.read_csv(d / "eval.csv")) for d in sorted(root.glob("stress_*")) if (d / "eval.csv").exists()]
+    if not logs:
+        return
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
+    colours = dict(zip([name for name, _ in logs], sns.color_palette("tab10", n_colors=len(logs))))
+    for name, log in logs:
+        for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):
+            ax.plot(log.step / 1000, log[col], lw=1.1, color=colours[name], label=name.removeprefix("stress_"))
+    for ax, label in zip(axes, ("validation success (10 episodes)", "validation return", "validation mean |CTE| (px)")):
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("training steps (thousands)")
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].legend(fontsize=7)
+    fig.text(0.5, 0.005, "validation seeds 1000-1009 under the training randomisation (flow scale ~ U[1, 2.5])",
+             ha="center", fontsize=7)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    save(fig, out, "stress_training")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+", help="the stress_eval results or sweep directories")
+    p.add_argument("--training", type=Path, help="the trainings' logs (<dir>/stress_*/eval.csv)")
+    p.add_argument("--tables", default="tables")
+    p.add_argument("--figures", default="figures")
+    args = p.parse_args()
+    sns.set_theme(style="whitegrid", context="paper")
+    df = collect(*args.roots)
+    t = table(df)
+    write(shown(t), Path(args.tables) / "stress", LEGEND)
+    figure(t, df, Path(args.figures))
+    if args.training is not None:
+        training_figure(args.training, Path(args.figures))
+    print(shown(t).to_markdown(index=False))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""The stress study's statistics: the stratified bootstrap and rliable's probability of improvement."""
+
+import numpy as np
+import pandas as pd
+
+from analysis.stress import cube, mean_stat, method_of, paired_diff, prob_improvement, stratified_bootstrap, table
+
+
+def test_method_pools_training_seeds():
+    assert method_of("stress_a030_s2") == "stress_a030" and method_of("mpc_measured") == "mpc_measured"
+
+
+def test_probability_of_improvement_counts_runs_and_ties():
+    base = np.zeros((1, 2, 4))                  # one run, two tasks, four seeds: success rate 0
+    better = np.ones((3, 2, 4))                 # three runs that always succeed
+    tied = np.zeros((3, 2, 4))
+    mixed = np.zeros((3, 2, 4))
+    mixed[0] = 1.0                              # one run of three better, two tied
+    rng = np.random.default_rng(0)
+    assert stratified_bootstrap(prob_improvement, [better, base], rng)[0] == 1.0
+    assert stratified_bootstrap(prob_improvement, [tied, base], rng)[0] == 0.5
+    assert stratified_bootstrap(prob_improvement, [mixed, base], rng)[0] == (1.0 + 0.5 + 0.5) / 3
+
+
+def test_bootstrap_interval_brackets_the_mean_and_paired_diff_of_equal_data_is_zero():
+    rng = np.random.default_rng(1)
+    x = rng.integers(0, 2, size=(3, 2, 20)).astype(float)
+    m, lo, hi = stratified_bootstrap(mean_stat, [x], np.random.default_rng(2))
+    assert m == x.mean() and lo <= m <= hi and hi - lo > 0
+    d = stratified_bootstrap(paired_diff, [x[:1], x[:1]], np.random.default_rng(3))
+    assert d == (0.0, 0.0, 0.0)
+
+
+def test_table_pools_runs_and_skips_incomplete_cells():
+    rows = []
+    for contender, p in (("mpc", 0.5), ("stress_a030_s0", 1.0), ("stress_a030_s1", 0.0)):
+        for curve in ("clover", "square", "circle"):
+            for seed in range(4):
+                rows.append({"contender": contender, "flow.scale": 2.0, "curve": curve, "seed": seed,
+                             "success": float(seed < 4 * p), "cte_mean": 1.0})
+    df = pd.DataFrame(rows)
+    t = table(df.drop(df[(df.contender == "stress_a030_s1") & (df.curve == "circle") & (df.seed == 3)].index))
+    got = t.set_index(["method", "curves"])
+    assert got.loc[("stress_a030", "clover"), "runs"] == 2
+    assert got.loc[("stress_a030", "clover"), "success"] == 0.5
+    assert got.loc[("stress_a030", "clover"), "p_improve"] == 0.5      # one run better, one worse
+    assert ("stress_a030", "unseen") not in got.index                   # a missing episode: no cell
+    assert cube(df[df.contender == "mpc"], "success", ("clover",)).shape == (1, 1, 4)
