@@ -198,7 +198,6 @@ class CondensedFastPath:
         self._b = np.zeros(5 * H)
         self._b[2 * H::3] = self.v_max
         self._shape_A = pattern.shape
-        self._cones = [clarabel.NonnegativeConeT(2 * H)] + [clarabel.SecondOrderConeT(3)] * H
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.presolve_enable = False
@@ -216,20 +215,36 @@ class CondensedFastPath:
         self._build()
 
     def _build(self) -> None:
-        """The solver, set up on fixed data; every solve then only updates it. (Clarabel keeps the
-        scaling it equilibrated the first data with through updates, so with equilibration on,
-        each solve would depend on the controller's history, by up to 2e-3 px/s measured, and an
-        episode's numbers on the episodes before it; it is off, see __init__.)"""
+        """One solver per set of non-vacuous constraint blocks, each set up on fixed data; a solve
+        then only updates one. With n = 0 (off contact) the push-sign rows read 0 <= 0, and with
+        m = 0 and b < 0 (no half-plane) the half-plane rows 0 <= -b: constraints every x meets,
+        dropped rather than handed to the interior-point method (the same problem, a smaller
+        system; 0 <= 0 has no interior and costs iterations). (Clarabel keeps the scaling it
+        equilibrated the first data with through updates: with equilibration on, each solve would
+        depend on the controller's history, by up to 2e-3 px/s measured, and an episode's
+        numbers on the episodes before it; it is off, see __init__.)"""
         H = self.H
         z2 = np.zeros(2)
         fixed = PushParams(z2, z2, np.array((0.6, 0.8)), np.zeros((H, 2)), np.zeros((H, 2)), np.array((0.8, -0.6)),
                            -np.ones(H), z2, z2, z2)
         p_data, q, a_data, b = self.vectors(fixed)
         P = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * H,) * 2)
-        A = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A)
         P.sort_indices()
-        A.sort_indices()
-        self._solver = clarabel.DefaultSolver(P, q, A, b, self._cones, self.settings)
+        self._layouts = {}
+        for sign in (False, True):
+            for plane in (False, True):
+                rows = np.concatenate([np.arange(H)] * sign + [np.arange(H, 2 * H)] * plane
+                                      + [np.arange(2 * H, 5 * H)]).astype(int)
+                renumber = np.full(5 * H, -1)
+                renumber[rows] = np.arange(len(rows))
+                entries = np.nonzero(renumber[self._A_rows] >= 0)[0]  # CSC order is kept
+                A = sp.csc_matrix((a_data[entries], (renumber[self._A_rows[entries]], self._A_cols[entries])),
+                                  shape=(len(rows), 2 * H))
+                A.sort_indices()
+                n_lin = H * (sign + plane)
+                cones = ([clarabel.NonnegativeConeT(n_lin)] if n_lin else []) + [clarabel.SecondOrderConeT(3)] * H
+                solver = clarabel.DefaultSolver(P, q, A, b[rows], cones, self.settings)
+                self._layouts[sign, plane] = (solver, entries, rows)
 
     def set_settings(self, **settings) -> None:
         """Change Clarabel settings (e.g. max_iter); the solver is rebuilt on its fixed data."""
@@ -271,11 +286,15 @@ class CondensedFastPath:
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         """Solve for the parameter values; returns (Clarabel status, u plan (H, 2) or None)."""
         p_data, q, a_data, b = self.vectors(values)
+        n, m, bound = values.n, values.m, values.b
+        sign = bool(n[0] != 0.0 or n[1] != 0.0)
+        plane = bool(m[0] != 0.0 or m[1] != 0.0 or np.max(bound) > 0.0)
+        solver, entries, rows = self._layouts[sign, plane]
         t0 = time.perf_counter()
-        self._solver.update(P=p_data, q=q, A=a_data, b=b)
+        solver.update(P=p_data, q=q, A=a_data[entries], b=b[rows])
         self.update_seconds += time.perf_counter() - t0
         t0 = time.perf_counter()
-        sol = self._solver.solve()
+        sol = solver.solve()
         self.solve_seconds += time.perf_counter() - t0
         status = str(sol.status)
         if status != "Solved":
