@@ -101,13 +101,15 @@ tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + La
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
-	$(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures
+	@if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
+	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
-	$(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures
+	@if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
+	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
 	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)
