@@ -46,6 +46,7 @@ METHODS = {
     "stress_a030_flowobs": "sees the flow (a=0.30)",
 }
 GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
+TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 BASE = "mpc"
 
 
@@ -172,7 +173,9 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
             ax = grid[i, j]
             for m in methods:
                 c = t[(t.method == m) & (t.curves == group)].sort_values("flow_scale")
-                ax.plot(c.flow_scale, c[col], marker="o", ms=3, lw=1.4, color=palette[m], label=METHODS[m])
+                partial = next((steps for steps in c.steps if " of " in steps), None)
+                label = METHODS[m] + (f" [policies at {partial}]" if partial else "")
+                ax.plot(c.flow_scale, c[col], marker="o", ms=3, lw=1.4, color=palette[m], label=label)
                 ax.fill_between(c.flow_scale, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[m], alpha=0.12, lw=0)
                 runs = per_run[(per_run.method == m) & per_run.curve.isin(tasks)]
                 if runs.contender.nunique() > 1:  # the training seeds, one thin line each
@@ -181,7 +184,7 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
                         ax.plot(r.index, r["success" if col == "success" else "cte_mean"], lw=0.6, ls="--",
                                 color=palette[m], alpha=0.8)
             if i == 0:
-                ax.set_title(f"{group} ({', '.join(tasks)})", fontsize=9)
+                ax.set_title(TITLES[group], fontsize=9)
                 ax.set_ylim(-0.05, 1.05)
             else:
                 ax.set_xlabel("flow scale (x the paper's bounds and noise)")
