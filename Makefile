@@ -89,7 +89,9 @@ stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (
 	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false
 
 stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); refreshes analysis/results
-	$(BIN)/python -m micropush.run experiment=stress_eval
+	@# jobs of contenders whose training has not exported a policy yet fail (named by the sweep, one
+	@# line each in their error.txt); the others' rows are published regardless
+	-$(BIN)/python -m micropush.run experiment=stress_eval
 	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet
 	$(BIN)/python -m analysis.publish stress_training runs/train
 

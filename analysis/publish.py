@@ -60,7 +60,7 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
             if Path(log.parent.name).match(pattern):
                 written.append(write_atomic(pd.read_csv(log), out / study / log.parent.name / "eval.csv"))
     if not written:
-        raise SystemExit(f"no eval.csv under {', '.join(roots)}")
+        raise SystemExit(f"no eval.csv of a {pattern} train dir under {', '.join(roots)}")
     return written
 
 

@@ -46,3 +46,14 @@ def test_table_pools_runs_and_skips_incomplete_cells():
     assert got.loc[("stress_a030", "clover"), "p_improve"] == 0.5      # one run better, one worse
     assert ("stress_a030", "unseen") not in got.index                   # a missing episode: no cell
     assert cube(df[df.contender == "mpc"], "success", ("clover",)).shape == (1, 1, 4)
+
+
+def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
+    from analysis.publish import publish_training
+
+    for name in ("stress_a030_s0", "clover_alpha0.15_seed0"):
+        (tmp_path / "train" / name).mkdir(parents=True)
+        pd.DataFrame({"step": [5000], "eval_success": [0.5]}).to_csv(tmp_path / "train" / name / "eval.csv", index=False)
+    written = publish_training([str(tmp_path / "train")], tmp_path / "out", "stress_training", "stress_*")
+    assert [p.parent.name for p in written] == ["stress_a030_s0"]
+    assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "eval.csv").exists()
