@@ -93,7 +93,8 @@ stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped a
 	@# line each in their error.txt); the others' rows are published regardless
 	-$(BIN)/python -m micropush.run experiment=stress_eval
 	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet
-	$(BIN)/python -m analysis.publish stress_training runs/train
+	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \
+	else echo "no stress training logs under runs/train yet (make stress-training): analysis/results/stress_training left as it is"; fi
 
 generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds (about 8 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=generalisation

@@ -14,7 +14,6 @@ completion time over successes.
 from __future__ import annotations
 
 import argparse
-import zlib
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +26,7 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import save  # noqa: E402
-from analysis.tables import N_BOOT, bootstrap_ci, write  # noqa: E402
+from analysis.tables import N_BOOT, bootstrap_ci, keyed_rng, write  # noqa: E402
 
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
 # each axis in the figure's order, its label, and the level the paper's conditions correspond to
@@ -42,10 +41,6 @@ AXES = {
     "friction": ("contact friction (x nominal)", 1.0),
 }
 BASE = "mpc"
-
-
-def _rng(*key) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([0, zlib.crc32(repr(key).encode())]))
 
 
 def paired_diff(cell: pd.DataFrame, base: pd.DataFrame, col: str, rng: np.random.Generator) -> tuple[float, float, float]:
@@ -66,7 +61,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         base = at[at.controller == BASE]
         for ctl in [c for c in CONTROLLERS if c in set(at.controller)]:
             cell = at[at.controller == ctl].sort_values(["curve", "seed"])
-            rng = _rng(axis, float(level), ctl)
+            rng = keyed_rng(axis, float(level), ctl)
             ok = cell[cell.success == 1]
             row = {"axis": axis, "level": level, "controller": ctl, "n": len(cell),
                    "failures": int((cell.outcome == "failure").sum()),

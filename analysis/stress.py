@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import zlib
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +31,7 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import save  # noqa: E402
-from analysis.tables import N_BOOT, write  # noqa: E402
+from analysis.tables import N_BOOT, keyed_rng, write  # noqa: E402
 
 # method (a contender without its training-seed suffix) -> label, in the table's order
 METHODS = {
@@ -52,10 +51,6 @@ BASE = "mpc"
 
 def method_of(contender: str) -> str:
     return re.sub(r"_s\d+$", "", contender)
-
-
-def _rng(*key) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([0, zlib.crc32(repr(key).encode())]))
 
 
 def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | None:
@@ -124,7 +119,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
                 success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
                 if success is None:
                     continue  # a contender with missing jobs: not a complete cell
-                rng = _rng(method, float(scale), group)
+                rng = keyed_rng(method, float(scale), group)
                 row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
                 row["cte"], row["cte_lo"], row["cte_hi"] = stratified_bootstrap(mean_stat, [cte], rng)
                 base_success = cube(base, "success", tasks)

@@ -21,13 +21,19 @@ SUCCESS_ONLY = ("time_succ", "cte_succ")
 N_BOOT = 2000
 
 
+def keyed_rng(*key, seed: int = 0) -> np.random.Generator:
+    """A bootstrap stream named by what it is for (`key`, any repr-able values): a cell's
+    intervals do not move when other cells come, go or reorder."""
+    return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(repr(key).encode())]))
+
+
 def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
     """The bootstrap stream of one cell, from the seed and what the cell is (curve, controller and,
     where it has one, alpha): a cell's intervals do not move when other cells come, go or reorder,
     and the same episodes get the same intervals in every table."""
     alphas = cell["controller.alpha"].dropna().unique() if "controller.alpha" in cell else []
     key = (str(cell.curve.iloc[0]), str(cell.controller.iloc[0]), round(float(alphas[0]), 6) if len(alphas) == 1 else None)
-    return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(repr(key).encode())]))
+    return keyed_rng(*key, seed=seed)
 
 
 def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_BOOT) -> tuple[float, float, float]:
