@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from micropush.control.base import Controller
-from micropush.control.geometry import alignment_gate, misalignment, orbit_target, unit
+from micropush.control.geometry import alignment_gate, orbit_target, unit
 from micropush.control.model import NominalModel
 from micropush.control.mpc_problem import CondensedFastPath, PushParams, PushProblem, Weights
 from micropush.control.pid import PIDController
@@ -120,14 +120,12 @@ class MPCController(Controller):
         self.pid = PIDController(model, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
-        # constants of every step (read-only): built once, not per call
+        # constants of every step (tuples: read-only), built once, not per call
         self._steps = np.arange(1, self.H + 1)
         self._ahead = np.arange(self.path_points)
-        self._zeros2 = np.zeros(2)
-        self._zeros2.setflags(write=False)
+        self._zeros2_values = (0.0, 0.0)
         # a bound no displacement within the horizon can reach: the half-plane is off
-        self._no_plane = np.full(self.H, -(self.v_max * self.model_dt * self.H + 1.0))
-        self._no_plane.setflags(write=False)
+        self._no_plane_values = (-(self.v_max * self.model_dt * self.H + 1.0),) * self.H
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -149,89 +147,115 @@ class MPCController(Controller):
     def drifts(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
         """Predicted flow drift of robot and cell (px/s) from the measured centreline speed."""
         if self.flow_model == "none":
-            return self._zeros2, self._zeros2
+            return self._zeros2_values, self._zeros2_values
         return self.model.drifts(obs.flow_speed, obs.p_r, obs.p_c)
 
-    def path(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
-        """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) and its arc lengths (px)."""
-        # the waypoint part only changes with the active index: kept until it does (the episode's
-        # waypoints are one array, replaced, never modified, at each reset)
+    def path(self, obs: TaskObservation) -> tuple[list, list]:
+        """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) as [x, y] rows and its
+        arc lengths (px), in plain lists (read point by point: see `path_point`)."""
+        self._waypoints_ahead(obs)
+        tail = self._path_tail
+        cx, cy = obs.p_c.tolist()
+        first = math.hypot(tail[0][0] - cx, tail[0][1] - cy)
+        return [[cx, cy], *tail], [0.0, *[first + c for c in self._path_tail_cum]]
+
+    def _waypoints_ahead(self, obs: TaskObservation) -> None:
+        """Keeps the waypoints ahead (`path`'s tail, its arc lengths, the active one and the next)."""
+        # they only change with the active index: kept until it does (the episode's waypoints are
+        # one array, replaced, never modified, at each reset)
         if obs.waypoints is not self._path_waypoints or obs.index != self._path_index:
             n = len(obs.waypoints)
             idx = (obs.index + self._ahead) % n if obs.closed else np.minimum(obs.index + self._ahead, n - 1)
             tail = obs.waypoints[idx]
             d = tail[1:] - tail[:-1]
-            self._path_tail, self._path_tail_cum = tail, np.concatenate(((0.0,), np.cumsum(np.hypot(d[:, 0], d[:, 1]))))
+            self._path_tail = tail.tolist()
+            self._path_tail_cum = np.concatenate(((0.0,), np.cumsum(np.hypot(d[:, 0], d[:, 1])))).tolist()
+            self._goal_next = (obs.goal.tolist(), obs.lookahead(1).tolist())
             self._path_waypoints, self._path_index = obs.waypoints, obs.index
-        tail = self._path_tail
-        pts = np.empty((self.path_points + 1, 2))
-        pts[0] = obs.p_c
-        pts[1:] = tail
-        cum = np.empty(self.path_points + 1)
-        cum[0] = 0.0
-        cum[1:] = math.hypot(tail[0, 0] - obs.p_c[0], tail[0, 1] - obs.p_c[1]) + self._path_tail_cum
-        return pts, cum
 
     @staticmethod
-    def path_point(path: tuple[np.ndarray, np.ndarray], s: np.ndarray | float) -> np.ndarray:
-        """Point(s) at arc length s (px) along a `path` (clipped at its end)."""
-        pts, cum = path
-        if np.ndim(s) == 0:  # one point: a walk along the few segments beats two np.interp calls
-            arc = cum.tolist()
-            s = min(max(float(s), 0.0), arc[-1])
-            for i in range(1, len(arc)):
-                if s <= arc[i]:
-                    break
-            seg = arc[i] - arc[i - 1]
-            return pts[i - 1] + ((s - arc[i - 1]) / seg if seg > 0.0 else 1.0) * (pts[i] - pts[i - 1])
-        s = np.minimum(s, cum[-1])
-        out = np.empty((len(s), 2))
-        out[:, 0] = np.interp(s, cum, pts[:, 0])
-        out[:, 1] = np.interp(s, cum, pts[:, 1])
-        return out
+    def path_point(path: tuple[list, list], s: float | list):
+        """The point (x, y) at arc length s (px) along a `path` (clipped at its end), or a list of
+        them for a list of s: a walk along the few segments, in floats (two np.interp calls and
+        their arrays cost more than the whole walk)."""
+        pts, arc = path
+        one = not isinstance(s, (list, tuple, np.ndarray))
+        out, i, last, end = [], 1, len(arc) - 1, arc[-1]
+        for si in ([s] if one else s):
+            si = 0.0 if si < 0.0 else (end if si > end else si)
+            if si < arc[i - 1]:
+                i = 1
+            while i < last and si > arc[i]:
+                i += 1
+            a0, a1 = arc[i - 1], arc[i]
+            f = (si - a0) / (a1 - a0) if a1 > a0 else 1.0
+            (x0, y0), (x1, y1) = pts[i - 1], pts[i]
+            out.append((x0 + f * (x1 - x0), y0 + f * (y1 - y0)))
+        return out[0] if one else out
 
     def parameters(self, obs: TaskObservation) -> tuple[str, PushParams]:
         """The phase ("around", "approach" or "push") for the sensed state and the problem's
         parameter values in it; no state changes. Values constant over the horizon (the cell held
-        still, the robot's offset) are given once, shape (2,): `PushParams` broadcasts them."""
+        still, the robot's offset) are given once, shape (2,): `PushParams` broadcasts them.
+        Computed in plain floats, and values built here are tuples and lists rather than arrays:
+        the step is some hundred scalar operations, which numpy's per-call cost would multiply."""
         p_r, p_c = obs.p_r, obs.p_c
+        (rx, ry), (cx, cy) = p_r.tolist(), p_c.tolist()
         v_r, v_c = self.drifts(obs)
-        to_goal = obs.goal - p_c
+        self._waypoints_ahead(obs)
+        (gx, gy), (hx, hy) = self._goal_next
+        tx, ty = gx - cx, gy - cy
+        to_goal = math.hypot(tx, ty)
         # a cell that slid past its waypoint (which is now behind it along the curve) is brought
         # straight back to it, slowly; otherwise aim along the path a little beyond the waypoint:
-        # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways
-        going_back = float(to_goal @ (obs.lookahead(1) - obs.goal)) < 0.0
-        path = self.path(obs)
-        if self.aim_distance > 0 and not going_back:
-            to_goal = self.path_point(path, self.aim_distance) - p_c
+        # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways.
+        # The polyline ahead is built only where it is read: mostly the aim point and the whole
+        # reference lie before the waypoint, in its direction.
+        path = None
+        going_back = tx * (hx - gx) + ty * (hy - gy) < 0.0
+        if self.aim_distance > to_goal and not going_back:
+            path = self.path(obs)
+            ax, ay = self.path_point(path, self.aim_distance)
+            tx, ty = ax - cx, ay - cy
         if self.flow_model == "measured":
-            d = flow_aware_direction(to_goal, v_c, self.w_c * self.v_max)
+            dx, dy = flow_aware_direction(np.array((tx, ty)), v_c, self.w_c * self.v_max).tolist()
         else:
-            d = unit(to_goal, fallback=obs.tangent)
-        angle = misalignment(p_r, p_c, d)
-        gap = float(np.hypot(*(p_c - p_r))) - self.R
-        zeros2, no_plane = self._zeros2, self._no_plane
+            norm = math.hypot(tx, ty)
+            (dx, dy) = (tx / norm, ty / norm) if norm >= 1e-9 else obs.tangent.tolist()
+        ex, ey = cx - rx, cy - ry  # robot to cell
+        dist = math.hypot(ex, ey)
+        nx, ny = (ex / dist, ey / dist) if dist >= 1e-9 else (1.0, 0.0)
+        angle = math.acos(max(-1.0, min(1.0, nx * dx + ny * dy)))  # geometry.misalignment
+        u_prev, zeros2, no_plane = self.u_prev, self._zeros2_values, self._no_plane_values
         if angle > self.orbit_angle:
+            d = np.array((dx, dy))
             target = orbit_target(p_r, p_c, d, self.R + self.clearance, self.orbit_step)
             m = unit(p_r - p_c)
             # the half-plane through the robot's bearing: no closer to the cell than now (or R + 0.5),
             # as a bound on m . (own displacement) once the known start and drift are taken out
             plane = float(m @ p_c) + min(self.R + 0.5, float(m @ (p_r - p_c)))
             b = plane - float(m @ p_r) - float(m @ v_r) * self.model_dt * self._steps
-            return "around", PushParams(p_r, p_c, zeros2, p_c, target - p_c, m, b, self.u_prev, v_r, v_c)
-        offset = -self.R * d
-        if gap > self.contact_gap:
-            return "approach", PushParams(p_r, p_c, zeros2, p_c, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
-        gate = alignment_gate(angle, self.gate)
+            return "around", PushParams(p_r, p_c, zeros2, p_c, target - p_c, m, b, u_prev, v_r, v_c)
+        offset = (-self.R * dx, -self.R * dy)
+        if dist - self.R > self.contact_gap:
+            p_c = (cx, cy)
+            return "approach", PushParams((rx, ry), p_c, zeros2, p_c, offset, zeros2, no_plane, u_prev, v_r, v_c)
+        step = self.v_ref * alignment_gate(angle, self.gate) * self.model_dt
         if going_back:
-            back = obs.goal - p_c
-            dist = float(np.hypot(*back))
-            speed = min(self.v_ref * gate, self.return_gain * dist)
-            s = np.minimum(speed * self.model_dt * self._steps, dist)
-            ref = p_c + s[:, None] * unit(back)
+            bx, by = gx - cx, gy - cy
+            back = math.hypot(bx, by)
+            step = min(step, self.return_gain * back * self.model_dt)
+            ux, uy = (bx / back, by / back) if back >= 1e-9 else (1.0, 0.0)
+            ref = []
+            for k in range(1, self.H + 1):
+                s = min(step * k, back)
+                ref.append((cx + s * ux, cy + s * uy))
+        elif step * self.H <= to_goal:  # the whole reference before the waypoint
+            fx, fy = step * tx / to_goal, step * ty / to_goal
+            ref = [(cx + k * fx, cy + k * fy) for k in range(1, self.H + 1)]
         else:
-            ref = self.path_point(path, self.v_ref * gate * self.model_dt * self._steps)
-        return "push", PushParams(p_r, p_c, unit(p_c - p_r), ref, offset, zeros2, no_plane, self.u_prev, v_r, v_c)
+            ref = self.path_point(path or self.path(obs), [step * k for k in range(1, self.H + 1)])
+        return "push", PushParams((rx, ry), (cx, cy), (nx, ny), ref, offset, zeros2, no_plane, u_prev, v_r, v_c)
 
     # ------------------------------------------------------------------ step
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:

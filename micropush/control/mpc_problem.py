@@ -26,8 +26,10 @@ keeps the predictions and the residuals as auxiliary variables (60 variables, 42
 H = 6); eliminating them by hand leaves only the 2H commands: the cost is 1/2 x'P(n)x + q'x with
 P = P_0 + c(n) (G kron n n') in closed form, the constraints are the 2H rows n.u_t >= 0 and the
 half-planes plus H cones. Clarabel's interior-point iterations on that are about 3x cheaper.
-`tests/test_mpc.py` checks that both define the same objective and constraints at random points
-and that their solutions agree.
+It solves in a turned frame (`CondensedFastPath.frame`), in which P and A are the same at every
+step of a phase, so a step only hands Clarabel a new q. `tests/test_mpc.py` checks that both
+paths and the turned frame define the same objective and constraints at random points, and that
+their solutions agree.
 """
 
 from __future__ import annotations
@@ -42,6 +44,14 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
+_SOLVED = clarabel.SolverStatus.Solved
+
+
+def _unit_length(length: float) -> float:
+    """A length, read as exactly 1 within rounding: the normals are unit vectors, whose computed
+    length is 1 +- a few ulps, and an exact 1 keeps P and A the same from step to step."""
+    return 1.0 if abs(length - 1.0) <= 1e-12 else length
+
 
 @dataclass(frozen=True)
 class Weights:
@@ -55,7 +65,7 @@ class Weights:
 
 
 class PushParams(NamedTuple):
-    """The problem's parameter values, by name (px, px/s):
+    """The problem's parameter values, by name (px, px/s), as arrays or as sequences of floats:
     p_r0, p_c0 (2,): sensed robot and cell positions; n (2,): frozen contact normal (0 off
     contact); r (H, 2): the cell's reference; o (H, 2): the robot's offset from the cell;
     m (2,), b (H,): the half-plane m.(own displacement up to t) >= b_t; u_prev (2,): the last
@@ -160,6 +170,12 @@ class CondensedFastPath:
         settings: Clarabel settings overrides, e.g. {"max_iter": 50}.
     """
 
+    # the direction n (or m) is turned onto in `frame`: a generic one. Along an axis, n' = (1, 0)
+    # makes the push-sign row a bare bound x_2t >= 0, and at a zero-gate push (the cell to stay
+    # put: u'_x = 0 with a zero multiplier, degenerate) Clarabel stopped at AlmostSolved on 44 of
+    # 1,200 clover states at tolerance 1e-8; in this frame, as in the world frame, it solved all
+    FRAME = (0.6, 0.8)
+
     def __init__(self, problem: PushProblem, settings: dict | None = None):
         H, dt = problem.horizon, problem.dt
         self.H, self.dt, self.v_max = H, dt, problem.v_max
@@ -174,6 +190,9 @@ class CondensedFastPath:
         P0 = 2.0 * (dt * dt * W.robot * np.kron(L.T @ L, I2) + W.effort * np.eye(2 * H)
                           + W.smooth * np.kron(D.T @ D, I2))
         self._a = problem.w_r + problem.w_c
+        # for `frame`: the gains of q's terms, and (t, dt (t + 1)) from the horizon's end
+        self._q_gains = (2.0 * dt * W.cell * problem.w_c, 2.0 * dt * W.robot, 2.0 * dt * W.robot * self._a)
+        self._steps_back = [(t, dt * (t + 1)) for t in range(H - 1, -1, -1)]
         self._steps = dt * np.arange(1, H + 1)[:, None]
         # P: the full upper triangle (every entry can be non-zero through n n'), in CSC order; its
         # data is P_0 + c(n) G[i/2, j/2] (n n')[i%2, j%2], computed on the 2H(2H+1)/2 entries only
@@ -244,7 +263,8 @@ class CondensedFastPath:
                 n_lin = H * (sign + plane)
                 cones = ([clarabel.NonnegativeConeT(n_lin)] if n_lin else []) + [clarabel.SecondOrderConeT(3)] * H
                 solver = clarabel.DefaultSolver(P, q, A, b[rows], cones, self.settings)
-                self._layouts[sign, plane] = (solver, entries, rows)
+                # the last entry: the (n', m') its P and A hold (None: the build's, never a solve's)
+                self._layouts[sign, plane] = [solver, entries, rows, None]
 
     def set_settings(self, **settings) -> None:
         """Change Clarabel settings (e.g. max_iter); the solver is rebuilt on its fixed data."""
@@ -252,32 +272,100 @@ class CondensedFastPath:
             setattr(self.settings, k, v)
         self._build()
 
-    def vectors(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Clarabel's data for the parameter values: P's upper-triangle entries and A's entries
-        (CSC order), q and b."""
-        p_r0, p_c0, n, r, o, m, b, u_prev, v_r, v_c = values
-        W, dt, a = self.weights, self.dt, self._a
-        nx, ny = float(n[0]), float(n[1])
+    def _matrix_data(self, n: tuple[float, float], m: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """P's upper-triangle entries and A's entries (CSC order) for a normal n and half-plane m."""
+        W, a = self.weights, self._a
+        nx, ny = n
         nn4 = np.array((nx * nx, nx * ny, nx * ny, ny * ny))
-        nn = nn4.reshape(2, 2)
         n2 = nx * nx + ny * ny
         c = W.cell * self.w_c * self.w_c * n2 + W.robot * (a * a * n2 - 2.0 * a)
         p_data = self._P0_data + c * self._G_data * nn4[self._nn_index]
+        a_data = self._A_data.copy()
+        a_data[self._A_var] = np.array((-nx, -ny, -self.dt * m[0], -self.dt * m[1]))[self._A_source]
+        return p_data, a_data
+
+    def vectors(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Clarabel's data for the parameter values in the given (world) frame: P's upper-triangle
+        entries and A's entries (CSC order), q and b. The reference for `frame`, which the solve uses."""
+        p_r0, p_c0, n, r, o, m, b, u_prev, v_r, v_c = (np.asarray(v, dtype=float) for v in values)
+        W, dt, a = self.weights, self.dt, self._a
+        n = (float(n[0]), float(n[1]))
+        nn = np.outer(n, n)
+        p_data, a_data = self._matrix_data(n, (float(m[0]), float(m[1])))
         cell = p_c0 + self._steps * v_c - r  # p_c - r at x = 0, (H, 2)
         robot = p_r0 - p_c0 + self._steps * (v_r - v_c) - o  # p_r - p_c - o at x = 0
         Lt = self._Lt
         q = (2.0 * dt) * (W.cell * self.w_c * (Lt @ cell) @ nn + W.robot * (Lt @ robot) @ (self._I2 - a * nn))
         q[0] -= 2.0 * W.smooth * u_prev
-        a_data = self._A_data
-        a_data[self._A_var] = np.array((-nx, -ny, -dt * m[0], -dt * m[1]))[self._A_source]
-        bb = self._b
+        bb = self._b.copy()
         bb[self.H:2 * self.H] = -np.asarray(b)
         return p_data, q.ravel(), a_data, bb
+
+    def frame(self, values: PushParams) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float], list, list]:
+        """The problem in the frame of its constraint normal: (rotation (cos, sin), n', m', q', b'_plane).
+
+        The cost and the cones are invariant under a rotation of the plane, so rotating every vector
+        by R(-theta), theta the angle from FRAME to n (to m when n = 0), gives the same problem with
+        n' = |n| FRAME: P and the push-sign rows of A then depend on |n| alone (1 in contact) and,
+        off contact, the half-plane rows on |m| alone. A solve then only updates q (and b, with a
+        half-plane), and the plan comes back as u_t = R(theta) x'_t. Plain floats: the whole step
+        is a few hundred flops, which numpy's per-call cost would multiply.
+        """
+        p_r0, p_c0, n, r, o, m, b, u_prev, v_r, v_c = [v.tolist() if isinstance(v, np.ndarray) else v for v in values]
+        (nx, ny), (mx, my) = n, m
+        f0, f1 = self.FRAME
+        n_len = _unit_length(math.hypot(nx, ny))
+        if n_len > 0.0:  # turn n onto FRAME
+            cs, sn = (nx * f0 + ny * f1) / n_len, (ny * f0 - nx * f1) / n_len
+            n_frame = (n_len * f0, n_len * f1)
+            m_frame = (cs * mx + sn * my, cs * my - sn * mx)
+        else:
+            m_len = _unit_length(math.hypot(mx, my))
+            cs, sn = ((mx * f0 + my * f1) / m_len, (my * f0 - mx * f1) / m_len) if m_len > 0.0 else (1.0, 0.0)
+            n_frame = (0.0, 0.0)
+            m_frame = (m_len * f0, m_len * f1) if m_len > 0.0 else (0.0, 0.0)
+        H, W = self.H, self.weights
+        (prx, pry), (pcx, pcy), (vrx, vry), (vcx, vcy) = p_r0, p_c0, v_r, v_c
+        rr = r if isinstance(r[0], (list, tuple)) else [r] * H
+        oo = o if isinstance(o[0], (list, tuple)) else [o] * H
+        # residuals at x = 0 (world frame), summed from the horizon's end: C_t = (L' cell)_t and
+        # E_t = (L' robot)_t; then q'_t = 2 dt (q_c w_c n'(n'.C'_t) + q_r (E'_t - a n'(n'.E'_t)))
+        # with C', E' turned into the frame
+        g_cell, g_rob, g_ne = self._q_gains
+        n0, n1 = n_frame
+        cell_x = cell_y = rob_x = rob_y = 0.0
+        q = [0.0] * (2 * H)
+        dpx, dpy, dvx, dvy = prx - pcx, pry - pcy, vrx - vcx, vry - vcy
+        for t, k in self._steps_back:
+            (r0, r1), (o0, o1) = rr[t], oo[t]
+            cell_x += pcx - r0 + k * vcx
+            cell_y += pcy - r1 + k * vcy
+            rob_x += dpx - o0 + k * dvx
+            rob_y += dpy - o1 + k * dvy
+            c0, c1 = cs * cell_x + sn * cell_y, cs * cell_y - sn * cell_x
+            e0, e1 = cs * rob_x + sn * rob_y, cs * rob_y - sn * rob_x
+            along = g_cell * (n0 * c0 + n1 * c1) - g_ne * (n0 * e0 + n1 * e1)
+            q[2 * t] = along * n0 + g_rob * e0
+            q[2 * t + 1] = along * n1 + g_rob * e1
+        ux, uy = u_prev
+        q[0] -= 2.0 * W.smooth * (cs * ux + sn * uy)
+        q[1] -= 2.0 * W.smooth * (cs * uy - sn * ux)
+        return (cs, sn), n_frame, m_frame, q, [-v for v in b]
 
     def data(self, values: PushParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The condensed problem, dense: (P, q, A, b) of min 1/2 x'Px + q'x subject to b - Ax in
         the cones (nonnegative 2H, then H second-order cones of dimension 3)."""
-        p_data, q, a_data, b = self.vectors(values)
+        return self._dense(*self.vectors(values))
+
+    def frame_data(self, values: PushParams) -> tuple[tuple[float, float], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`data` in the solve's frame: (rotation (cos, sin), P', q', A', b'); x' = R(-theta) x."""
+        rotation, n, m, q, b_plane = self.frame(values)
+        p_data, a_data = self._matrix_data(n, m)
+        b = self._b.copy()
+        b[self.H:2 * self.H] = b_plane
+        return (rotation, *self._dense(p_data, np.array(q), a_data, b))
+
+    def _dense(self, p_data, q, a_data, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         P = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * self.H,) * 2).toarray()
         P = P + np.triu(P, 1).T
         A = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A).toarray()
@@ -285,21 +373,35 @@ class CondensedFastPath:
 
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         """Solve for the parameter values; returns (Clarabel status, u plan (H, 2) or None)."""
-        p_data, q, a_data, b = self.vectors(values)
-        n, m, bound = values.n, values.m, values.b
-        sign = bool(n[0] != 0.0 or n[1] != 0.0)
-        plane = bool(m[0] != 0.0 or m[1] != 0.0 or np.max(bound) > 0.0)
-        solver, entries, rows = self._layouts[sign, plane]
+        (cs, sn), n, m, q, b_plane = self.frame(values)
+        sign = n[0] != 0.0 or n[1] != 0.0
+        plane = m[0] != 0.0 or m[1] != 0.0 or min(b_plane) < 0.0
+        layout = self._layouts[sign, plane]
+        solver, entries, rows = layout[:3]
         t0 = time.perf_counter()
-        solver.update(P=p_data, q=q, A=a_data[entries], b=b[rows])
-        self.update_seconds += time.perf_counter() - t0
-        t0 = time.perf_counter()
+        # P and A depend on n' and m' only, the same at nearly every step of a phase in this frame
+        key = (n, m)
+        if key != layout[3]:
+            p_data, a_data = self._matrix_data(n, m)
+            solver.update(P=p_data, A=a_data[entries])
+            layout[3] = key
+        if plane:
+            b = self._b.copy()
+            b[self.H:2 * self.H] = b_plane
+            solver.update(q=q, b=b[rows])
+        else:
+            solver.update(q=q)
+        t1 = time.perf_counter()
         sol = solver.solve()
-        self.solve_seconds += time.perf_counter() - t0
-        status = str(sol.status)
-        if status != "Solved":
-            return status, None
-        return status, np.asarray(sol.x).reshape(self.H, 2)
+        t2 = time.perf_counter()
+        self.update_seconds += t1 - t0
+        self.solve_seconds += t2 - t1
+        if sol.status != _SOLVED:
+            return str(sol.status), None
+        x, u = sol.x, []  # u_t = R(theta) x'_t
+        for i in range(0, 2 * self.H, 2):
+            u += (cs * x[i] - sn * x[i + 1], sn * x[i] + cs * x[i + 1])
+        return "Solved", np.array(u).reshape(self.H, 2)
 
     def kkt_solution(self, values: PushParams, x0: np.ndarray, tol: float = 1e-10) -> np.ndarray | None:
         """The exact optimum near a solver's answer `x0` (H, 2), or None if it cannot be certified.
