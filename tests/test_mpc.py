@@ -1,8 +1,11 @@
 """The MPC: DPP, statuses, the speed cone, pushing, going round, the fast path, fallbacks."""
 
+import math
+
 import numpy as np
 import pytest
 
+from micropush.control.geometry import alignment_gate
 from micropush.control.mpc import MPCController, flow_aware_direction
 from micropush.control.mpc_problem import PushProblem, Weights
 from micropush.evaluate import run_episode
@@ -229,6 +232,33 @@ def test_mpc_competence_without_flow(curve):
     ctl = MPCController()
     outcomes = [run_episode(task, ctl, seed=s, trace=False)[0]["outcome"] for s in range(20)]
     assert outcomes.count("success") >= 19, outcomes
+
+
+@pytest.mark.parametrize("curve", ["clover", "square"])
+def test_push_direction_and_reference_follow_the_path(curve):
+    """In every push state (not bringing the cell back): d points at the path point aim_distance
+    ahead, and the cell's reference r_k lies k steps of v_ref * gate * dt along the path, the
+    general polyline walk, whatever shortcut `parameters` takes when the waypoint is far enough."""
+    task = PushingTask(Simulator(flow=PoiseuilleFlow()), getattr(curves, curve)())
+    ctl = MPCController()
+    log = rollout(task, ctl, seed=1, steps=1500)
+    checked = near = 0
+    for obs, _, _ in log:
+        phase, values = ctl.parameters(obs)
+        back = (obs.goal - obs.p_c) @ (obs.lookahead(1) - obs.goal) < 0.0
+        if phase != "push" or back:
+            continue
+        path = ctl.path(obs)
+        d = -np.asarray(values.o) / ctl.R
+        aim = np.asarray(MPCController.path_point(path, ctl.aim_distance)) - obs.p_c
+        assert np.allclose(d, aim / np.linalg.norm(aim), atol=1e-9)
+        angle = math.acos(np.clip(np.asarray(values.n) @ d, -1.0, 1.0))
+        step = ctl.v_ref * alignment_gate(angle, ctl.gate) * ctl.model_dt
+        want = MPCController.path_point(path, [step * k for k in range(1, ctl.H + 1)])
+        assert np.allclose(values.r, want, atol=1e-9)
+        checked += 1
+        near += np.linalg.norm(obs.goal - obs.p_c) < ctl.aim_distance
+    assert checked >= 300 and near >= 20  # the waypoint nearer than the aim point: the walk is read
 
 
 def test_path_point_walk_equals_linear_interpolation():

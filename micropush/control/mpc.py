@@ -251,7 +251,7 @@ class MPCController(Controller):
                 s = min(step * k, back)
                 ref.append((cx + s * ux, cy + s * uy))
         elif step * self.H <= to_goal:  # the whole reference before the waypoint
-            fx, fy = step * tx / to_goal, step * ty / to_goal
+            fx, fy = step * (gx - cx) / to_goal, step * (gy - cy) / to_goal
             ref = [(cx + k * fx, cy + k * fy) for k in range(1, self.H + 1)]
         else:
             ref = self.path_point(path or self.path(obs), [step * k for k in range(1, self.H + 1)])
