@@ -102,8 +102,8 @@ def main() -> None:
     fast_err, cvxpy_err = accuracy(observations[::10])
     print(f"  plan vs the exact (KKT-certified) optimum, max |du| over {len(fast_err)} states: fast path "
           f"{max(fast_err):.1e} px/s, cvxpy at the same tolerance {max(cvxpy_err):.1e} px/s")
-    print(f"  speed-up {np.median(plain) / np.median(step):.1f}x over cvxpy (median); our Python {100 * share:.0f}% of "
-          f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.0f}% with Clarabel's data "
+    print(f"  speed-up {np.median(plain) / np.median(step):.1f}x over cvxpy (median); our Python {100 * share:.1f}% of "
+          f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.1f}% with Clarabel's data "
           f"update counted outside; step {'meets' if np.median(step) <= TARGET_MS else 'misses'} the {TARGET_MS} ms target")
 
     res = ResidualMPCController(MPCController(), alpha=0.15, policy=resolve_policy("resrl_clover_a015").as_posix())

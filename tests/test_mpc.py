@@ -261,6 +261,25 @@ def test_push_direction_and_reference_follow_the_path(curve):
     assert checked >= 300 and near >= 20  # the waypoint nearer than the aim point: the walk is read
 
 
+def test_turned_plan_reads_as_its_array():
+    """The fast path's plan, turned back row by row as read, equals the whole plan turned at once."""
+    ctl, states = episode_parameters("none")
+    _, values = states[len(states) // 2]
+    _, plan = ctl.fast.solve(values)
+    whole = np.asarray(plan)
+    assert whole.shape == (ctl.H, 2) and len(plan) == ctl.H
+    for t in range(-ctl.H, ctl.H):
+        assert np.allclose(plan[t], whole[t], atol=1e-12, rtol=0.0)
+    assert np.allclose(plan.copy(), whole) and np.allclose(plan[1:3], whole[1:3])
+    with pytest.raises(IndexError, match="out of range"):
+        plan[ctl.H]
+    # the same optimum as a tight world-frame solve: the turn back is the right way round
+    tight = MPCController(solver_tol=1e-9)
+    tight.problem.set(values)
+    _, ref_u = tight.problem.solve(**tight.solver_opts)
+    assert np.abs(whole - ref_u).max() <= 1e-2
+
+
 def test_path_point_walk_equals_linear_interpolation():
     rng = np.random.default_rng(0)
     pts = np.cumsum(rng.normal(0.0, 5.0, (7, 2)), axis=0)

@@ -154,8 +154,11 @@ class MPCController(Controller):
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) as [x, y] rows and its
         arc lengths (px), in plain lists (read point by point: see `path_point`)."""
         self._waypoints_ahead(obs)
+        return self._path(*obs.p_c.tolist())
+
+    def _path(self, cx: float, cy: float) -> tuple[list, list]:
+        """`path` from the cell's position (px) and the waypoints kept by `_waypoints_ahead`."""
         tail = self._path_tail
-        cx, cy = obs.p_c.tolist()
         first = math.hypot(tail[0][0] - cx, tail[0][1] - cy)
         return [[cx, cy], *tail], [0.0, *[first + c for c in self._path_tail_cum]]
 
@@ -202,19 +205,20 @@ class MPCController(Controller):
         p_r, p_c = obs.p_r, obs.p_c
         (rx, ry), (cx, cy) = p_r.tolist(), p_c.tolist()
         v_r, v_c = self.drifts(obs)
-        self._waypoints_ahead(obs)
+        if obs.waypoints is not self._path_waypoints or obs.index != self._path_index:
+            self._waypoints_ahead(obs)
         (gx, gy), (hx, hy) = self._goal_next
         tx, ty = gx - cx, gy - cy
         to_goal = math.hypot(tx, ty)
         # a cell that slid past its waypoint (which is now behind it along the curve) is brought
         # straight back to it, slowly; otherwise aim along the path a little beyond the waypoint:
         # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways.
-        # The polyline ahead is built only where it is read: mostly the aim point and the whole
-        # reference lie before the waypoint, in its direction.
+        # The polyline ahead is built only where it is read (an aim point or reference point beyond
+        # the waypoint); on the segment to the waypoint they are in its direction.
         path = None
         going_back = tx * (hx - gx) + ty * (hy - gy) < 0.0
         if self.aim_distance > to_goal and not going_back:
-            path = self.path(obs)
+            path = self._path(cx, cy)
             ax, ay = self.path_point(path, self.aim_distance)
             tx, ty = ax - cx, ay - cy
         if self.flow_model == "measured":
@@ -254,7 +258,14 @@ class MPCController(Controller):
             fx, fy = step * (gx - cx) / to_goal, step * (gy - cy) / to_goal
             ref = [(cx + k * fx, cy + k * fy) for k in range(1, self.H + 1)]
         else:
-            ref = self.path_point(path or self.path(obs), [step * k for k in range(1, self.H + 1)])
+            # the points before the waypoint with the walk's own arithmetic on its first segment
+            # (the same floats), the walk itself only for the points beyond
+            ref, k = [], 1
+            while step * k <= to_goal:
+                f = step * k / to_goal
+                ref.append((cx + f * (gx - cx), cy + f * (gy - cy)))
+                k += 1
+            ref += self.path_point(path or self._path(cx, cy), [step * j for j in range(k, self.H + 1)])
         return "push", PushParams((rx, ry), (cx, cy), (nx, ny), ref, offset, zeros2, no_plane, u_prev, v_r, v_c)
 
     # ------------------------------------------------------------------ step

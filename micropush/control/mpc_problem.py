@@ -153,6 +153,41 @@ class PushProblem:
         return self.problem.status, (self.u.value.copy() if ok else None)
 
 
+class TurnedPlan:
+    """A plan (H, 2) (px/s) solved in a turned frame, turned back row by row as it is read: a step
+    applies its first command only, the other rows are read after a failed solve. Reads as an
+    array (`np.asarray`, `copy`) where all of it is wanted.
+
+    Args:
+        x: the frame's solution, (u'_0x, u'_0y, u'_1x, ...); cs, sn: cos and sin of the turn back.
+    """
+
+    __slots__ = ("x", "cs", "sn")
+
+    def __init__(self, x, cs: float, sn: float):
+        self.x, self.cs, self.sn = x, cs, sn
+
+    def __len__(self) -> int:
+        return len(self.x) // 2
+
+    def __getitem__(self, t: int) -> np.ndarray:
+        if not isinstance(t, int):
+            return np.asarray(self)[t]
+        if t < 0:
+            t += len(self)
+        if not 0 <= t < len(self):
+            raise IndexError(f"plan row {t} out of range for a plan of {len(self)} rows")
+        a, b = self.x[2 * t], self.x[2 * t + 1]
+        return np.array((self.cs * a - self.sn * b, self.sn * a + self.cs * b))
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        u = np.array(self.x, dtype=float).reshape(-1, 2) @ np.array(((self.cs, self.sn), (-self.sn, self.cs)))
+        return u if dtype is None else u.astype(dtype)
+
+    def copy(self) -> np.ndarray:
+        return np.asarray(self)
+
+
 class CondensedFastPath:
     """Clarabel called directly on the condensed problem (variables: the H commands only).
 
@@ -371,7 +406,7 @@ class CondensedFastPath:
         A = sp.csc_matrix((a_data, (self._A_rows, self._A_cols)), shape=self._shape_A).toarray()
         return P, q.copy(), A, b.copy()
 
-    def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
+    def solve(self, values: PushParams) -> tuple[str, TurnedPlan | None]:
         """Solve for the parameter values; returns (Clarabel status, u plan (H, 2) or None)."""
         (cs, sn), n, m, q, b_plane = self.frame(values)
         sign = n[0] != 0.0 or n[1] != 0.0
@@ -398,10 +433,7 @@ class CondensedFastPath:
         self.solve_seconds += t2 - t1
         if sol.status != _SOLVED:
             return str(sol.status), None
-        x, u = sol.x, []  # u_t = R(theta) x'_t
-        for i in range(0, 2 * self.H, 2):
-            u += (cs * x[i] - sn * x[i + 1], sn * x[i] + cs * x[i + 1])
-        return "Solved", np.array(u).reshape(self.H, 2)
+        return "Solved", TurnedPlan(sol.x, cs, sn)
 
     def kkt_solution(self, values: PushParams, x0: np.ndarray, tol: float = 1e-10) -> np.ndarray | None:
         """The exact optimum near a solver's answer `x0` (H, 2), or None if it cannot be certified.
