@@ -100,19 +100,21 @@ generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves
 	$(BIN)/python -m micropush.run experiment=generalisation
 	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
 
+# the stress study's table and figures, once its results exist (a clean clone has them committed)
+STRESS_ANALYSIS = @if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
+	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
+
 tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
-	@if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
-	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
+	$(STRESS_ANALYSIS)
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
-	@if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
-	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
+	$(STRESS_ANALYSIS)
 	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)

@@ -205,18 +205,18 @@ class MPCController(Controller):
         p_r, p_c = obs.p_r, obs.p_c
         (rx, ry), (cx, cy) = p_r.tolist(), p_c.tolist()
         v_r, v_c = self.drifts(obs)
-        if obs.waypoints is not self._path_waypoints or obs.index != self._path_index:
-            self._waypoints_ahead(obs)
+        self._waypoints_ahead(obs)
         (gx, gy), (hx, hy) = self._goal_next
-        tx, ty = gx - cx, gy - cy
-        to_goal = math.hypot(tx, ty)
+        wx, wy = gx - cx, gy - cy  # to the waypoint
+        to_goal = math.hypot(wx, wy)
         # a cell that slid past its waypoint (which is now behind it along the curve) is brought
         # straight back to it, slowly; otherwise aim along the path a little beyond the waypoint:
         # at 2-4 px, its direction swings with the sensing noise and the robot chases it sideways.
         # The polyline ahead is built only where it is read (an aim point or reference point beyond
         # the waypoint); on the segment to the waypoint they are in its direction.
         path = None
-        going_back = tx * (hx - gx) + ty * (hy - gy) < 0.0
+        going_back = wx * (hx - gx) + wy * (hy - gy) < 0.0
+        tx, ty = wx, wy  # to the aim point
         if self.aim_distance > to_goal and not going_back:
             path = self._path(cx, cy)
             ax, ay = self.path_point(path, self.aim_distance)
@@ -246,16 +246,14 @@ class MPCController(Controller):
             return "approach", PushParams((rx, ry), p_c, zeros2, p_c, offset, zeros2, no_plane, u_prev, v_r, v_c)
         step = self.v_ref * alignment_gate(angle, self.gate) * self.model_dt
         if going_back:
-            bx, by = gx - cx, gy - cy
-            back = math.hypot(bx, by)
-            step = min(step, self.return_gain * back * self.model_dt)
-            ux, uy = (bx / back, by / back) if back >= 1e-9 else (1.0, 0.0)
+            step = min(step, self.return_gain * to_goal * self.model_dt)
+            ux, uy = (wx / to_goal, wy / to_goal) if to_goal >= 1e-9 else (1.0, 0.0)
             ref = []
             for k in range(1, self.H + 1):
-                s = min(step * k, back)
+                s = min(step * k, to_goal)
                 ref.append((cx + s * ux, cy + s * uy))
         elif step * self.H <= to_goal:  # the whole reference before the waypoint
-            fx, fy = step * (gx - cx) / to_goal, step * (gy - cy) / to_goal
+            fx, fy = step * wx / to_goal, step * wy / to_goal
             ref = [(cx + k * fx, cy + k * fy) for k in range(1, self.H + 1)]
         else:
             # the points before the waypoint with the walk's own arithmetic on its first segment
@@ -263,7 +261,7 @@ class MPCController(Controller):
             ref, k = [], 1
             while step * k <= to_goal:
                 f = step * k / to_goal
-                ref.append((cx + f * (gx - cx), cy + f * (gy - cy)))
+                ref.append((cx + f * wx, cy + f * wy))
                 k += 1
             ref += self.path_point(path or self._path(cx, cy), [step * j for j in range(k, self.H + 1)])
         return "push", PushParams((rx, ry), (cx, cy), (nx, ny), ref, offset, zeros2, no_plane, u_prev, v_r, v_c)

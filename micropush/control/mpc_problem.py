@@ -181,7 +181,7 @@ class TurnedPlan:
         return np.array((self.cs * a - self.sn * b, self.sn * a + self.cs * b))
 
     def __array__(self, dtype=None, copy=None) -> np.ndarray:
-        u = np.array(self.x, dtype=float).reshape(-1, 2) @ np.array(((self.cs, self.sn), (-self.sn, self.cs)))
+        u = np.array([self[t] for t in range(len(self))])  # the rows as read
         return u if dtype is None else u.astype(dtype)
 
     def copy(self) -> np.ndarray:
@@ -332,9 +332,7 @@ class CondensedFastPath:
         Lt = self._Lt
         q = (2.0 * dt) * (W.cell * self.w_c * (Lt @ cell) @ nn + W.robot * (Lt @ robot) @ (self._I2 - a * nn))
         q[0] -= 2.0 * W.smooth * u_prev
-        bb = self._b.copy()
-        bb[self.H:2 * self.H] = -np.asarray(b)
-        return p_data, q.ravel(), a_data, bb
+        return p_data, q.ravel(), a_data, self._b_with(-b)
 
     def frame(self, values: PushParams) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float], list, list]:
         """The problem in the frame of its constraint normal: (rotation (cos, sin), n', m', q', b'_plane).
@@ -396,9 +394,13 @@ class CondensedFastPath:
         """`data` in the solve's frame: (rotation (cos, sin), P', q', A', b'); x' = R(-theta) x."""
         rotation, n, m, q, b_plane = self.frame(values)
         p_data, a_data = self._matrix_data(n, m)
+        return (rotation, *self._dense(p_data, np.array(q), a_data, self._b_with(b_plane)))
+
+    def _b_with(self, b_plane: list) -> np.ndarray:
+        """The constraints' right-hand side b (5H,) with the half-plane rows set."""
         b = self._b.copy()
         b[self.H:2 * self.H] = b_plane
-        return (rotation, *self._dense(p_data, np.array(q), a_data, b))
+        return b
 
     def _dense(self, p_data, q, a_data, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         P = sp.csc_matrix((p_data, (self._P_rows, self._P_cols)), shape=(2 * self.H,) * 2).toarray()
@@ -421,9 +423,7 @@ class CondensedFastPath:
             solver.update(P=p_data, A=a_data[entries])
             layout[3] = key
         if plane:
-            b = self._b.copy()
-            b[self.H:2 * self.H] = b_plane
-            solver.update(q=q, b=b[rows])
+            solver.update(q=q, b=self._b_with(b_plane)[rows])
         else:
             solver.update(q=q)
         t1 = time.perf_counter()
