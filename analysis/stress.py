@@ -199,7 +199,8 @@ def training_figure(root: Path, out: Path) -> None:
     colours = dict(zip([name for name, _ in logs], sns.color_palette("tab10", n_colors=len(logs))))
     for name, log in logs:
         for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):
-            ax.plot(log.step / 1000, log[col], lw=1.1, color=colours[name], label=name.removeprefix("stress_"))
+            # markers too: a training with a single logged row is a point, which a bare line hides
+            ax.plot(log.step / 1000, log[col], lw=1.1, marker="o", ms=2, color=colours[name], label=name.removeprefix("stress_"))
     for ax, label in zip(axes, ("validation success (10 episodes)", "validation return", "validation mean |CTE| (px)")):
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("training steps (thousands)")

@@ -57,3 +57,18 @@ def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
     written = publish_training([str(tmp_path / "train")], tmp_path / "out", "stress_training", "stress_*")
     assert [p.parent.name for p in written] == ["stress_a030_s0"]
     assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "eval.csv").exists()
+
+
+def test_training_figure_shows_a_training_with_a_single_logged_row(tmp_path, monkeypatch):
+    import analysis.stress as stress
+
+    run = tmp_path / "stress_a030_s2"
+    run.mkdir()
+    pd.DataFrame({"step": [10000], "eval_success": [0.5], "eval_return": [-106.0], "eval_cte": [1.9]}).to_csv(
+        run / "eval.csv", index=False)
+    drawn = []
+    monkeypatch.setattr(stress, "save", lambda fig, out, name: drawn.append(fig))
+    stress.training_figure(tmp_path, tmp_path / "figures")
+    lines = [line for ax in drawn[0].axes for line in ax.get_lines()]
+    # a one-point line without a marker draws nothing
+    assert len(lines) == 3 and all(line.get_marker() == "o" and len(line.get_xdata()) == 1 for line in lines)
