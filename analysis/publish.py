@@ -9,7 +9,7 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
 holding only the seeds the figures draw. `training` copies each train.dir's eval.csv to
-training/<train dir name>/eval.csv. Files are written atomically; a rerun with the same runs
+training/<train dir name>/eval.csv (and its eval_reference.csv where it has one). Files are written atomically; a rerun with the same runs
 writes the same bytes.
 """
 
@@ -59,6 +59,9 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
         for log in sorted(Path(root).rglob("eval.csv")):
             if Path(log.parent.name).match(pattern):
                 written.append(write_atomic(pd.read_csv(log), out / study / log.parent.name / "eval.csv"))
+                reference = log.with_name("eval_reference.csv")  # the MPC alone on the same seeds
+                if reference.exists():
+                    written.append(write_atomic(pd.read_csv(reference), out / study / log.parent.name / reference.name))
     if not written:
         raise SystemExit(f"no eval.csv of a {pattern} train dir under {', '.join(roots)}")
     return written

@@ -201,6 +201,12 @@ def training_figure(root: Path, out: Path) -> None:
         for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):
             # markers too: a training with a single logged row is a point, which a bare line hides
             ax.plot(log.step / 1000, log[col], lw=1.1, marker="o", ms=2, color=colours[name], label=name.removeprefix("stress_"))
+    refs = [pd.read_csv(d / "eval_reference.csv") for d in sorted(root.glob("stress_*")) if (d / "eval_reference.csv").exists()]
+    if refs:  # the trainings share their validation task, so their references are one level
+        ref = pd.concat(refs).drop_duplicates(subset=["eval_success", "eval_return", "eval_cte"])
+        for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):
+            for i, v in enumerate(ref[col]):
+                ax.axhline(v, color="0.3", lw=1.0, ls=":", label="MPC alone (zero residual)" if i == 0 else None)
     for ax, label in zip(axes, ("validation success (10 episodes)", "validation return", "validation mean |CTE| (px)")):
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("training steps (thousands)")

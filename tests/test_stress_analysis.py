@@ -54,21 +54,29 @@ def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
     for name in ("stress_a030_s0", "clover_alpha0.15_seed0"):
         (tmp_path / "train" / name).mkdir(parents=True)
         pd.DataFrame({"step": [5000], "eval_success": [0.5]}).to_csv(tmp_path / "train" / name / "eval.csv", index=False)
+    pd.DataFrame({"reference": ["mpc"], "eval_success": [0.6]}).to_csv(
+        tmp_path / "train" / "stress_a030_s0" / "eval_reference.csv", index=False)
     written = publish_training([str(tmp_path / "train")], tmp_path / "out", "stress_training", "stress_*")
-    assert [p.parent.name for p in written] == ["stress_a030_s0"]
-    assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "eval.csv").exists()
+    assert [(p.parent.name, p.name) for p in written] == [("stress_a030_s0", "eval.csv"), ("stress_a030_s0", "eval_reference.csv")]
+    assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "eval_reference.csv").exists()
 
 
-def test_training_figure_shows_a_training_with_a_single_logged_row(tmp_path, monkeypatch):
+def test_training_figure_shows_a_single_logged_row_and_the_mpc_reference(tmp_path, monkeypatch):
     import analysis.stress as stress
 
     run = tmp_path / "stress_a030_s2"
     run.mkdir()
     pd.DataFrame({"step": [10000], "eval_success": [0.5], "eval_return": [-106.0], "eval_cte": [1.9]}).to_csv(
         run / "eval.csv", index=False)
+    pd.DataFrame({"reference": ["mpc"], "eval_success": [0.6], "eval_return": [-104.0], "eval_cte": [1.93]}).to_csv(
+        run / "eval_reference.csv", index=False)
     drawn = []
     monkeypatch.setattr(stress, "save", lambda fig, out, name: drawn.append(fig))
     stress.training_figure(tmp_path, tmp_path / "figures")
     lines = [line for ax in drawn[0].axes for line in ax.get_lines()]
     # a one-point line without a marker draws nothing
-    assert len(lines) == 3 and all(line.get_marker() == "o" and len(line.get_xdata()) == 1 for line in lines)
+    points = [line for line in lines if line.get_marker() == "o"]
+    assert len(points) == 3 and all(len(line.get_xdata()) == 1 for line in points)
+    # the MPC alone, a level line in each panel
+    levels = [tuple(line.get_ydata()) for line in lines if line.get_linestyle() == ":"]
+    assert levels == [(0.6, 0.6), (-104.0, -104.0), (1.93, 1.93)]

@@ -39,6 +39,8 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     assert episodes["controller.policy"].iloc[0].endswith("policy.pt")
     log = pd.read_csv(out / "eval.csv")
     assert list(log.step) == [100, 200, 300]
+    ref = pd.read_csv(out / "eval_reference.csv")  # the MPC alone on the validation seed
+    assert list(ref.reference) == ["mpc"] and list(ref.seeds) == ["1000-1000"] and 0 < ref.eval_progress[0] <= 1
     assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()
     test_eval = json.loads((out / "policy.json").read_text())["test_eval"]
     assert test_eval["seeds"] == [0, 1] and test_eval["n"] == 2 and 0.0 <= test_eval["progress"] <= 1.0

@@ -1,6 +1,8 @@
 """The training job of `python -m micropush.run mode=train controller=resrl`: SAC for the residual
 into `train.dir` (eval.csv, checkpoint/, policy.pt + policy.json), resumable, one training per
-directory; with `train.final_eval`, the trained policy's test-seed evaluation goes into its sidecar."""
+directory; eval_reference.csv holds the nominal MPC alone on the same evaluation seeds and plant
+randomisation (written once: the level the evaluation rows are read against); with
+`train.final_eval`, the trained policy's test-seed evaluation goes into its sidecar."""
 
 from __future__ import annotations
 
@@ -14,8 +16,8 @@ from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import native_bf16
-from micropush.learn.sac import SACTrainer
-from micropush.results import summary_table
+from micropush.learn.sac import SACTrainer, mpc_reference
+from micropush.results import summary_table, write_atomic
 
 
 class TrainJobError(ValueError):
@@ -40,6 +42,20 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         raise TrainJobError(str(e)) from None
 
 
+REFERENCE = "eval_reference.csv"
+
+
+def write_reference(cfg: DictConfig, out: Path) -> Path:
+    """The nominal MPC alone on the training's evaluation seeds and plant randomisation, as one row
+    in out/eval_reference.csv; on its own copy of the evaluation task, so that the training's
+    evaluations are untouched."""
+    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
+    env = ResidualPushEnv(build_task(cfg, randomize=False, plant_ranges=ranges), build_nominal_mpc(cfg), cfg.controller.alpha)
+    seeds = list(range(cfg.train.eval_seed, cfg.train.eval_seed + cfg.train.eval_episodes))
+    row = {"reference": "mpc", "seeds": f"{seeds[0]}-{seeds[-1]}", **mpc_reference(env, seeds)}
+    return write_atomic(pd.DataFrame([row]), out / REFERENCE)
+
+
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     from micropush.jobs import evaluate
 
@@ -51,6 +67,8 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
                           gate=ctl.gate, observe_flow=ctl.observe_flow)
     eval_env = ResidualPushEnv(build_task(cfg, randomize=False, plant_ranges=ranges), build_nominal_mpc(cfg), alpha,
                                gate=ctl.gate, observe_flow=ctl.observe_flow)
+    if not (out / REFERENCE).exists():
+        write_reference(cfg, out)
     meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices,
             "commit": provenance.git_commit(), "command": provenance.command_line()}
     final = SACTrainer(env, eval_env, OmegaConf.to_object(cfg.train), out, meta).train()

@@ -63,6 +63,17 @@ def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[in
     }
 
 
+def mpc_reference(env: ResidualPushEnv, seeds: list[int]) -> dict:
+    """`evaluate_policy` with a residual that is always zero, i.e. the nominal MPC alone on the
+    same evaluation task and seeds: the level a training's evaluation rows are read against."""
+    with torch.random.fork_rng(devices=[]):  # building the layers draws torch's RNG: leave it as it was
+        zero = ResidualPolicy(env.obs_dim, 2, [8])
+    with torch.no_grad():
+        for p in zero.parameters():
+            p.zero_()
+    return evaluate_policy(env, zero, seeds)
+
+
 class SACTrainer:
     """Builds the networks, loss, optimisers and buffer; `train()` runs (or resumes) the loop.
 
