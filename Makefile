@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
+.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -60,12 +60,11 @@ train-bg: $(STAMP) ## start or resume a training in the background: make train-b
 		controller.alpha=$(ALPHA) train.resume=true train.progress=false $(ARGS) >> runs/train/clover_alpha$(ALPHA).log 2>&1 &
 	@echo "training alpha=$(ALPHA) in the background; log: runs/train/clover_alpha$(ALPHA).log"
 
-TRAINED := runs/train/clover_alpha0.15_seed0
-SHIPPED := micropush/policies/resrl_clover_a015
-ship-policy: ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
-	@test -f $(TRAINED)/policy.pt || { echo "ship-policy: $(TRAINED)/policy.pt does not exist: finish make train first"; exit 1; }
-	mkdir -p $(SHIPPED)
-	cp $(TRAINED)/policy.pt $(TRAINED)/policy.json $(SHIPPED)/
+ship-policy: $(STAMP) ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
+	$(BIN)/python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
+
+ship-stress-policy: $(STAMP) ## copy the finished stress-trained alpha = 0.30 seed-0 policy into the package (controller.policy=resrl_clover_a030_stress)
+	$(BIN)/python -m micropush.learn.ship runs/train/stress_a030_s0 resrl_clover_a030_stress
 
 RESULTS := analysis/results
 alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours); refreshes analysis/results

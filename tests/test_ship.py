@@ -1,0 +1,42 @@
+"""Shipping a policy: only a finished training's, copied with its sidecar, loadable by name."""
+
+import json
+
+import pytest
+import torch
+
+from micropush.control.policy_file import SHIPPED, ResidualPolicy, load_policy, read_sidecar, save_policy
+from micropush.learn.ship import ShipError, ship
+
+
+def trained(tmp_path, steps, total=500):
+    run = tmp_path / "run"
+    policy = ResidualPolicy(16, 2, [8, 8])
+    save_policy(policy, run / "policy.pt", {"steps": steps, "config": {"train": {"total_steps": total}}})
+    return run, policy
+
+
+def test_a_finished_policy_ships_with_its_sidecar(tmp_path):
+    run, policy = trained(tmp_path, steps=500)
+    dest = ship(run, "resrl_test", root=tmp_path / "policies")
+    obs = torch.randn(20, 16, dtype=torch.float64)
+    assert torch.equal(load_policy(dest / "policy.pt")(obs), policy(obs))
+    assert read_sidecar(dest / "policy.pt") == json.loads((run / "policy.json").read_text())
+
+
+def test_an_unfinished_or_unreadable_policy_is_refused_in_one_line(tmp_path):
+    run, _ = trained(tmp_path, steps=300)
+    with pytest.raises(ShipError, match="step 300 of 500: only a finished") as e:
+        ship(run, "resrl_test", root=tmp_path / "policies")
+    assert "\n" not in str(e.value) and not (tmp_path / "policies").exists()
+    (run / "policy.pt").write_bytes(b"not a policy")
+    (run / "policy.json").write_text(json.dumps({"steps": 500, "config": {"train": {"total_steps": 500}}}))
+    with pytest.raises(ShipError, match="is not a policy file"):
+        ship(run, "resrl_test", root=tmp_path / "policies")
+    with pytest.raises(ShipError, match="name='../x' is not allowed"):
+        ship(run, "../x", root=tmp_path / "policies")
+
+
+def test_the_shipped_nominal_policy_is_a_finished_one():
+    sidecar = read_sidecar(SHIPPED / "resrl_clover_a015" / "policy.pt")
+    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000
