@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -47,6 +48,7 @@ METHODS = {
 GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 BASE = "mpc"
+REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
 
 
 def method_of(contender: str) -> str:
@@ -80,7 +82,12 @@ def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator
     boots = [take(cubes[0], runs)] + [take(c, np.zeros((n_boot, n_tasks, c.shape[0]), dtype=int)) for c in cubes[1:]]
     values = stat(*boots)
     point = stat(*[c.transpose(1, 0, 2)[None] for c in cubes])  # the data itself, as (1, tasks, runs, seeds)
-    return float(point[0]), float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5))
+    # nan-aware: a ratio is undefined in the rare resample whose denominator is not positive
+    # (and in all of them where there is nothing to divide by: the interval is then nan too)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo, hi = np.nanpercentile(values, [2.5, 97.5])
+    return float(point[0]), float(lo), float(hi)
 
 
 def mean_stat(x):
@@ -89,6 +96,14 @@ def mean_stat(x):
 
 def paired_diff(x, base):
     return x.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
+
+
+def recovered(x, base, ref):
+    """(x - base) / (ref - base) in success: the share of the reference's gain over the baseline
+    that x recovers (nan where the reference gains nothing in a resample)."""
+    gain = ref.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(gain > 0, paired_diff(x, base) / gain, np.nan)
 
 
 def prob_improvement(x, base):
@@ -129,7 +144,20 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
                     row["p_improve"], row["p_improve_lo"], row["p_improve_hi"] = stratified_bootstrap(
                         prob_improvement, [success, base_success], rng)
                 out.append(row)
-    return pd.DataFrame(out)
+    t = pd.DataFrame(out)
+    # the share of the flow-aware MPC's gain, where that gain is itself clear (its interval above 0)
+    if "d_success_lo" not in t:
+        return t
+    clear = {(r.flow_scale, r.curves) for r in t.itertuples() if r.method == REF and r.d_success_lo > 0}
+    for i, r in t.iterrows():
+        if r.method in (BASE, REF) or (r.flow_scale, r.curves) not in clear:
+            continue
+        tasks = GROUPS[r.curves]
+        at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
+        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, BASE, REF)]
+        t.loc[i, ["recovered", "recovered_lo", "recovered_hi"]] = stratified_bootstrap(
+            recovered, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
+    return t
 
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
@@ -144,7 +172,8 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
         "method": t.method.map(METHODS), "runs": t.runs, "policy steps": t.steps,
         "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
         "success": ci("success"), "success - MPC": ci("d_success", sign=True),
-        "P(better than MPC)": ci("p_improve"), "CTE (px)": ci("cte", 3),
+        "P(better than MPC)": ci("p_improve"), "share of flow-aware gain": ci("recovered", sign=True),
+        "CTE (px)": ci("cte", 3),
     })
 
 
@@ -152,7 +181,9 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           "training curve; unseen: square and circle), 20 test seeds per curve and run. runs: the training seeds pooled "
           "(a classical controller is one run). Mean [95% interval, stratified bootstrap over runs and seeds within each "
           f"curve, {N_BOOT} resamples]. success - MPC: paired on the same seeds. P(better than MPC): rliable's probability "
-          "of improvement on the per-run success rates (ties count half), averaged over the curves. CTE: whole-episode "
+          "of improvement on the per-run success rates (ties count half), averaged over the curves. share of flow-aware "
+          "gain: (success - MPC) / (flow-aware MPC - MPC), on the same resamples, shown where the flow-aware MPC's gain "
+          "has its interval above 0 (1 = a residual that does as well as knowing the flow). CTE: whole-episode "
           "mean |CTE|, every episode. policy steps: training steps of each run's policy (\"of 500k\": exported at a "
           "checkpoint of an unfinished training).")
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from analysis.stress import cube, mean_stat, method_of, paired_diff, prob_improvement, stratified_bootstrap, table
+from analysis.stress import cube, mean_stat, method_of, paired_diff, prob_improvement, recovered, stratified_bootstrap, table
 
 
 def test_method_pools_training_seeds():
@@ -80,3 +80,14 @@ def test_training_figure_shows_a_single_logged_row_and_the_mpc_reference(tmp_pat
     # the MPC alone, a level line in each panel
     levels = [tuple(line.get_ydata()) for line in lines if line.get_linestyle() == ":"]
     assert levels == [(0.6, 0.6), (-104.0, -104.0), (1.93, 1.93)]
+
+
+def test_share_of_the_flow_aware_gain():
+    base, ref = np.zeros((1, 2, 10)), np.ones((1, 2, 10))
+    half = np.zeros((2, 2, 10))
+    half[0] = 1.0                                # one run of two as good as the reference, one as the MPC
+    rng = np.random.default_rng(0)
+    assert stratified_bootstrap(recovered, [ref, base, ref], rng)[0] == 1.0
+    assert stratified_bootstrap(recovered, [base, base, ref], rng)[0] == 0.0
+    assert stratified_bootstrap(recovered, [half, base, ref], rng)[0] == 0.5
+    assert np.isnan(stratified_bootstrap(recovered, [ref, base, base], rng)[0])  # no gain to share
