@@ -8,9 +8,9 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
 
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
-holding only the seeds the figures draw. `training` copies each train.dir's eval.csv to
-training/<train dir name>/eval.csv (and its eval_reference.csv where it has one). Files are written atomically; a rerun with the same runs
-writes the same bytes.
+holding only the seeds the figures draw. `training` copies each train.dir's eval.csv (and its
+eval_reference.csv where it has one) to training/<train dir name>/. Files are written
+atomically; a rerun with the same runs writes the same bytes.
 """
 
 from __future__ import annotations

@@ -307,10 +307,10 @@ def test_the_readme_stable_baselines3_example_trains_a_few_steps():
 
 
 def test_the_training_reference_is_the_mpc_alone():
-    from micropush.learn.sac import mpc_reference
+    from micropush.learn.sac import evaluate_policy
 
     env = make_env(alpha=0.3, randomize=False, max_steps=400)
-    ref = mpc_reference(env, [1000, 1001])
+    ref = evaluate_policy(env, None, [1000, 1001])
     rows = [run_episode(env.task, MPCController(), s, trace=False)[0] for s in (1000, 1001)]
     assert ref["eval_cte"] == np.mean([r["cte_mean"] for r in rows])
     assert ref["eval_progress"] == np.mean([r["progress"] for r in rows]) > 0

@@ -16,7 +16,7 @@ from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import native_bf16
-from micropush.learn.sac import SACTrainer, mpc_reference
+from micropush.learn.sac import SACTrainer, evaluate_policy
 from micropush.results import summary_table, write_atomic
 
 
@@ -45,28 +45,30 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
 REFERENCE = "eval_reference.csv"
 
 
+def make_env(cfg: DictConfig, randomize: bool) -> ResidualPushEnv:
+    """The training (`randomize=True`: randomised resets) or the evaluation environment. Both draw
+    the plant from `train.randomize`: the validation episodes (seeds train.eval_seed...) run under
+    the same plant randomisation as training; the test seeds 0-19 (train.final_eval, mode=eval)
+    never do."""
+    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
+    ctl = cfg.controller
+    return ResidualPushEnv(build_task(cfg, randomize=randomize, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
+                           gate=ctl.gate, observe_flow=ctl.observe_flow)
+
+
 def write_reference(cfg: DictConfig, out: Path) -> Path:
     """The nominal MPC alone on the training's evaluation seeds and plant randomisation, as one row
     in out/eval_reference.csv; on its own copy of the evaluation task, so that the training's
     evaluations are untouched."""
-    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
-    env = ResidualPushEnv(build_task(cfg, randomize=False, plant_ranges=ranges), build_nominal_mpc(cfg), cfg.controller.alpha)
     seeds = list(range(cfg.train.eval_seed, cfg.train.eval_seed + cfg.train.eval_episodes))
-    row = {"reference": "mpc", "seeds": f"{seeds[0]}-{seeds[-1]}", **mpc_reference(env, seeds)}
+    row = {"reference": "mpc", "seeds": f"{seeds[0]}-{seeds[-1]}", **evaluate_policy(make_env(cfg, randomize=False), None, seeds)}
     return write_atomic(pd.DataFrame([row]), out / REFERENCE)
 
 
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     from micropush.jobs import evaluate
 
-    alpha, ctl = cfg.controller.alpha, cfg.controller
-    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
-    # the validation episodes (seeds train.eval_seed...) run under the same plant randomisation
-    # as training; the test seeds 0-19 (train.final_eval, mode=eval) never do
-    env = ResidualPushEnv(build_task(cfg, randomize=True, plant_ranges=ranges), build_nominal_mpc(cfg), alpha,
-                          gate=ctl.gate, observe_flow=ctl.observe_flow)
-    eval_env = ResidualPushEnv(build_task(cfg, randomize=False, plant_ranges=ranges), build_nominal_mpc(cfg), alpha,
-                               gate=ctl.gate, observe_flow=ctl.observe_flow)
+    env, eval_env = make_env(cfg, randomize=True), make_env(cfg, randomize=False)
     if not (out / REFERENCE).exists():
         write_reference(cfg, out)
     meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices,

@@ -46,11 +46,14 @@ from micropush.results import write_atomic
 from micropush.schema import TrainSchema
 
 
-def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[int]) -> dict:
+def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy | None, seeds: list[int]) -> dict:
     """Deterministic episodes of ResRL-MPC with the frozen `policy` on the evaluation task, through
     `run_episode` and `EpisodeMetrics` like every other evaluation; mean return, success,
-    progress, CTE (px, over all steps) and completion time (s, over successes)."""
-    controller = ResidualMPCController(env.mpc, env.alpha, policy, gate=env.gate, observe_flow=env.observe_flow)
+    progress, CTE (px, over all steps) and completion time (s, over successes). `policy=None`:
+    the nominal MPC alone (alpha = 0, which reproduces it exactly), the level a training's
+    evaluation rows are read against."""
+    controller = (ResidualMPCController(env.mpc, 0.0) if policy is None else
+                  ResidualMPCController(env.mpc, env.alpha, policy, gate=env.gate, observe_flow=env.observe_flow))
     meter = ReturnMeter(env.weights, env.v_max)
     rows = [run_episode(env.task, controller, s, trace=False, meters=[meter])[0] for s in seeds]
     times = [r["completion_time_s"] for r in rows]
@@ -61,17 +64,6 @@ def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy, seeds: list[in
         "eval_cte": float(np.mean([r["cte_mean"] for r in rows])),
         "eval_time_succ": float(np.nanmean(times)) if any(r["success"] for r in rows) else math.nan,
     }
-
-
-def mpc_reference(env: ResidualPushEnv, seeds: list[int]) -> dict:
-    """`evaluate_policy` with a residual that is always zero, i.e. the nominal MPC alone on the
-    same evaluation task and seeds: the level a training's evaluation rows are read against."""
-    with torch.random.fork_rng(devices=[]):  # building the layers draws torch's RNG: leave it as it was
-        zero = ResidualPolicy(env.obs_dim, 2, [8])
-    with torch.no_grad():
-        for p in zero.parameters():
-            p.zero_()
-    return evaluate_policy(env, zero, seeds)
 
 
 class SACTrainer:
