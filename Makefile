@@ -9,7 +9,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test test-slow bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -29,6 +29,9 @@ run: $(STAMP) ## run the main job on its defaults (python -m micropush.run)
 test: $(STAMP) ## run the default test suite (no slow tests); fails if no test ran
 	@$(PYTEST) -m "not slow" -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests"; exit 1; fi; exit $$rc
+
+lint: $(STAMP) ## ruff: syntax errors, pyflakes and import order (pyproject's [tool.ruff])
+	$(BIN)/ruff check .
 
 test-slow: $(STAMP) ## run only the slow tests
 	@$(PYTEST) -m slow -q; rc=$$?; \

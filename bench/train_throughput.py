@@ -22,9 +22,9 @@ from tempfile import TemporaryDirectory
 import numpy as np
 import torch
 
+from micropush.config import train_config
 from micropush.control.mpc import MPCController
 from micropush.learn.env import ResidualPushEnv
-from micropush.config import train_config
 from micropush.learn.fused_loss import native_bf16, tanh_normal_log_prob
 from micropush.learn.sac import SACTrainer
 from micropush.sim.flow import PoiseuilleFlow

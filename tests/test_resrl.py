@@ -8,10 +8,10 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from micropush.control.mpc import MPCController
-from micropush.control.residual import OBS_DIM, compose
 from micropush.config import train_config
+from micropush.control.mpc import MPCController
 from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy, save_policy
+from micropush.control.residual import OBS_DIM, compose
 from micropush.control.resrl import ResidualMPCController
 from micropush.evaluate import run_episode
 from micropush.learn.env import ResidualPushEnv

@@ -13,8 +13,7 @@ import numpy as np
 from micropush.control.base import Controller
 from micropush.control.model import NominalModel
 from micropush.control.mpc import MPCController
-from micropush.control.policy_file import (NumpyPolicy, ResidualPolicy, load_policy, policy_settings, resolve_policy,
-                                           trained_alpha)
+from micropush.control.policy_file import NumpyPolicy, ResidualPolicy, load_policy, policy_settings, resolve_policy, trained_alpha
 from micropush.control.residual import compose, obs_dim, observation
 from micropush.task.pushing import TaskObservation
 

@@ -17,8 +17,8 @@ from torchrl.envs import EnvBase
 
 from micropush.control.mpc import MPCController
 from micropush.control.residual import compose, obs_dim, observation
-from micropush.seeding import episode_rngs
 from micropush.learn.reward import RewardWeights, reward
+from micropush.seeding import episode_rngs
 from micropush.task.pushing import PushingTask
 
 
