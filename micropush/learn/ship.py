@@ -16,13 +16,7 @@ import re
 import shutil
 from pathlib import Path
 
-from micropush.control.policy_file import (
-    SHIPPED,
-    PolicyFileError,
-    load_policy,
-    read_sidecar,
-    sidecar_path,
-)
+from micropush.control.policy_file import SHIPPED, PolicyFileError, load_policy, read_sidecar, sidecar_path
 from micropush.results import atomic
 
 NAME = re.compile(r"[a-z0-9_]+")
