@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import torch
 
-from micropush.control.policy_file import SHIPPED, load_policy, resolve_policy
+from micropush.control.policy_file import SHIPPED, load_policy, read_sidecar, resolve_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -55,3 +55,42 @@ def test_the_main_job_is_resrl_mpc_on_clover():
         cfg = compose(config_name="config", return_hydra_config=True)
     assert cfg.hydra.runtime.choices.controller == "resrl" and cfg.hydra.runtime.choices.curve == "clover"
     assert cfg.controller.policy == "resrl_clover_a015" and cfg.controller.alpha == 0.15
+
+
+STRESS = "resrl_clover_a030_stress"
+
+
+def test_the_stress_trained_policy_is_shipped_finished_with_its_training_record():
+    path = resolve_policy(STRESS)
+    assert path == SHIPPED / STRESS / "policy.pt" and path.stat().st_size < 1_000_000
+    sidecar = read_sidecar(path)
+    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000 and sidecar["seed"] == 0
+    ctl = sidecar["config"]["controller"]
+    assert ctl["alpha"] == 0.3 and ctl["gate"] is True and ctl["observe_flow"] is False
+    # trained under the randomised flow of experiment=stress_training, validated on seeds 1000+
+    assert sidecar["config"]["train"]["randomize"]["flow_scale"] == [1.0, 2.5]
+    assert sidecar["config"]["train"]["eval_seed"] >= 1000
+    assert sidecar["commit"] and sidecar["final_eval"]["step"] == 500_000 and sidecar["test_eval"]["n"] == 20
+    assert sidecar["wall_s"] > 0 and sidecar["segments"]
+    load_policy(path)  # weights only
+
+
+def test_the_stress_trained_policy_runs_by_name_and_refuses_another_alpha(tmp_path):
+    base = [sys.executable, "-m", "micropush.run", "controller=resrl", f"controller.policy={STRESS}", "eval.episodes=1",
+            "eval.progress=false", f"hydra.run.dir={tmp_path}"]
+    p = subprocess.run(base + ["controller.alpha=0.3"], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    episodes = pd.read_csv(tmp_path / "episodes.csv")
+    assert episodes["controller.policy"].iloc[0] == STRESS and episodes["policy.steps"].iloc[0] == 500_000
+    p = subprocess.run(base, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode != 0 and "controller.alpha=0.15 is not allowed" in p.stderr and "alpha=0.3" in p.stderr
+
+
+def test_stress_policy_actions_on_fixed_observations_are_the_recorded_ones():
+    policy = load_policy(resolve_policy(STRESS))
+    ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
+    got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
+    want = [[0.5351232886314392, -0.6336174011230469], [0.999998927116394, -0.030440039932727814],
+            [-0.3408679664134979, 0.9999939799308777]]
+    for g, w in zip(got, want):
+        assert g == pytest.approx(w, abs=1e-6)
