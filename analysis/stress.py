@@ -12,7 +12,9 @@ bootstrap that resamples, within each task (curve), the method's runs and the 20
 (the same seeds for the MPC in paired statistics). Reported: success, the paired success
 difference from the MPC, the whole-episode mean CTE, and the probability of improvement over
 the MPC, P(X > MPC): per task the share of (run, MPC) pairs whose success rate over the seeds is
-higher (ties count half), averaged over the group's tasks.
+higher (ties count half), averaged over the group's tasks. Each ablation (alpha 0.15, no contact
+gate, the flow seen) is also read against the stress-trained alpha = 0.30 residual it changes one
+thing of: their paired success difference, with both methods' training seeds resampled.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 BASE = "mpc"
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
+MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
+ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs")
 
 
 def method_of(contender: str) -> str:
@@ -68,18 +72,22 @@ def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | N
 
 
 def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator, n_boot: int = N_BOOT):
-    """stat(*cubes) and its 95% percentile interval, resampling within each task the first cube's
-    runs (the others, a baseline of one run, keep theirs) and the seeds, shared by all cubes."""
+    """stat(*cubes) and its 95% percentile interval, resampling within each task every cube's runs
+    (each from its own) and the seeds, which all cubes share (the pairing)."""
     n_runs, n_tasks, n_seeds = cubes[0].shape
     runs = rng.integers(0, n_runs, size=(n_boot, n_tasks, n_runs))
     seeds = rng.integers(0, n_seeds, size=(n_boot, n_tasks, n_seeds))
+    # drawn after the seeds and only for a cube of several runs: a one-run baseline (a classical
+    # controller) draws nothing, so the comparisons with it keep their random stream
+    others = [np.zeros((n_boot, n_tasks, 1), dtype=int) if c.shape[0] == 1 else
+              rng.integers(0, c.shape[0], size=(n_boot, n_tasks, c.shape[0])) for c in cubes[1:]]
     t = np.arange(n_tasks)[None, :, None, None]
     s = seeds[:, :, None, :]
 
     def take(c, r):
         return c[r[..., None], t, s]  # (n_boot, tasks, runs, seeds)
 
-    boots = [take(cubes[0], runs)] + [take(c, np.zeros((n_boot, n_tasks, c.shape[0]), dtype=int)) for c in cubes[1:]]
+    boots = [take(cubes[0], runs)] + [take(c, r) for c, r in zip(cubes[1:], others)]
     values = stat(*boots)
     point = stat(*[c.transpose(1, 0, 2)[None] for c in cubes])  # the data itself, as (1, tasks, runs, seeds)
     # nan-aware: a ratio is undefined in the rare resample whose denominator is not positive
@@ -157,6 +165,15 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, BASE, REF)]
         t.loc[i, ["recovered", "recovered_lo", "recovered_hi"]] = stratified_bootstrap(
             recovered, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
+    # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's,
+    # paired on the seeds, both methods' training seeds resampled
+    for i, r in t[t.method.isin(ABLATIONS)].iterrows():
+        tasks = GROUPS[r.curves]
+        at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
+        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, MAIN)]
+        if cubes[1] is not None:
+            t.loc[i, ["d_main", "d_main_lo", "d_main_hi"]] = stratified_bootstrap(
+                paired_diff, cubes, keyed_rng("ablation", r.method, float(r.flow_scale), r.curves))
     return t
 
 
@@ -173,7 +190,7 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
         "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
         "success": ci("success"), "success - MPC": ci("d_success", sign=True),
         "P(better than MPC)": ci("p_improve"), "share of flow-aware gain": ci("recovered", sign=True),
-        "CTE (px)": ci("cte", 3),
+        "success - stress a=0.30": ci("d_main", sign=True), "CTE (px)": ci("cte", 3),
     })
 
 
@@ -183,7 +200,9 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           f"curve, {N_BOOT} resamples]. success - MPC: paired on the same seeds. P(better than MPC): rliable's probability "
           "of improvement on the per-run success rates (ties count half), averaged over the curves. share of flow-aware "
           "gain: (success - MPC) / (flow-aware MPC - MPC), on the same resamples, shown where the flow-aware MPC's gain "
-          "has its interval above 0 (1 = a residual that does as well as knowing the flow). CTE: whole-episode "
+          "has its interval above 0 (1 = a residual that does as well as knowing the flow). success - stress a=0.30: "
+          "an ablation's (alpha 0.15, no contact gate, sees the flow) paired success difference from the stress-trained "
+          "alpha = 0.30 residual, both methods' training seeds resampled. CTE: whole-episode "
           "mean |CTE|, every episode. policy steps: training steps of each run's policy (\"of 500k\": exported at a "
           "checkpoint of an unfinished training).")
 

@@ -91,3 +91,27 @@ def test_share_of_the_flow_aware_gain():
     assert stratified_bootstrap(recovered, [base, base, ref], rng)[0] == 0.0
     assert stratified_bootstrap(recovered, [half, base, ref], rng)[0] == 0.5
     assert np.isnan(stratified_bootstrap(recovered, [ref, base, base], rng)[0])  # no gain to share
+
+
+def test_bootstrap_resamples_the_runs_of_a_several_run_baseline_too():
+    x = np.zeros((1, 2, 10))
+    two = np.zeros((2, 2, 10))
+    two[0] = 1.0                                  # runs of success 1 and 0: their mean 0.5
+    d, lo, hi = stratified_bootstrap(paired_diff, [x, two], np.random.default_rng(0))
+    # a baseline kept at its first run would give the interval [-1, -1] around a point of -0.5
+    assert d == -0.5 and lo < -0.5 < hi
+
+
+def test_an_ablation_is_read_against_the_stress_trained_residual():
+    rows = []
+    rates = {"mpc": 0.25, "stress_a030_s0": 0.5, "stress_a030_s1": 0.75, "stress_a030_nogate_s0": 0.25}
+    for contender, p in rates.items():
+        for curve in ("clover", "square", "circle"):
+            for seed in range(8):
+                rows.append({"contender": contender, "flow.scale": 2.0, "curve": curve, "seed": seed,
+                             "success": float(seed < 8 * p), "cte_mean": 1.0})
+    got = table(pd.DataFrame(rows)).set_index(["method", "curves"])
+    nogate = got.loc[("stress_a030_nogate", "clover")]
+    assert nogate.d_main == 0.25 - 0.625 and nogate.d_main_lo <= nogate.d_main <= nogate.d_main_hi
+    assert nogate.d_success == 0.0                                  # as good as the MPC here
+    assert pd.isna(got.loc[("stress_a030", "clover"), "d_main"])    # the reference itself: no entry
