@@ -36,13 +36,20 @@ def test_resrl_runs_on_its_defaults(tmp_path):
     assert list(episodes.outcome) == ["success", "success"]
 
 
-def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones():
-    policy = load_policy(resolve_policy("resrl_clover_a015"))
+RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp and its negative
+    "resrl_clover_a015": [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
+                          [-0.0579250305891037, 1.0]],
+    "resrl_clover_a030_stress": [[0.5351232886314392, -0.6336174011230469], [0.999998927116394, -0.030440039932727814],
+                                 [-0.3408679664134979, 0.9999939799308777]],
+}
+
+
+@pytest.mark.parametrize("name", sorted(RECORDED_ACTIONS))
+def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones(name):
+    policy = load_policy(resolve_policy(name))
     ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
     got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
-    want = [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
-            [-0.0579250305891037, 1.0]]
-    for g, w in zip(got, want):
+    for g, w in zip(got, RECORDED_ACTIONS[name]):
         assert g == pytest.approx(w, abs=1e-6)
 
 
@@ -84,13 +91,3 @@ def test_the_stress_trained_policy_runs_by_name_and_refuses_another_alpha(tmp_pa
     assert episodes["controller.policy"].iloc[0] == STRESS and episodes["policy.steps"].iloc[0] == 500_000
     p = subprocess.run(base, capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode != 0 and "controller.alpha=0.15 is not allowed" in p.stderr and "alpha=0.3" in p.stderr
-
-
-def test_stress_policy_actions_on_fixed_observations_are_the_recorded_ones():
-    policy = load_policy(resolve_policy(STRESS))
-    ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
-    got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
-    want = [[0.5351232886314392, -0.6336174011230469], [0.999998927116394, -0.030440039932727814],
-            [-0.3408679664134979, 0.9999939799308777]]
-    for g, w in zip(got, want):
-        assert g == pytest.approx(w, abs=1e-6)
