@@ -49,8 +49,11 @@ def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones(name
     policy = load_policy(resolve_policy(name))
     ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
     got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
+    # float32 sums over 256 hidden units come out in another order on another CPU's kernels: an
+    # AVX-512 Xeon gave -0.0579264 for the recorded -0.0579250 (1.4e-6), while scaling any one of
+    # the a015 policy's weight or bias tensors by 1.001 moves an action by 3e-5 to 4e-3
     for g, w in zip(got, RECORDED_ACTIONS[name]):
-        assert g == pytest.approx(w, abs=1e-6)
+        assert g == pytest.approx(w, abs=1e-5)
 
 
 def test_the_main_job_is_resrl_mpc_on_clover():
