@@ -42,7 +42,9 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     ref = pd.read_csv(out / "eval_reference.csv")  # the MPC alone on the validation seed
     assert list(ref.reference) == ["mpc"] and list(ref.seeds) == ["1000-1000"] and 0 < ref.eval_progress[0] <= 1
     assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()
-    test_eval = json.loads((out / "policy.json").read_text())["test_eval"]
+    sidecar = json.loads((out / "policy.json").read_text())
+    assert sidecar["config"]["controller"]["policy"] is None  # not the composed default: a training reads none
+    test_eval = sidecar["test_eval"]
     assert test_eval["seeds"] == [0, 1] and test_eval["n"] == 2 and 0.0 <= test_eval["progress"] <= 1.0
     ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(out / "policy.pt"))
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=100)

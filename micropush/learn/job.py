@@ -71,8 +71,11 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     env, eval_env = make_env(cfg, randomize=True), make_env(cfg, randomize=False)
     if not (out / REFERENCE).exists():
         write_reference(cfg, out)
-    meta = {"config": OmegaConf.to_container(cfg, resolve=True), "choices": choices,
-            "commit": provenance.git_commit(), "command": provenance.command_line()}
+    config = OmegaConf.to_container(cfg, resolve=True)
+    # a training reads no policy: the composed default (the shipped one) would read in its sidecar
+    # as if this policy had been built from it
+    config["controller"]["policy"] = None
+    meta = {"config": config, "choices": choices, "commit": provenance.git_commit(), "command": provenance.command_line()}
     final = SACTrainer(env, eval_env, OmegaConf.to_object(cfg.train), out, meta).train()
     print(f"final evaluation: {final}")
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
