@@ -87,14 +87,17 @@ robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 2
 	$(BIN)/python -m micropush.run experiment=robustness
 	$(BIN)/python -m analysis.publish robustness runs/robustness --trace-seeds '' --format parquet
 
-stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (6 trainings, paper protocol, hours; rerun to resume), then their test-seed evaluations
-	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false
+VARIANTS ?=
+stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (6 trainings, paper protocol, hours; rerun to resume), then their test-seed evaluations; VARIANTS=a030_s2,a015_s0 runs some
+	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false $(if $(VARIANTS),+variant=$(VARIANTS))
 
-stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); refreshes analysis/results
-	@# jobs of contenders whose training has not exported a policy yet fail (named by the sweep, one
-	@# line each in their error.txt); the others' rows are published regardless
-	-$(BIN)/python -m micropush.run experiment=stress_eval
-	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet
+CONTENDERS ?=
+stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); CONTENDERS=stress_a030_s2 reruns only those; refreshes analysis/results, keeping the rows of contenders it could not rerun
+	@# jobs of contenders whose training has not exported a policy here fail (named by the sweep, one
+	@# line each in their error.txt); the others' rows are published regardless, and a contender
+	@# with no row under runs/stress_eval keeps its published rows (--keep contender)
+	-$(BIN)/python -m micropush.run experiment=stress_eval $(if $(CONTENDERS),+contender=$(CONTENDERS))
+	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet --keep contender
 	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \
 	else echo "no stress training logs under runs/train yet (make stress-training): analysis/results/stress_training left as it is"; fi
 

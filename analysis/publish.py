@@ -5,6 +5,8 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
     python -m analysis.publish alpha_sweep runs/alpha_sweep
     python -m analysis.publish training runs/train                     (each training's eval.csv)
     python -m analysis.publish stress_training runs/train              (those of train dirs stress_*)
+    python -m analysis.publish stress_eval runs/stress_eval --format parquet --keep contender
+                                       (the published rows of contenders not rerun here stay)
 
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
@@ -33,12 +35,37 @@ def stable(df: pd.DataFrame) -> pd.DataFrame:
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
 
+def committed_episodes(dest: Path) -> pd.DataFrame | None:
+    for name in ("episodes.parquet", "episodes.csv"):
+        if (dest / name).exists():
+            return pd.read_parquet(dest / name) if name.endswith(".parquet") else pd.read_csv(dest / name)
+    return None
+
+
+def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, column: str) -> tuple[pd.DataFrame, list]:
+    """`episodes` plus the committed rows whose `column` value (e.g. a contender) has no row in
+    `episodes`: what this machine cannot rerun (a policy that is not here) stays published, while
+    every value that was rerun is replaced whole. Returns the rows and the kept values."""
+    if committed is None or column not in committed:
+        return episodes, []
+    if column not in episodes:
+        raise SystemExit(f"--keep {column}: the new rows have no column {column!r}")
+    kept = sorted(set(committed[column]) - set(episodes[column]))
+    if not kept:
+        return episodes, []
+    return stable(pd.concat([episodes, committed[committed[column].isin(kept)]], ignore_index=True)), kept
+
+
 def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
-                 fmt: str = "csv") -> list[Path]:
+                 fmt: str = "csv", keep: str | None = None) -> list[Path]:
     from analysis.tables import failed_jobs
 
     dest = out / study
     episodes = stable(collect(*roots).drop(columns=["run_dir"]))
+    if keep:
+        episodes, kept = keep_committed(episodes, committed_episodes(dest), keep)
+        for value in kept:
+            print(f"kept the committed rows of {keep}={value}: it has none under {', '.join(map(str, roots))}")
     for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
         (dest / stale).unlink(missing_ok=True)
     written = [write_atomic(episodes, dest / f"episodes.{fmt}")]
@@ -75,6 +102,8 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=RESULTS)
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="of episodes (parquet for large grids: every row repeats the config columns)")
+    p.add_argument("--keep", metavar="COLUMN",
+                   help="keep the already published rows of every value of COLUMN (e.g. contender) that has no row in the new runs")
     args = p.parse_args()
     if args.study == "training":
         written = publish_training(args.roots, args.out)
@@ -82,7 +111,7 @@ def main() -> None:
         written = publish_training(args.roots, args.out, "stress_training", "stress_*")
     else:
         seeds = [int(s) for s in args.trace_seeds.split(",") if s.strip()]
-        written = publish_eval(args.study, args.roots, seeds, args.out, args.format)
+        written = publish_eval(args.study, args.roots, seeds, args.out, args.format, args.keep)
     for path in written:
         print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
 

@@ -13,6 +13,7 @@ from omegaconf import OmegaConf
 
 from micropush.build import build_controller, build_task
 from micropush.config import compose_config
+from micropush.control.policy_file import read_sidecar, resolve_policy
 from micropush.run import CONF_DIR
 from micropush.schema import ConfigError, validate
 
@@ -238,7 +239,12 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
     if contender.startswith("stress_"):
         variant = OmegaConf.load(Path(CONF_DIR) / "variant" / f"{contender.removeprefix('stress_')}.yaml")
         assert target == "ResidualMPCController"
-        assert cfg.controller.policy == f"{variant.train.dir}/policy.pt"
+        if contender == "stress_a030_s0":  # shipped: that training's policy, by name, on a fresh clone too
+            assert cfg.controller.policy == "resrl_clover_a030_stress"
+            sidecar = read_sidecar(resolve_policy(cfg.controller.policy))
+            assert sidecar["seed"] == variant.train.seed and sidecar["config"]["train"]["dir"] == variant.train.dir
+        else:
+            assert cfg.controller.policy == f"{variant.train.dir}/policy.pt"
         for key in ("alpha", "gate", "observe_flow"):
             assert cfg.controller[key] == variant.controller[key], key
     else:

@@ -85,12 +85,12 @@ def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_trained_ye
     contender's policy does not exist (train.dir is empty), its job fails in one line, the PID's
     rows arrive with the contender column."""
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_a030_s0",
+    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_a030_s2",
            "stress=flow_scale_2", "curve=clover", "eval.episodes=1",
            "task.max_steps=50", f"train.dir={tmp_path}/untrained", f"hydra.sweep.dir={out}"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode != 0
     pid = pd.read_csv(out / "pid_flow_scale_2_clover" / "episodes.csv")
     assert list(pid.contender) == ["pid"] and list(pid["flow.scale"]) == [2.0]
-    error = (out / "stress_a030_s0_flow_scale_2_clover" / "error.txt").read_text()
+    error = (out / "stress_a030_s2_flow_scale_2_clover" / "error.txt").read_text()
     assert "untrained/policy.pt" in error

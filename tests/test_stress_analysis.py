@@ -115,3 +115,28 @@ def test_an_ablation_is_read_against_the_stress_trained_residual():
     assert nogate.d_main == 0.25 - 0.625 and nogate.d_main_lo <= nogate.d_main <= nogate.d_main_hi
     assert nogate.d_success == 0.0                                  # as good as the MPC here
     assert pd.isna(got.loc[("stress_a030", "clover"), "d_main"])    # the reference itself: no entry
+
+
+def test_publish_keeps_the_committed_rows_of_contenders_it_could_not_rerun(tmp_path, capsys):
+    from analysis.publish import publish_eval
+
+    def rows(contender, success):
+        return pd.DataFrame({"contender": contender, "controller": "resrl", "curve": "clover", "seed": [0, 1],
+                             "success": success})
+
+    out = tmp_path / "results"
+    (out / "stress_eval").mkdir(parents=True)
+    pd.concat([rows("mpc", 0.0), rows("stress_a030_s1", 1.0)]).to_parquet(out / "stress_eval" / "episodes.parquet")
+    run = tmp_path / "runs" / "job0"
+    run.mkdir(parents=True)
+    pd.concat([rows("mpc", 0.5), rows("stress_a030_s0", 0.25)]).to_csv(run / "episodes.csv", index=False)
+
+    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet", keep="contender")
+    got = pd.read_parquet(out / "stress_eval" / "episodes.parquet").groupby("contender").success.agg(["size", "mean"])
+    # mpc was rerun: its rows are the new ones only; s1 was not: its published rows stay
+    assert got.to_dict("index") == {"mpc": {"size": 2, "mean": 0.5}, "stress_a030_s0": {"size": 2, "mean": 0.25},
+                                    "stress_a030_s1": {"size": 2, "mean": 1.0}}
+    assert "kept the committed rows of contender=stress_a030_s1" in capsys.readouterr().out
+
+    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet")  # without --keep: the runs alone
+    assert set(pd.read_parquet(out / "stress_eval" / "episodes.parquet").contender) == {"mpc", "stress_a030_s0"}
