@@ -92,11 +92,15 @@ stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (
 	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false $(if $(VARIANTS),+variant=$(VARIANTS))
 
 CONTENDERS ?=
+# the published stress rows were computed with OpenBLAS's Haswell kernels: pinned here (x86 only,
+# unless OPENBLAS_CORETYPE is set), rows rerun on a newer CPU are bit-identical to them, and the
+# rows --keep keeps are of the same arithmetic as the rerun ones
+BLAS_PIN := $(if $(filter x86_64,$(shell uname -m)),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell})
 stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); CONTENDERS=stress_a030_s2 reruns only those; refreshes analysis/results, keeping the rows of contenders it could not rerun
 	@# jobs of contenders whose training has not exported a policy here fail (named by the sweep, one
 	@# line each in their error.txt); the others' rows are published regardless, and a contender
 	@# with no row under runs/stress_eval keeps its published rows (--keep contender)
-	-$(BIN)/python -m micropush.run experiment=stress_eval $(if $(CONTENDERS),+contender=$(CONTENDERS))
+	-$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=stress_eval $(if $(CONTENDERS),+contender=$(CONTENDERS))
 	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet --keep contender
 	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \
 	else echo "no stress training logs under runs/train yet (make stress-training): analysis/results/stress_training left as it is"; fi
