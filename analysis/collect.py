@@ -15,7 +15,8 @@ def collect(*roots: str | Path) -> pd.DataFrame:
     for root in roots:
         files = sorted([*Path(root).rglob("episodes.csv"), *Path(root).rglob("episodes.parquet")])
         for f in files:
-            df = pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)
+            # a parquet file may carry the index it was written with: rows align by position here
+            df = (pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)).reset_index(drop=True)
             frames.append(pd.concat([pd.DataFrame({"run_dir": [str(f.parent)] * len(df)}), df], axis=1))
     if not frames:
         raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")

@@ -35,13 +35,6 @@ def stable(df: pd.DataFrame) -> pd.DataFrame:
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
 
-def committed_episodes(dest: Path) -> pd.DataFrame | None:
-    for name in ("episodes.parquet", "episodes.csv"):
-        if (dest / name).exists():
-            return pd.read_parquet(dest / name) if name.endswith(".parquet") else pd.read_csv(dest / name)
-    return None
-
-
 def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, column: str) -> tuple[pd.DataFrame, list]:
     """`episodes` plus the committed rows whose `column` value (e.g. a contender) has no row in
     `episodes`: what this machine cannot rerun (a policy that is not here) stays published, while
@@ -63,7 +56,8 @@ def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path
     dest = out / study
     episodes = stable(collect(*roots).drop(columns=["run_dir"]))
     if keep:
-        episodes, kept = keep_committed(episodes, committed_episodes(dest), keep)
+        published = collect(dest).drop(columns=["run_dir"]) if any(dest.glob("episodes.*")) else None
+        episodes, kept = keep_committed(episodes, published, keep)
         for value in kept:
             print(f"kept the committed rows of {keep}={value}: it has none under {', '.join(map(str, roots))}")
     for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
