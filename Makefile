@@ -4,6 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 PYTEST  := $(BIN)/python -m pytest
+comma   := ,
 # one thread per process: the reference machine has 2 cores and jobs run side by side
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
@@ -66,8 +67,8 @@ train-bg: $(STAMP) ## start or resume a training in the background: make train-b
 ship-policy: $(STAMP) ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
 	$(BIN)/python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
 
-ship-stress-policy: $(STAMP) ## copy the finished stress-trained alpha = 0.30 seed-0 policy into the package (controller.policy=resrl_clover_a030_stress)
-	$(BIN)/python -m micropush.learn.ship runs/train/stress_a030_s0 resrl_clover_a030_stress
+ship-stress-policy: $(STAMP) ## copy each finished stress training into the package under the name its contender runs (conf/contender/stress_*.yaml); CONTENDERS=stress_a030_s2 ships only those
+	$(BIN)/python -m micropush.learn.ship --contender $(subst $(comma), ,$(CONTENDERS))
 
 RESULTS := analysis/results
 alpha-sweep: $(STAMP) ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each (hours); refreshes analysis/results
@@ -90,6 +91,9 @@ robustness: $(STAMP) ## the robustness study: 4 controllers x clover, square x 2
 VARIANTS ?=
 stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (6 trainings, paper protocol, hours; rerun to resume), then their test-seed evaluations; VARIANTS=a030_s2,a015_s0 runs some
 	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false $(if $(VARIANTS),+variant=$(VARIANTS))
+	@# the finished ones go into the package, where their contenders (make stress-eval) run them;
+	@# one still unfinished is named in one line and keeps its shipped copy if it has one
+	-$(BIN)/python -m micropush.learn.ship --contender
 
 CONTENDERS ?=
 # the published stress rows were computed with OpenBLAS's Haswell kernels: pinned here (x86 only,
@@ -97,9 +101,9 @@ CONTENDERS ?=
 # rows --keep keeps are of the same arithmetic as the rerun ones
 BLAS_PIN := $(if $(filter x86_64,$(shell uname -m)),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell})
 stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped and stress-trained policies) on the flow axis x clover, square, circle x 20 seeds (about 15 min); CONTENDERS=stress_a030_s2 reruns only those; refreshes analysis/results, keeping the rows of contenders it could not rerun
-	@# jobs of contenders whose training has not exported a policy here fail (named by the sweep, one
-	@# line each in their error.txt); the others' rows are published regardless, and a contender
-	@# with no row under runs/stress_eval keeps its published rows (--keep contender)
+	@# jobs of contenders whose policy is not shipped here (make ship-stress-policy) fail (named by
+	@# the sweep, one line each in their error.txt); the others' rows are published regardless, and
+	@# a contender with no row under runs/stress_eval keeps its published rows (--keep contender)
 	-$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=stress_eval $(if $(CONTENDERS),+contender=$(CONTENDERS))
 	$(BIN)/python -m analysis.publish stress_eval runs/stress_eval --trace-seeds '' --format parquet --keep contender
 	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \

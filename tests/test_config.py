@@ -13,7 +13,8 @@ from omegaconf import OmegaConf
 
 from micropush.build import build_controller, build_task
 from micropush.config import compose_config
-from micropush.control.policy_file import read_sidecar, resolve_policy
+from micropush.control.policy_file import SHIPPED, read_sidecar, resolve_policy
+from micropush.learn.ship import NAME
 from micropush.run import CONF_DIR
 from micropush.schema import ConfigError, validate
 
@@ -239,12 +240,15 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
     if contender.startswith("stress_"):
         variant = OmegaConf.load(Path(CONF_DIR) / "variant" / f"{contender.removeprefix('stress_')}.yaml")
         assert target == "ResidualMPCController"
-        if contender == "stress_a030_s0":  # shipped: that training's policy, by name, on a fresh clone too
-            assert cfg.controller.policy == "resrl_clover_a030_stress"
+        # every stress contender runs its training's shipped copy by name (make ship-stress-policy);
+        # where it is shipped, the copy is that variant's training
+        assert NAME.fullmatch(cfg.controller.policy) and cfg.controller.policy.startswith("resrl_clover_a")
+        assert contender != "stress_a030_s0" or cfg.controller.policy == "resrl_clover_a030_stress"
+        if (SHIPPED / cfg.controller.policy / "policy.pt").is_file():
             sidecar = read_sidecar(resolve_policy(cfg.controller.policy))
             assert sidecar["seed"] == variant.train.seed and sidecar["config"]["train"]["dir"] == variant.train.dir
-        else:
-            assert cfg.controller.policy == f"{variant.train.dir}/policy.pt"
+            for key in ("alpha", "gate", "observe_flow"):
+                assert sidecar["config"]["controller"][key] == variant.controller[key], key
         for key in ("alpha", "gate", "observe_flow"):
             assert cfg.controller[key] == variant.controller[key], key
     else:
@@ -257,6 +261,8 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
 def test_every_variant_has_its_contender_and_the_stress_eval_sweeps_them_on_the_flow_axis():
     variants = sorted(p.stem for p in (Path(CONF_DIR) / "variant").glob("*.yaml"))
     assert {f"stress_{v}" for v in variants} <= set(CONTENDERS)
+    names = [compose_config([f"+contender=stress_{v}"]).controller.policy for v in variants]
+    assert len(set(names)) == len(variants), names  # one shipped name per training
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=["experiment=stress_eval"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params

@@ -80,17 +80,17 @@ def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
     assert "missing.pt" in (jobs[1] / "error.txt").read_text()
 
 
-def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_trained_yet(tmp_path):
+def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_shipped(tmp_path):
     """The real experiment=stress_eval, cut to two contenders, one curve, one episode: the stress
-    contender's policy does not exist (train.dir is empty), its job fails in one line, the PID's
-    rows arrive with the contender column."""
+    contender's policy is not shipped (seed 1's was lost before it was, see the README), its job
+    fails in one line, the PID's rows arrive with the contender column."""
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_a030_s2",
-           "stress=flow_scale_2", "curve=clover", "eval.episodes=1",
-           "task.max_steps=50", f"train.dir={tmp_path}/untrained", f"hydra.sweep.dir={out}"]
+    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_a030_s1",
+           "stress=flow_scale_2", "curve=clover", "eval.episodes=1", "task.max_steps=50", f"hydra.sweep.dir={out}"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode != 0
     pid = pd.read_csv(out / "pid_flow_scale_2_clover" / "episodes.csv")
     assert list(pid.contender) == ["pid"] and list(pid["flow.scale"]) == [2.0]
-    error = (out / "stress_a030_s2_flow_scale_2_clover" / "error.txt").read_text()
-    assert "untrained/policy.pt" in error
+    error = (out / "stress_a030_s1_flow_scale_2_clover" / "error.txt").read_text()
+    assert "controller.policy='resrl_clover_a030_stress_s1' is not allowed: no shipped policy" in error
+    assert len(error.strip().splitlines()) == 1

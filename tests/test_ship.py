@@ -1,12 +1,13 @@
 """Shipping a policy: only a finished training's, copied with its sidecar, loadable by name."""
 
 import json
+from pathlib import Path
 
 import pytest
 import torch
 
 from micropush.control.policy_file import SHIPPED, ResidualPolicy, load_policy, read_sidecar, save_policy
-from micropush.learn.ship import ShipError, ship
+from micropush.learn.ship import ShipError, contender_target, ship, ship_contender
 
 
 def trained(tmp_path, steps, total=500):
@@ -40,3 +41,27 @@ def test_an_unfinished_or_unreadable_policy_is_refused_in_one_line(tmp_path):
 def test_the_shipped_nominal_policy_is_a_finished_one():
     sidecar = read_sidecar(SHIPPED / "resrl_clover_a015" / "policy.pt")
     assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000
+
+
+def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, monkeypatch):
+    """`ship --contender`: the pair (train.dir, name) comes from the real conf/contender file."""
+    monkeypatch.chdir(tmp_path)  # the variant's train.dir, runs/train/stress_a030_s2, is relative
+    assert contender_target("stress_a030_s2") == (Path("runs/train/stress_a030_s2"), "resrl_clover_a030_stress_s2")
+    root = tmp_path / "policies"
+    with pytest.raises(ShipError, match="holds no policy.pt"):
+        ship_contender("stress_a030_s2", root=root)
+    run = Path("runs/train/stress_a030_s2")
+    policy = ResidualPolicy(16, 2, [8, 8])
+    save_policy(policy, run / "policy.pt", {"steps": 500, "config": {"train": {"total_steps": 500}}})
+    assert "shipped runs/train/stress_a030_s2/policy.pt (step 500)" in ship_contender("stress_a030_s2", root=root)
+    assert (root / "resrl_clover_a030_stress_s2" / "policy.json").is_file()
+    assert "is already the shipped copy" in ship_contender("stress_a030_s2", root=root)
+    # a training resumed past the shipped copy, not finished: the default run keeps the copy
+    save_policy(ResidualPolicy(16, 2, [8, 8]), run / "policy.pt", {"steps": 10, "config": {"train": {"total_steps": 500}}})
+    assert "kept the shipped resrl_clover_a030_stress_s2" in ship_contender("stress_a030_s2", root=root, keep_shipped=True)
+    with pytest.raises(ShipError, match="step 10 of 500"):
+        ship_contender("stress_a030_s2", root=root)
+    obs = torch.randn(4, 16, dtype=torch.float64)
+    assert torch.equal(load_policy(root / "resrl_clover_a030_stress_s2" / "policy.pt")(obs), policy(obs))
+    with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a015_s0"):
+        contender_target("mpc")

@@ -68,15 +68,23 @@ def test_the_main_job_is_resrl_mpc_on_clover():
 
 
 STRESS = "resrl_clover_a030_stress"
+# every stress training shipped so far (make ship-stress-policy), by the name its contender runs
+SHIPPED_STRESS = sorted(n for n in (p.parent.name for p in SHIPPED.glob("*/policy.pt")) if "_stress" in n)
 
 
-def test_the_stress_trained_policy_is_shipped_finished_with_its_training_record():
-    path = resolve_policy(STRESS)
-    assert path == SHIPPED / STRESS / "policy.pt" and path.stat().st_size < 1_000_000
+def test_every_shipped_stress_policy_is_recorded():
+    assert STRESS in SHIPPED_STRESS and set(SHIPPED_STRESS) <= set(RECORDED_ACTIONS)
+
+
+@pytest.mark.parametrize("name", SHIPPED_STRESS)
+def test_a_stress_trained_policy_is_shipped_finished_with_its_training_record(name):
+    path = resolve_policy(name)
+    assert path == SHIPPED / name / "policy.pt" and path.stat().st_size < 1_000_000
     sidecar = read_sidecar(path)
-    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000 and sidecar["seed"] == 0
+    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000
     ctl = sidecar["config"]["controller"]
-    assert ctl["alpha"] == 0.3 and ctl["gate"] is True and ctl["observe_flow"] is False
+    if name == STRESS:
+        assert sidecar["seed"] == 0 and ctl["alpha"] == 0.3 and ctl["gate"] is True and ctl["observe_flow"] is False
     # trained under the randomised flow of experiment=stress_training, validated on seeds 1000+
     assert sidecar["config"]["train"]["randomize"]["flow_scale"] == [1.0, 2.5]
     assert sidecar["config"]["train"]["eval_seed"] >= 1000

@@ -1,7 +1,8 @@
 # @package _global_
-# The stress-trained ResRL-MPC of +variant=a030_s0 (experiment=stress_training). Its policy is
-# shipped (make ship-stress-policy copied its train.dir's final policy.pt), so this contender runs
-# on a fresh clone; the other stress_* contenders read the policy.pt in their train.dir.
+# The stress-trained ResRL-MPC of +variant=a030_s0 (experiment=stress_training), run from its
+# shipped copy, the name the issue gave it: make ship-stress-policy copies the finished policy of
+# its train.dir into the package under this name (python -m micropush.learn.ship --contender
+# reads the name here).
 defaults:
   - /variant: a030_s0
   - override /controller: resrl

@@ -2,18 +2,27 @@
 
     python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
     python -m micropush.learn.ship runs/train/stress_a030_s0 resrl_clover_a030_stress
+    python -m micropush.learn.ship --contender stress_a030_s2 stress_a030_nogate_s0
+    python -m micropush.learn.ship --contender
 
 Copies TRAIN_DIR/policy.pt and its sidecar policy.json into micropush/policies/NAME/. A training
 writes policy.pt at every checkpoint, so a policy.pt alone does not mean the training is done:
 a policy whose sidecar's `steps` is below its `config.train.total_steps` is refused, as is a
 file that does not load as weights, each in one line.
+
+With --contender the pairs come from the stress-eval contenders (conf/contender/stress_*.yaml):
+the contender's `train.dir` is shipped under the name its `controller.policy` runs, so the name
+lives in one place. With no contender named, every stress contender that runs a shipped name is
+shipped; one whose training has no finished policy here keeps the copy already shipped.
 """
 
 from __future__ import annotations
 
 import argparse
+import filecmp
 import re
 import shutil
+import sys
 from pathlib import Path
 
 from micropush.control.policy_file import SHIPPED, PolicyFileError, load_policy, read_sidecar, sidecar_path
@@ -48,12 +57,73 @@ def ship(train_dir: str | Path, name: str, root: Path = SHIPPED) -> Path:
     return dest
 
 
+def stress_contenders() -> list[str]:
+    """The stress-eval contenders (conf/contender/stress_*.yaml), sorted."""
+    from micropush.config import CONF_DIR
+
+    return sorted(p.stem for p in (Path(CONF_DIR) / "contender").glob("stress_*.yaml"))
+
+
+def contender_policy(contender: str) -> tuple[Path, str]:
+    """(train.dir, controller.policy) of a stress contender, as `+contender=<contender>` composes them."""
+    from micropush.config import compose_config
+
+    allowed = stress_contenders()
+    if contender not in allowed:
+        raise ShipError(f"contender={contender!r} is not allowed: the stress contenders are {', '.join(allowed)}")
+    cfg = compose_config([f"+contender={contender}"])
+    return Path(cfg.train.dir), str(cfg.controller.policy)
+
+
+def contender_target(contender: str) -> tuple[Path, str]:
+    """(train.dir, shipped name) of a stress contender whose controller.policy is a shipped name."""
+    train_dir, name = contender_policy(contender)
+    if not NAME.fullmatch(name):
+        raise ShipError(f"contender={contender!r} runs controller.policy={name!r}, a path, not a shipped name: "
+                        "set its conf/contender file's controller.policy to a name to ship it")
+    return train_dir, name
+
+
+def ship_contender(contender: str, root: Path = SHIPPED, keep_shipped: bool = False) -> str:
+    """Ship one stress contender's training; returns the line to print. With keep_shipped, a
+    training with no finished policy here keeps the copy already shipped (no error)."""
+    train_dir, name = contender_target(contender)
+    shipped = Path(root) / name / "policy.pt"
+    src = train_dir / "policy.pt"
+    if shipped.is_file() and src.is_file() and filecmp.cmp(src, shipped, shallow=False) \
+            and filecmp.cmp(sidecar_path(src), sidecar_path(shipped), shallow=False):
+        return f"{contender}: {name} is already the shipped copy of {src}"
+    try:
+        dest = ship(train_dir, name, root)
+    except ShipError as e:
+        if keep_shipped and shipped.is_file():
+            return f"{contender}: kept the shipped {name} ({e})"
+        raise
+    return f"{contender}: shipped {src} (step {read_sidecar(dest / 'policy.pt')['steps']}) as {dest}: controller.policy={name}"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(prog="python -m micropush.learn.ship", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("train_dir", type=Path, help="a finished training's train.dir (holds policy.pt and policy.json)")
-    p.add_argument("name", help="the shipped policy's name (micropush/policies/NAME/)")
+    p.add_argument("train_dir", nargs="?", type=Path, help="a finished training's train.dir (holds policy.pt and policy.json)")
+    p.add_argument("name", nargs="?", help="the shipped policy's name (micropush/policies/NAME/)")
+    p.add_argument("--contender", nargs="*", metavar="CONTENDER",
+                   help="ship these stress contenders' trainings under the names they run (none named: all that run a shipped name)")
     args = p.parse_args()
+    if args.contender is not None:
+        if args.train_dir or args.name:
+            p.error("give either TRAIN_DIR NAME or --contender, not both")
+        contenders = args.contender or [c for c in stress_contenders() if NAME.fullmatch(contender_policy(c)[1])]
+        failed = 0
+        for c in contenders:
+            try:
+                print(ship_contender(c, keep_shipped=not args.contender))
+            except ShipError as e:
+                failed += 1
+                print(f"{c}: not shipped: {e}", file=sys.stderr)
+        sys.exit(1 if failed else 0)
+    if args.train_dir is None or args.name is None:
+        p.error("give TRAIN_DIR NAME, or --contender")
     try:
         dest = ship(args.train_dir, args.name)
     except ShipError as e:
