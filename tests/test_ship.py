@@ -65,3 +65,20 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
     assert torch.equal(load_policy(root / "resrl_clover_a030_stress_s2" / "policy.pt")(obs), policy(obs))
     with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a015_s0"):
         contender_target("mpc")
+
+
+def test_ship_contender_cli_keeps_shipped_copies_and_names_the_unfinished(tmp_path):
+    """`python -m micropush.learn.ship --contender` (make ship-stress-policy) where no training ran:
+    each shipped policy is kept, each unshipped training is named in one line, the exit status says so."""
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "--contender"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=120)  # train.dir is relative: nothing under tmp_path
+    assert p.returncode == 1, p.stderr
+    assert "stress_a030_s0: kept the shipped resrl_clover_a030_stress (train_dir=" in p.stdout
+    assert "stress_a030_s1: not shipped: train_dir='runs/train/stress_a030_s1' holds no policy.pt" in p.stderr
+    assert not (tmp_path / "runs").exists()
+    p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "runs/x", "y", "--contender"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert p.returncode == 2 and "give either TRAIN_DIR NAME or --contender, not both" in p.stderr
