@@ -90,8 +90,8 @@ def ship_contender(contender: str, root: Path = SHIPPED, keep_shipped: bool = Fa
     train_dir, name = contender_target(contender)
     shipped = Path(root) / name / "policy.pt"
     src = train_dir / "policy.pt"
-    if shipped.is_file() and src.is_file() and filecmp.cmp(src, shipped, shallow=False) \
-            and filecmp.cmp(sidecar_path(src), sidecar_path(shipped), shallow=False):
+    pairs = [(src, shipped), (sidecar_path(src), sidecar_path(shipped))]
+    if all(a.is_file() and b.is_file() and filecmp.cmp(a, b, shallow=False) for a, b in pairs):
         return f"{contender}: {name} is already the shipped copy of {src}"
     try:
         dest = ship(train_dir, name, root)
