@@ -12,8 +12,8 @@ file that does not load as weights, each in one line.
 
 With --contender the pairs come from the stress-eval contenders (conf/contender/stress_*.yaml):
 the contender's `train.dir` is shipped under the name its `controller.policy` runs, so the name
-lives in one place. With no contender named, every stress contender that runs a shipped name is
-shipped; one whose training has no finished policy here keeps the copy already shipped.
+lives in one place. With no contender named, every stress contender is shipped; one whose
+training has no finished policy here keeps the copy already shipped.
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def main() -> None:
     if args.contender is not None:
         if args.train_dir or args.name:
             p.error("give either TRAIN_DIR NAME or --contender, not both")
-        contenders = args.contender or [c for c in stress_contenders() if NAME.fullmatch(contender_policy(c)[1])]
+        contenders = args.contender or stress_contenders()  # each runs a shipped name (test_config checks)
         failed = 0
         for c in contenders:
             try:
