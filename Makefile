@@ -109,6 +109,10 @@ stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped a
 	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \
 	else echo "no stress training logs under runs/train yet (make stress-training): analysis/results/stress_training left as it is"; fi
 
+gating: $(STAMP) ## where the residual acts: the MPC, the gated stress-trained residual (2 seeds) and its no-gate ablation x 3 flows x 3 curves x 20 seeds, traced (about 8 min); refreshes analysis/results
+	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=gating
+	$(BIN)/python -m analysis.publish gating runs/gating --trace-seeds '' --format parquet --phases
+
 generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds (about 8 min); refreshes analysis/results
 	$(BIN)/python -m micropush.run experiment=generalisation
 	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
@@ -116,12 +120,15 @@ generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves
 # the stress study's table and figures, once its results exist (a clean clone has them committed)
 STRESS_ANALYSIS = @if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
 	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
+GATING_ANALYSIS = @if [ -d $(RESULTS)/gating ]; then $(BIN)/python -m analysis.gating $(RESULTS)/gating --tables tables >/dev/null; \
+	else echo "no $(RESULTS)/gating yet (make gating): the gating table is not drawn"; fi
 
 tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + LaTeX) with bootstrap CIs, from analysis/results into tables/
 	$(BIN)/python -m analysis.tables $(RESULTS)/main_table --sweep $(RESULTS)/alpha_sweep --out tables
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
 	$(STRESS_ANALYSIS)
+	$(GATING_ANALYSIS)
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures

@@ -7,6 +7,8 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
     python -m analysis.publish stress_training runs/train              (those of train dirs stress_*)
     python -m analysis.publish stress_eval runs/stress_eval --format parquet --keep contender
                                        (the published rows of contenders not rerun here stay)
+    python -m analysis.publish gating runs/gating --trace-seeds '' --format parquet --phases
+                                       (each episode row gets its trace's phase columns)
 
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
@@ -50,11 +52,17 @@ def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, colum
 
 
 def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
-                 fmt: str = "csv", keep: str | None = None) -> list[Path]:
+                 fmt: str = "csv", keep: str | None = None, phases: bool = False) -> list[Path]:
     from analysis.tables import failed_jobs
 
     dest = out / study
-    episodes = stable(collect(*roots).drop(columns=["run_dir"]))
+    episodes = collect(*roots)
+    if phases:  # each run's per-phase columns, from its own trace (analysis.gating)
+        from analysis.gating import with_phases
+
+        episodes = pd.concat([with_phases(runs, Path(run_dir)) for run_dir, runs in episodes.groupby("run_dir", sort=True)],
+                             ignore_index=True)
+    episodes = stable(episodes.drop(columns=["run_dir"]))
     if keep:
         published = collect(dest).drop(columns=["run_dir"]) if any(dest.glob("episodes.*")) else None
         episodes, kept = keep_committed(episodes, published, keep)
@@ -98,6 +106,8 @@ def main() -> None:
                    help="of episodes (parquet for large grids: every row repeats the config columns)")
     p.add_argument("--keep", metavar="COLUMN",
                    help="keep the already published rows of every value of COLUMN (e.g. contender) that has no row in the new runs")
+    p.add_argument("--phases", action="store_true",
+                   help="join each episode row with its trace's per-phase steps and residual magnitudes (analysis.gating)")
     args = p.parse_args()
     if args.study == "training":
         written = publish_training(args.roots, args.out)
@@ -105,7 +115,7 @@ def main() -> None:
         written = publish_training(args.roots, args.out, "stress_training", "stress_*")
     else:
         seeds = [int(s) for s in args.trace_seeds.split(",") if s.strip()]
-        written = publish_eval(args.study, args.roots, seeds, args.out, args.format, args.keep)
+        written = publish_eval(args.study, args.roots, seeds, args.out, args.format, args.keep, args.phases)
     for path in written:
         print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
 

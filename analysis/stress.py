@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import re
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib
@@ -129,29 +130,35 @@ def steps_label(rows: pd.DataFrame) -> str:
     return ", ".join(f"{int(s) // 1000}k" + ("" if s >= t else f" of {int(t) // 1000}k") for s, t in zip(steps, total))
 
 
+def cells(df: pd.DataFrame, methods) -> Iterator[tuple[str, float, str, tuple[str, ...], pd.DataFrame]]:
+    """(method, flow scale, curve group, its curves, every method's rows there) for each method of
+    `methods` present in `df`, in the table's order; `df` has a `method` column."""
+    for method in [m for m in methods if m in set(df.method)]:
+        for scale in sorted(df["flow.scale"].unique()):
+            for group, tasks in GROUPS.items():
+                yield method, scale, group, tasks, df[(df["flow.scale"] == scale) & df.curve.isin(tasks)]
+
+
 def table(df: pd.DataFrame) -> pd.DataFrame:
     df = df.assign(method=df.contender.map(method_of))
     out = []
-    for method in [m for m in METHODS if m in set(df.method)]:
-        for scale in sorted(df["flow.scale"].unique()):
-            for group, tasks in GROUPS.items():
-                at = df[(df["flow.scale"] == scale) & df.curve.isin(tasks)]
-                rows, base = at[at.method == method], at[at.method == BASE]
-                row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(),
-                       "steps": steps_label(rows), "n": len(rows)}
-                success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
-                if success is None:
-                    continue  # a contender with missing jobs: not a complete cell
-                rng = keyed_rng(method, float(scale), group)
-                row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
-                row["cte"], row["cte_lo"], row["cte_hi"] = stratified_bootstrap(mean_stat, [cte], rng)
-                base_success = cube(base, "success", tasks)
-                if method != BASE and base_success is not None:
-                    row["d_success"], row["d_success_lo"], row["d_success_hi"] = stratified_bootstrap(
-                        paired_diff, [success, base_success], rng)
-                    row["p_improve"], row["p_improve_lo"], row["p_improve_hi"] = stratified_bootstrap(
-                        prob_improvement, [success, base_success], rng)
-                out.append(row)
+    for method, scale, group, tasks, at in cells(df, METHODS):
+        rows, base = at[at.method == method], at[at.method == BASE]
+        row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(),
+               "steps": steps_label(rows), "n": len(rows)}
+        success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
+        if success is None:
+            continue  # a contender with missing jobs: not a complete cell
+        rng = keyed_rng(method, float(scale), group)
+        row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
+        row["cte"], row["cte_lo"], row["cte_hi"] = stratified_bootstrap(mean_stat, [cte], rng)
+        base_success = cube(base, "success", tasks)
+        if method != BASE and base_success is not None:
+            row["d_success"], row["d_success_lo"], row["d_success_hi"] = stratified_bootstrap(
+                paired_diff, [success, base_success], rng)
+            row["p_improve"], row["p_improve_lo"], row["p_improve_hi"] = stratified_bootstrap(
+                prob_improvement, [success, base_success], rng)
+        out.append(row)
     t = pd.DataFrame(out)
     # the share of the flow-aware MPC's gain, where that gain is itself clear (its interval above 0)
     if "d_success_lo" not in t:

@@ -1,0 +1,124 @@
+"""Where does a residual act? The contact gate's study, read from per-step traces.
+
+    python -m micropush.run experiment=gating                 (36 jobs with traces; about 8 min)
+    python -m analysis.publish gating runs/gating --trace-seeds '' --phases
+    python -m analysis.gating analysis/results/gating --tables tables
+
+The nominal MPC is in one of three phases at each step (`approach`: moving to the push point
+behind the cell; `around`: going round the cell to get back behind it; `push`: in contact). Per
+episode, `phase_columns` counts the steps of each phase, the entries into `around` (each a push side
+lost, however briefly: the MPC switches back to going round) and the mean
+residual magnitude |u - u_nom| in each phase (px/s; u the applied command after the envelope,
+u_nom the MPC's). A contact-gated residual is zero outside `push` by construction (checked in
+the tests); the ablation without the gate may act everywhere. Per method, flow scale and curve
+group the table gives success and the around-entries per episode with the stress study's
+stratified-bootstrap intervals (training seeds pooled), the mean length of a spell going round,
+the share of steps in each phase and the step-weighted mean residual in each.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.collect import collect
+from analysis.stress import cells, cube, mean_stat, method_of, stratified_bootstrap
+from analysis.tables import N_BOOT, keyed_rng, write
+
+PHASES = ("approach", "around", "push")
+METHODS = {
+    "mpc": "MPC (no residual)",
+    "stress_a030": "ResRL-MPC, stress training (a=0.30), gated",
+    "stress_a030_nogate": "no contact gate (a=0.30)",
+}
+
+
+def phase_columns(trace: pd.DataFrame) -> pd.DataFrame:
+    """One row per episode seed of a trace: steps_<phase>, residual_<phase> (mean |u - u_nom|,
+    px/s; NaN where the episode never was in that phase) and around_entries."""
+    unknown = set(trace.phase.unique()) - set(PHASES)
+    if unknown:
+        raise ValueError(f"phase={sorted(unknown)[0]!r} is not one the MPC reports: expected one of {PHASES} "
+                         "(a controller without the MPC's phases, e.g. the PID, has no phase to read)")
+    trace = trace.sort_values(["seed", "step"], kind="stable")
+    residual = np.hypot(trace.u_x - trace.u_nom_x, trace.u_y - trace.u_nom_y)
+    by = trace.assign(residual=residual).groupby(["seed", "phase"])
+    steps = by.size().unstack(fill_value=0).reindex(columns=PHASES, fill_value=0)
+    mean = by.residual.mean().unstack().reindex(columns=PHASES)
+    previous = trace.groupby("seed").phase.shift()
+    # an episode that starts going round has lost nothing: only a switch from another phase counts
+    entered = (trace.phase == "around") & previous.notna() & (previous != "around")
+    out = pd.DataFrame({f"steps_{p}": steps[p] for p in PHASES} | {f"residual_{p}": mean[p] for p in PHASES})
+    out["around_entries"] = entered.groupby(trace.seed).sum().reindex(out.index).astype(int)
+    return out.rename_axis("seed").reset_index()
+
+
+def with_phases(episodes: pd.DataFrame, run_dir: Path) -> pd.DataFrame:
+    """A run's episode rows with the phase columns of its trace.parquet joined on the seed."""
+    trace = pd.read_parquet(run_dir / "trace.parquet", columns=["seed", "step", "phase", "u_x", "u_y", "u_nom_x", "u_nom_y"])
+    merged = episodes.merge(phase_columns(trace), on="seed", how="left", validate="one_to_one")
+    if merged.steps_push.isna().any():
+        raise ValueError(f"{run_dir}/trace.parquet has no steps for seeds {sorted(merged.seed[merged.steps_push.isna()])}")
+    return merged
+
+
+def table(df: pd.DataFrame) -> pd.DataFrame:
+    df = df.assign(method=df.contender.map(method_of))
+    out = []
+    for method, scale, group, tasks, at in cells(df, METHODS):
+        rows = at[at.method == method]
+        success, entries = cube(rows, "success", tasks), cube(rows, "around_entries", tasks)
+        if rows.empty or success is None:
+            continue  # a cell this run did not cover, or covered only in part
+        rng = keyed_rng("gating", method, float(scale), group)
+        row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(), "n": len(rows)}
+        row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
+        row["entries"], row["entries_lo"], row["entries_hi"] = stratified_bootstrap(mean_stat, [entries], rng)
+        total = sum(rows[f"steps_{p}"].sum() for p in PHASES)
+        row["spell"] = rows.steps_around.sum() / rows.around_entries.sum() if rows.around_entries.sum() else np.nan
+        for p in PHASES:
+            steps = rows[f"steps_{p}"]
+            row[f"share_{p}"] = steps.sum() / total
+            # step-weighted: the mean over every step the method spent in the phase
+            row[f"residual_{p}"] = (rows[f"residual_{p}"].fillna(0.0) * steps).sum() / steps.sum() if steps.sum() else np.nan
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def shown(t: pd.DataFrame) -> pd.DataFrame:
+    def ci(name, digits=2):
+        return [f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+
+    cols = {"method": t.method.map(METHODS), "runs": t.runs, "flow scale": [f"{v:g}" for v in t.flow_scale],
+            "curves": t.curves, "n": t.n, "success": ci("success"), "around entries / episode": ci("entries"),
+            "steps per around spell": [f"{v:.1f}" for v in t.spell]}
+    cols |= {f"steps in {p}": [f"{v:.0%}" for v in t[f"share_{p}"]] for p in PHASES}
+    cols |= {f"|residual| in {p} (px/s)": [f"{v:.2f}" for v in t[f"residual_{p}"]] for p in PHASES}
+    return pd.DataFrame(cols)
+
+
+LEGEND = ("Where the residual acts. Per method, flow scale (x the paper's flow bounds and noise) and curves (clover: "
+          "the training curve; unseen: square and circle), 20 test seeds per curve and run; runs: training seeds pooled. "
+          "Phases are the nominal MPC's: approach (to the push point), around (going round the cell to get behind it "
+          "again), push (in contact). around entries: switches into `around` from another phase (the push side lost, "
+          "however briefly), per episode; steps per around spell: all the steps in `around` over those entries. "
+          f"Mean [95% interval, stratified bootstrap over runs and seeds, {N_BOOT} resamples]. "
+          "steps in: the share of all the cell's steps. |residual|: mean |u - u_nom| over the steps in the phase (px/s; "
+          "u after the speed envelope, u_nom the MPC's; the bound alpha * v_max is 15 px/s per axis at alpha = 0.30).")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+", help="the gating results (episodes with phase columns)")
+    p.add_argument("--tables", default="tables")
+    args = p.parse_args()
+    t = shown(table(collect(*args.roots)))
+    write(t, Path(args.tables) / "gating", LEGEND)
+    print(t.to_markdown(index=False))
+
+
+if __name__ == "__main__":
+    main()
