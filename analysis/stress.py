@@ -127,7 +127,9 @@ def steps_label(rows: pd.DataFrame) -> str:
         return "-"
     steps = rows.groupby("contender")["policy.steps"].first()
     total = rows.groupby("contender")["policy.total_steps"].first()
-    return ", ".join(f"{int(s) // 1000}k" + ("" if s >= t else f" of {int(t) // 1000}k") for s, t in zip(steps, total))
+    # a snapshot whose sidecar does not say its total (one exported before it carried the config)
+    return ", ".join(f"{int(s) // 1000}k" + (" of ?" if pd.isna(t) else "" if s >= t else f" of {int(t) // 1000}k")
+                     for s, t in zip(steps, total))
 
 
 def cells(df: pd.DataFrame, methods) -> Iterator[tuple[str, float, str, tuple[str, ...], pd.DataFrame]]:

@@ -140,3 +140,12 @@ def test_publish_keeps_the_committed_rows_of_contenders_it_could_not_rerun(tmp_p
 
     publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet")  # without --keep: the runs alone
     assert set(pd.read_parquet(out / "stress_eval" / "episodes.parquet").contender) == {"mpc", "stress_a030_s0"}
+
+
+def test_steps_label_says_of_how_many_steps_a_snapshot_is():
+    from analysis.stress import steps_label
+
+    rows = pd.DataFrame({"contender": ["a", "b", "c"], "policy.steps": [500000, 265000, 265000],
+                         "policy.total_steps": [500000, 500000, np.nan]})
+    assert steps_label(rows) == "500k, 265k of 500k, 265k of ?"
+    assert steps_label(rows.drop(columns=["policy.steps"])) == "-"

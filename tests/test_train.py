@@ -12,7 +12,7 @@ import pandas as pd
 import torch
 
 from micropush.control.mpc import MPCController
-from micropush.control.policy_file import load_policy
+from micropush.control.policy_file import load_policy, policy_columns
 from micropush.control.resrl import ResidualMPCController
 from micropush.evaluate import run_episode
 from micropush.sim.flow import PoiseuilleFlow
@@ -58,7 +58,11 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     assert p.returncode == 0 and "step 300" in p.stdout, p.stderr[-2000:]
     obs = torch.randn(50, 16, dtype=torch.float64) * 3
     assert torch.equal(load_policy(snap)(obs), load_policy(out / "policy.pt")(obs))
-    assert json.loads(snap.with_suffix(".json").read_text())["last_eval"]["step"] == 300
+    exported = json.loads(snap.with_suffix(".json").read_text())
+    assert exported["last_eval"]["step"] == 300
+    # the training's config travels with the snapshot, so its result rows say of how many steps
+    assert exported["config"] == sidecar["config"] and exported["commit"] == sidecar["commit"]
+    assert policy_columns(str(snap))["policy.total_steps"] == sidecar["config"]["train"]["total_steps"]
 
     again = subprocess.run(cmd(out), capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert again.returncode != 0 and "already holds a checkpoint" in again.stderr

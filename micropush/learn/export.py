@@ -5,7 +5,9 @@
 
 Writes a policy.pt of the same format as a finished run's (frozen normaliser and actor), and a
 sidecar .json that says which checkpoint and step it came from and the checkpoint's last
-evaluation row. The checkpoint is only read.
+evaluation row, with the training's config and commit (from RUN_DIR/policy.json, which the
+training writes at every checkpoint): so result rows of the snapshot say "265k of 500k". The
+checkpoint is only read.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from micropush.control.policy_file import ResidualPolicy, save_policy
+from micropush.control.policy_file import ResidualPolicy, read_sidecar, save_policy
 from micropush.learn import checkpoint
 
 _PREFIX = "actor_network_params.module.0.module.0."  # SACLoss's copy of the actor MLP
@@ -31,7 +33,10 @@ def export_checkpoint(run_dir: Path, out: Path | None = None) -> tuple[Path, dic
               if k.endswith("weight")][:-1]
     policy = ResidualPolicy.from_mlp_state(mlp, state["obs_norm"]["mean"], state["obs_norm"]["var"], hidden)
     out = Path(out) if out is not None else run_dir / f"snapshot_step{state['step']}.pt"
-    sidecar = {"source": str(run_dir / "checkpoint"), "finished": False, "steps": state["step"],
+    # the config (total_steps, alpha, gate, ...) is not in the checkpoint: the training's own sidecar has it
+    trained = read_sidecar(run_dir / "policy.pt") or {}
+    sidecar = {**{k: trained[k] for k in ("config", "commit", "command") if k in trained},
+               "source": str(run_dir / "checkpoint"), "finished": False, "steps": state["step"],
                "updates": state["updates"], "episodes": state["episodes"], "segments": state.get("segments"),
                "wall_s": state.get("wall_s"), "wall_from_step": state.get("wall_from_step"),
                "last_eval": state["log"][-1] if state["log"] else None}
