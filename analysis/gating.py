@@ -1,6 +1,6 @@
 """Where does a residual act? The contact gate's study, read from per-step traces.
 
-    python -m micropush.run experiment=gating                 (36 jobs with traces; about 8 min)
+    python -m micropush.run experiment=gating                 (36 jobs with traces; about 5 min)
     python -m analysis.publish gating runs/gating --trace-seeds '' --phases
     python -m analysis.gating analysis/results/gating --tables tables
 

@@ -3,7 +3,7 @@
 # gated training seeds) and its ablation without the contact gate, at the paper's flow and at
 # 1.5x and 2x its bounds, on clover and the unseen square and circle, 20 test seeds, with the
 # per-step traces that analysis.gating reads (phase by phase: steps, push sides lost, |residual|).
-#   python -m micropush.run experiment=gating        (36 jobs; about 8 min)
+#   python -m micropush.run experiment=gating        (36 jobs; about 5 min)
 mode: eval
 eval:
   trace: true
