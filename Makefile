@@ -109,7 +109,7 @@ stress-eval: $(STAMP) ## every contender of conf/contender (baselines, shipped a
 	@if ls runs/train/stress_*/eval.csv >/dev/null 2>&1; then $(BIN)/python -m analysis.publish stress_training runs/train; \
 	else echo "no stress training logs under runs/train yet (make stress-training): analysis/results/stress_training left as it is"; fi
 
-gating: $(STAMP) ## where the residual acts: the MPC, the gated stress-trained residual (2 seeds) and its no-gate ablation x 3 flows x 3 curves x 20 seeds, traced (about 5 min); refreshes analysis/results
+gating: $(STAMP) ## where the residual acts: the MPC, the gated stress-trained residual (2 seeds) and its no-gate ablation x 4 flows x 3 curves x 20 seeds, traced (about 6 min); refreshes analysis/results
 	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=gating
 	$(BIN)/python -m analysis.publish gating runs/gating --trace-seeds '' --format parquet --phases
 

@@ -1,6 +1,6 @@
 """Where does a residual act? The contact gate's study, read from per-step traces.
 
-    python -m micropush.run experiment=gating                 (36 jobs with traces; about 5 min)
+    python -m micropush.run experiment=gating                 (48 jobs with traces; about 6 min)
     python -m analysis.publish gating runs/gating --trace-seeds '' --phases
     python -m analysis.gating analysis/results/gating --tables tables
 
@@ -9,8 +9,10 @@ behind the cell; `around`: going round the cell to get back behind it; `push`: i
 episode, `phase_columns` counts the steps of each phase, the entries into `around` (each a push side
 lost, however briefly: the MPC switches back to going round) and the mean
 residual magnitude |u - u_nom| in each phase (px/s; u the applied command after the envelope,
-u_nom the MPC's). A contact-gated residual is zero outside `push` by construction (checked in
-the tests); the ablation without the gate may act everywhere. Per method, flow scale and curve
+u_nom the MPC's), and in `push` the flow's mean drag on the cell |c_c u_f(p_c)| (px/s, what the
+push must cancel) and the share of steps whose residual action is at its bound on an axis
+(|a| >= 0.99, a residual of alpha * v_max there). A contact-gated residual is zero outside `push`
+by construction (checked in the tests); the ablation without the gate may act everywhere. Per method, flow scale and curve
 group the table gives success and the around-entries per episode with the stress study's
 stratified-bootstrap intervals (training seeds pooled), the mean length of a spell going round,
 the share of steps in each phase and the step-weighted mean residual in each.
@@ -29,6 +31,7 @@ from analysis.stress import cells, cube, mean_stat, method_of, stratified_bootst
 from analysis.tables import N_BOOT, keyed_rng, write
 
 PHASES = ("approach", "around", "push")
+AT_BOUND = 0.99  # |action| on an axis from which the residual counts as at its bound alpha * v_max
 METHODS = {
     "mpc": "MPC (no residual)",
     "stress_a030": "ResRL-MPC, stress training (a=0.30), gated",
@@ -38,14 +41,17 @@ METHODS = {
 
 def phase_columns(trace: pd.DataFrame) -> pd.DataFrame:
     """One row per episode seed of a trace: steps_<phase>, residual_<phase> (mean |u - u_nom|,
-    px/s; NaN where the episode never was in that phase) and around_entries."""
+    px/s; NaN where the episode never was in that phase), around_entries, and over the push steps
+    drift_push (mean |cell drift|, px/s) and bound_push (share of them with the action at its bound)."""
     unknown = set(trace.phase.unique()) - set(PHASES)
     if unknown:
         raise ValueError(f"phase={sorted(unknown)[0]!r} is not one the MPC reports: expected one of {PHASES} "
                          "(a controller without the MPC's phases, e.g. the PID, has no phase to read)")
     trace = trace.sort_values(["seed", "step"], kind="stable")
     residual = np.hypot(trace.u_x - trace.u_nom_x, trace.u_y - trace.u_nom_y)
-    by = trace.assign(residual=residual).groupby(["seed", "phase"])
+    drift = np.hypot(trace.cell_drift_x, trace.cell_drift_y)
+    at_bound = np.maximum(trace.action_x.abs(), trace.action_y.abs()) >= AT_BOUND
+    by = trace.assign(residual=residual, drift=drift, at_bound=at_bound).groupby(["seed", "phase"])
     steps = by.size().unstack(fill_value=0).reindex(columns=PHASES, fill_value=0)
     mean = by.residual.mean().unstack().reindex(columns=PHASES)
     previous = trace.groupby("seed").phase.shift()
@@ -53,12 +59,15 @@ def phase_columns(trace: pd.DataFrame) -> pd.DataFrame:
     entered = (trace.phase == "around") & previous.notna() & (previous != "around")
     out = pd.DataFrame({f"steps_{p}": steps[p] for p in PHASES} | {f"residual_{p}": mean[p] for p in PHASES})
     out["around_entries"] = entered.groupby(trace.seed).sum().reindex(out.index).astype(int)
+    out["drift_push"] = by.drift.mean().unstack().reindex(columns=PHASES)["push"]
+    out["bound_push"] = by.at_bound.mean().unstack().reindex(columns=PHASES)["push"].astype(float)
     return out.rename_axis("seed").reset_index()
 
 
 def with_phases(episodes: pd.DataFrame, run_dir: Path) -> pd.DataFrame:
     """A run's episode rows with the phase columns of its trace.parquet joined on the seed."""
-    trace = pd.read_parquet(run_dir / "trace.parquet", columns=["seed", "step", "phase", "u_x", "u_y", "u_nom_x", "u_nom_y"])
+    trace = pd.read_parquet(run_dir / "trace.parquet", columns=["seed", "step", "phase", "u_x", "u_y", "u_nom_x", "u_nom_y",
+                                                             "cell_drift_x", "cell_drift_y", "action_x", "action_y"])
     merged = episodes.merge(phase_columns(trace), on="seed", how="left", validate="one_to_one")
     if merged.steps_push.isna().any():
         raise ValueError(f"{run_dir}/trace.parquet has no steps for seeds {sorted(merged.seed[merged.steps_push.isna()])}")
@@ -84,6 +93,9 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             row[f"share_{p}"] = steps.sum() / total
             # step-weighted: the mean over every step the method spent in the phase
             row[f"residual_{p}"] = (rows[f"residual_{p}"].fillna(0.0) * steps).sum() / steps.sum() if steps.sum() else np.nan
+        push = rows.steps_push
+        for name in ("drift_push", "bound_push"):
+            row[name] = (rows[name].fillna(0.0) * push).sum() / push.sum() if push.sum() else np.nan
         out.append(row)
     return pd.DataFrame(out)
 
@@ -97,6 +109,8 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
             "steps per around spell": [f"{v:.1f}" for v in t.spell]}
     cols |= {f"steps in {p}": [f"{v:.0%}" for v in t[f"share_{p}"]] for p in PHASES}
     cols |= {f"|residual| in {p} (px/s)": [f"{v:.2f}" for v in t[f"residual_{p}"]] for p in PHASES}
+    cols |= {"|cell drift| in push (px/s)": [f"{v:.2f}" for v in t.drift_push],
+             "push steps with the residual at its bound": [f"{v:.0%}" for v in t.bound_push]}
     return pd.DataFrame(cols)
 
 
@@ -107,7 +121,10 @@ LEGEND = ("Where the residual acts. Per method, flow scale (x the paper's flow b
           "however briefly), per episode; steps per around spell: all the steps in `around` over those entries. "
           f"Mean [95% interval, stratified bootstrap over runs and seeds, {N_BOOT} resamples]. "
           "steps in: the share of all the cell's steps. |residual|: mean |u - u_nom| over the steps in the phase (px/s; "
-          "u after the speed envelope, u_nom the MPC's; the bound alpha * v_max is 15 px/s per axis at alpha = 0.30).")
+          "u after the speed envelope, u_nom the MPC's; the bound alpha * v_max is 15 px/s per axis at alpha = 0.30). "
+          "|cell drift|: the flow's mean drag on the cell over the push steps, c_c |u_f(p_c)| (px/s), what the push "
+          f"must cancel. at its bound: the share of push steps with the residual's action at |a| >= {AT_BOUND} on an "
+          "axis (the MPC has none).")
 
 
 def main() -> None:

@@ -21,6 +21,7 @@ from micropush.task.pushing import PushingTask, StepResult
 TRACE_COLUMNS = (
     "step", "t", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "goal_x", "goal_y",
     "cte", "contact", "u_x", "u_y", "u_nom_x", "u_nom_y", "flow_speed", "phase",
+    "cell_drift_x", "cell_drift_y", "action_x", "action_y",
 )
 
 
@@ -56,6 +57,7 @@ class Episode:
     def step(self) -> StepResult:
         task, controller, sim = self.task, self.controller, self.task.sim
         flow_speed = sim.flow.speed  # the speed acting during this step
+        drift = sim.cell_drift  # and its drag on the cell where the step starts
         u = controller.act(self.obs)
         result = self.result = task.step(u)
         applied = sim.u_applied
@@ -70,7 +72,7 @@ class Episode:
                 TRACE_COLUMNS,
                 (sim.steps, sim.t, *sim.robot_xy, *sim.cell_xy, task.tracker.index, goal[0], goal[1],
                  result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], flow_speed,
-                 controller.phase),
+                 controller.phase, drift[0], drift[1], controller.action[0], controller.action[1]),
             ):
                 self.trace[key].append(value)
         if not result.outcome:

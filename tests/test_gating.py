@@ -16,10 +16,11 @@ from micropush.run import CONF_DIR
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def trace(seed, phases, residual):
+def trace(seed, phases, residual, drift=0.0, action=0.0):
     n = len(phases)
     return pd.DataFrame({"seed": seed, "step": np.arange(1, n + 1), "phase": phases,
-                         "u_nom_x": 40.0, "u_nom_y": 0.0, "u_x": 40.0 + np.asarray(residual, float), "u_y": 0.0})
+                         "u_nom_x": 40.0, "u_nom_y": 0.0, "u_x": 40.0 + np.asarray(residual, float), "u_y": 0.0,
+                         "cell_drift_x": 0.0, "cell_drift_y": drift, "action_x": action, "action_y": 0.0})
 
 
 def test_phase_columns_count_steps_entries_and_mean_residual():
@@ -36,6 +37,14 @@ def test_phase_columns_count_steps_entries_and_mean_residual():
     assert got.loc[1, "around_entries"] == 0 and got.loc[1, "residual_push"] == pytest.approx(2.0)
 
 
+def test_push_drift_and_the_share_at_the_bound_count_push_steps_only():
+    phases = ["approach", "push", "push", "around", "push", "push"]
+    t = trace(0, phases, [0] * 6, drift=[30.0, 4.0, -8.0, 30.0, 6.0, 2.0], action=[1.0, -1.0, 0.5, 1.0, 0.99, -0.98])
+    got = phase_columns(t).iloc[0]
+    assert got.drift_push == pytest.approx(5.0)  # |4|, |-8|, |6|, |2|: the approach's and around's 30 left out
+    assert got.bound_push == pytest.approx(0.5)  # -1.0 and 0.99 of the four push actions
+
+
 def test_a_trace_without_the_mpc_phases_is_refused_in_one_line():
     with pytest.raises(ValueError, match=r"phase='' is not one the MPC reports: expected one of"):
         phase_columns(trace(0, ["", ""], [0, 0]))
@@ -47,7 +56,7 @@ def test_the_experiment_sweeps_the_mpc_the_gated_seeds_and_the_ablation_with_tra
     params = cfg.hydra.sweeper.params
     assert cfg.mode == "eval" and cfg.eval.trace
     assert params["+contender"].split(",") == ["mpc", "stress_a030_s0", "stress_a030_s2", "stress_a030_nogate_s0"]
-    assert params["stress"].split(",") == ["nominal", "flow_scale_1.5", "flow_scale_2"]
+    assert params["stress"].split(",") == ["nominal", "flow_scale_1.5", "flow_scale_2", "flow_scale_3"]
 
 
 def test_gating_multirun_publish_and_table(tmp_path):
@@ -69,6 +78,7 @@ def test_gating_multirun_publish_and_table(tmp_path):
     assert np.nanmax(gated[outside].to_numpy()) < 1e-5
     assert np.nanmax(ungated[outside].to_numpy()) > 1.0
     assert (gated.residual_push > 1.0).all()
+    assert (rows.drift_push > 0.0).all() and rows.bound_push.between(0.0, 1.0).all()
     t = shown(table(rows))
     assert list(t.method) == ["ResRL-MPC, stress training (a=0.30), gated", "no contact gate (a=0.30)"]
     assert t["|residual| in approach (px/s)"].iloc[0] == "0.00"

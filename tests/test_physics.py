@@ -135,6 +135,7 @@ def test_flow_drifts_free_bodies_by_their_coupling():
 
     sim = Simulator(flow=ConstantFlow(speed=10.0), diffusion_robot=0.0, diffusion_cell=0.0)
     place(sim, (0.0, -100.0), (0.0, 0.0))
+    assert sim.cell_drift == pytest.approx((sim.c_c * 10.0, 0.0))  # what the step below moves it by
     sim.step(np.zeros(2))
     assert (sim.cell_xy[0] / sim.dt) == pytest.approx(sim.c_c * 10.0)
     assert (sim.robot_xy[0] / sim.dt) == pytest.approx(sim.c_r * 10.0 * (1 - 0.25))  # y = -100: profile 3/4

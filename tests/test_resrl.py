@@ -182,6 +182,9 @@ def test_residual_controller_uses_policy_only_in_contact(tmp_path):
     assert np.allclose(du[~pushing], 0.0, atol=1e-6)
     # the residual acts in contact (partly eaten by the envelope when the MPC pushes at full speed)
     assert np.median(np.linalg.norm(du[pushing], axis=1)) > 1.0
+    # the trace's action is the policy's, before the bound: tanh(5) on each axis in contact, zero out of it
+    action = np.stack([tr["action_x"], tr["action_y"]], axis=1)
+    assert np.allclose(action[pushing], np.tanh(5.0), atol=1e-4) and not action[~pushing].any()
 
 
 def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):

@@ -36,7 +36,7 @@ def test_resrl_runs_on_its_defaults(tmp_path):
     assert list(episodes.outcome) == ["success", "success"]
 
 
-RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp and its negative
+RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp over its inputs and its negative
     "resrl_clover_a015": [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
                           [-0.0579250305891037, 1.0]],
     "resrl_clover_a030_stress": [[0.5351232886314392, -0.6336174011230469], [0.999998927116394, -0.030440039932727814],
@@ -52,8 +52,9 @@ RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp and its n
 @pytest.mark.parametrize("name", sorted(RECORDED_ACTIONS))
 def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones(name):
     policy = load_policy(resolve_policy(name))
-    ramp = torch.tensor(np.linspace(-0.05, 0.05, 16), dtype=torch.float32)
-    got = [policy(x).numpy() for x in (torch.zeros(16), ramp, -ramp)]
+    n = len(policy.obs_mean)  # 16, or 17 for the policy that sees the flow
+    ramp = torch.tensor(np.linspace(-0.05, 0.05, n), dtype=torch.float32)
+    got = [policy(x).numpy() for x in (torch.zeros(n), ramp, -ramp)]
     # float32 sums over 256 hidden units come out in another order on another CPU's kernels: an
     # AVX-512 Xeon gave -0.0579264 for the recorded -0.0579250 (1.4e-6), while scaling any one of
     # the a015 policy's weight or bias tensors by 1.001 moves an action by 3e-5 to 4e-3

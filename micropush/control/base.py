@@ -14,11 +14,14 @@ class Controller(ABC):
 
     `act` returns the planar command u (px/s) before the shared envelope, which the simulator
     applies to every controller alike. After each `act`, `nominal` holds the command of the
-    nominal (non-learned) part and `phase` a short label of the controller's mode, for the logs.
+    nominal (non-learned) part, `action` the learned part's action in [-1, 1]^2 (zero where
+    there is none, or the gate holds it) and `phase` a short label of the controller's mode, for
+    the logs.
     """
 
     def __init__(self) -> None:
         self.nominal = np.zeros(2)
+        self.action = np.zeros(2)
         self.phase = ""
 
     @abstractmethod

@@ -68,6 +68,7 @@ class ResidualMPCController(Controller):
     def reset(self, rng: np.random.Generator) -> None:
         self.mpc.reset(rng)
         self.residual = np.zeros(2)
+        self.action = np.zeros(2)
         self.phase = ""
 
     def episode_stats(self) -> dict:
@@ -81,5 +82,6 @@ class ResidualMPCController(Controller):
             action = self.forward(observation(obs, u_mpc, contact, self.v_max, self.observe_flow))
         u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
         self.nominal = u_mpc
+        self.action = np.clip(action, -1.0, 1.0)
         self.phase = self.mpc.phase
         return u

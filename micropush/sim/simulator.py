@@ -193,6 +193,13 @@ class Simulator:
             self.cx, self.cy = float(cell[0]), float(cell[1])
 
     @property
+    def cell_drift(self) -> tuple[float, float]:
+        """The flow's drag on the free cell at its true position this step, c_c u_f(p_c) (px/s):
+        what a push must cancel to hold the cell on its line."""
+        fx, fy = self.flow.velocity(self.cx, self.cy)
+        return self.c_c * fx, self.c_c * fy
+
+    @property
     def cell_xy(self) -> tuple[float, float]:
         """True cell position (px) as a tuple: the cheap form for per-step bookkeeping."""
         return self.cx, self.cy
