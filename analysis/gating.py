@@ -10,8 +10,9 @@ episode, `phase_columns` counts the steps of each phase, the entries into `aroun
 lost, however briefly: the MPC switches back to going round) and the mean
 residual magnitude |u - u_nom| in each phase (px/s; u the applied command after the envelope,
 u_nom the MPC's), and in `push` the flow's mean drag on the cell |c_c u_f(p_c)| (px/s, what the
-push must cancel) and the share of steps whose residual action is at its bound on an axis
-(|a| >= 0.99, a residual of alpha * v_max there). A contact-gated residual is zero outside `push`
+push must cancel), the residual's mean component against that drag (px/s), the share of steps
+whose residual action is at its bound on an axis (|a| >= 0.99, a residual of alpha * v_max there)
+and the share whose command u_nom + alpha v_max a the speed envelope clips (|.| > v_max). A contact-gated residual is zero outside `push`
 by construction (checked in the tests); the ablation without the gate may act everywhere. Per method, flow scale and curve
 group the table gives success and the around-entries per episode with the stress study's
 stratified-bootstrap intervals (training seeds pooled), the mean length of a spell going round,
@@ -39,19 +40,26 @@ METHODS = {
 }
 
 
-def phase_columns(trace: pd.DataFrame) -> pd.DataFrame:
+def phase_columns(trace: pd.DataFrame, residual_bound: float = 0.0, v_max: float = np.inf) -> pd.DataFrame:
     """One row per episode seed of a trace: steps_<phase>, residual_<phase> (mean |u - u_nom|,
     px/s; NaN where the episode never was in that phase), around_entries, and over the push steps
-    drift_push (mean |cell drift|, px/s) and bound_push (share of them with the action at its bound)."""
+    drift_push (mean |cell drift|, px/s), against_push (mean component of u - u_nom against the
+    drift, px/s), bound_push (share with the action at its bound) and clipped_push (share whose
+    command u_nom + residual_bound * action exceeds v_max, px/s, and is clipped by the envelope)."""
     unknown = set(trace.phase.unique()) - set(PHASES)
     if unknown:
         raise ValueError(f"phase={sorted(unknown)[0]!r} is not one the MPC reports: expected one of {PHASES} "
                          "(a controller without the MPC's phases, e.g. the PID, has no phase to read)")
     trace = trace.sort_values(["seed", "step"], kind="stable")
-    residual = np.hypot(trace.u_x - trace.u_nom_x, trace.u_y - trace.u_nom_y)
+    du_x, du_y = trace.u_x - trace.u_nom_x, trace.u_y - trace.u_nom_y
     drift = np.hypot(trace.cell_drift_x, trace.cell_drift_y)
-    at_bound = np.maximum(trace.action_x.abs(), trace.action_y.abs()) >= AT_BOUND
-    by = trace.assign(residual=residual, drift=drift, at_bound=at_bound).groupby(["seed", "phase"])
+    command = np.hypot(trace.u_nom_x + residual_bound * trace.action_x, trace.u_nom_y + residual_bound * trace.action_y)
+    by = trace.assign(
+        residual=np.hypot(du_x, du_y), drift=drift,
+        against=-(du_x * trace.cell_drift_x + du_y * trace.cell_drift_y) / np.maximum(drift, 1e-12),
+        bound=np.maximum(trace.action_x.abs(), trace.action_y.abs()) >= AT_BOUND,
+        clipped=command > v_max,
+    ).groupby(["seed", "phase"])
     steps = by.size().unstack(fill_value=0).reindex(columns=PHASES, fill_value=0)
     mean = by.residual.mean().unstack().reindex(columns=PHASES)
     previous = trace.groupby("seed").phase.shift()
@@ -59,8 +67,8 @@ def phase_columns(trace: pd.DataFrame) -> pd.DataFrame:
     entered = (trace.phase == "around") & previous.notna() & (previous != "around")
     out = pd.DataFrame({f"steps_{p}": steps[p] for p in PHASES} | {f"residual_{p}": mean[p] for p in PHASES})
     out["around_entries"] = entered.groupby(trace.seed).sum().reindex(out.index).astype(int)
-    out["drift_push"] = by.drift.mean().unstack().reindex(columns=PHASES)["push"]
-    out["bound_push"] = by.at_bound.mean().unstack().reindex(columns=PHASES)["push"].astype(float)
+    for name in ("drift", "against", "bound", "clipped"):
+        out[f"{name}_push"] = by[name].mean().unstack().reindex(columns=PHASES)["push"].astype(float)
     return out.rename_axis("seed").reset_index()
 
 
@@ -68,7 +76,11 @@ def with_phases(episodes: pd.DataFrame, run_dir: Path) -> pd.DataFrame:
     """A run's episode rows with the phase columns of its trace.parquet joined on the seed."""
     trace = pd.read_parquet(run_dir / "trace.parquet", columns=["seed", "step", "phase", "u_x", "u_y", "u_nom_x", "u_nom_y",
                                                              "cell_drift_x", "cell_drift_y", "action_x", "action_y"])
-    merged = episodes.merge(phase_columns(trace), on="seed", how="left", validate="one_to_one")
+    # one controller per run: its residual's bound alpha * v_max (none for the MPC) and the envelope
+    v_max = float(episodes["simulator.v_max"].iloc[0])
+    alpha = episodes["controller.alpha"].iloc[0] if "controller.alpha" in episodes else np.nan
+    bound = 0.0 if pd.isna(alpha) else float(alpha) * v_max
+    merged = episodes.merge(phase_columns(trace, bound, v_max), on="seed", how="left", validate="one_to_one")
     if merged.steps_push.isna().any():
         raise ValueError(f"{run_dir}/trace.parquet has no steps for seeds {sorted(merged.seed[merged.steps_push.isna()])}")
     return merged
@@ -94,7 +106,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             # step-weighted: the mean over every step the method spent in the phase
             row[f"residual_{p}"] = (rows[f"residual_{p}"].fillna(0.0) * steps).sum() / steps.sum() if steps.sum() else np.nan
         push = rows.steps_push
-        for name in ("drift_push", "bound_push"):
+        for name in ("drift_push", "against_push", "bound_push", "clipped_push"):
             row[name] = (rows[name].fillna(0.0) * push).sum() / push.sum() if push.sum() else np.nan
         out.append(row)
     return pd.DataFrame(out)
@@ -110,7 +122,9 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
     cols |= {f"steps in {p}": [f"{v:.0%}" for v in t[f"share_{p}"]] for p in PHASES}
     cols |= {f"|residual| in {p} (px/s)": [f"{v:.2f}" for v in t[f"residual_{p}"]] for p in PHASES}
     cols |= {"|cell drift| in push (px/s)": [f"{v:.2f}" for v in t.drift_push],
-             "push steps with the residual at its bound": [f"{v:.0%}" for v in t.bound_push]}
+             "residual against the drift in push (px/s)": [f"{v:.2f}" for v in t.against_push],
+             "push steps with the residual at its bound": [f"{v:.0%}" for v in t.bound_push],
+             "push steps clipped by the envelope": [f"{v:.0%}" for v in t.clipped_push]}
     return pd.DataFrame(cols)
 
 
@@ -123,8 +137,10 @@ LEGEND = ("Where the residual acts. Per method, flow scale (x the paper's flow b
           "steps in: the share of all the cell's steps. |residual|: mean |u - u_nom| over the steps in the phase (px/s; "
           "u after the speed envelope, u_nom the MPC's; the bound alpha * v_max is 15 px/s per axis at alpha = 0.30). "
           "|cell drift|: the flow's mean drag on the cell over the push steps, c_c |u_f(p_c)| (px/s), what the push "
-          f"must cancel. at its bound: the share of push steps with the residual's action at |a| >= {AT_BOUND} on an "
-          "axis (the MPC has none).")
+          f"must cancel; residual against the drift: the mean component of u - u_nom opposite to it. at its bound: the "
+          f"share of push steps with the residual's action at |a| >= {AT_BOUND} on an axis (the MPC has none). "
+          "clipped: the share of push steps whose command u_nom + alpha * v_max * a exceeds v_max = 50 px/s, so that "
+          "the envelope scales it back.")
 
 
 def main() -> None:

@@ -37,12 +37,19 @@ def test_phase_columns_count_steps_entries_and_mean_residual():
     assert got.loc[1, "around_entries"] == 0 and got.loc[1, "residual_push"] == pytest.approx(2.0)
 
 
-def test_push_drift_and_the_share_at_the_bound_count_push_steps_only():
+def test_push_drift_the_residual_against_it_the_bound_and_the_envelope_count_push_steps_only():
     phases = ["approach", "push", "push", "around", "push", "push"]
-    t = trace(0, phases, [0] * 6, drift=[30.0, 4.0, -8.0, 30.0, 6.0, 2.0], action=[1.0, -1.0, 0.5, 1.0, 0.99, -0.98])
-    got = phase_columns(t).iloc[0]
+    # the drift is along y, the residual along x: none of it against the drift, except where set below
+    t = trace(0, phases, [0, 2, 0, 0, 3, 0], drift=[30.0, 4.0, -8.0, 30.0, 6.0, 2.0],
+              action=[1.0, -1.0, 0.5, 1.0, 0.99, -0.98])
+    t.loc[2, ["u_y"]] = 4.0  # 4 px/s along +y against a drift along -y
+    got = phase_columns(t, residual_bound=15.0, v_max=50.0).iloc[0]
     assert got.drift_push == pytest.approx(5.0)  # |4|, |-8|, |6|, |2|: the approach's and around's 30 left out
+    assert got.against_push == pytest.approx(1.0)  # (0 + 4 + 0 + 0) / 4
     assert got.bound_push == pytest.approx(0.5)  # -1.0 and 0.99 of the four push actions
+    # u_nom = (40, 0): 40 + 15 a exceeds 50 px/s for a = 0.99, not for -1.0, 0.5, -0.98
+    assert got.clipped_push == pytest.approx(0.25)
+    assert phase_columns(t).iloc[0].clipped_push == 0.0  # no bound, no envelope given: nothing clipped
 
 
 def test_a_trace_without_the_mpc_phases_is_refused_in_one_line():
@@ -79,6 +86,7 @@ def test_gating_multirun_publish_and_table(tmp_path):
     assert np.nanmax(ungated[outside].to_numpy()) > 1.0
     assert (gated.residual_push > 1.0).all()
     assert (rows.drift_push > 0.0).all() and rows.bound_push.between(0.0, 1.0).all()
+    assert (rows.clipped_push > 0.0).all()  # the MPC pushes near v_max: a residual on top is clipped
     t = shown(table(rows))
     assert list(t.method) == ["ResRL-MPC, stress training (a=0.30), gated", "no contact gate (a=0.30)"]
     assert t["|residual| in approach (px/s)"].iloc[0] == "0.00"
