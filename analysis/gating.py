@@ -12,9 +12,9 @@ residual magnitude |u - u_nom| in each phase (px/s; u the applied command after 
 u_nom the MPC's), and in `push` the flow's mean drag on the cell |c_c u_f(p_c)| (px/s, what the
 push must cancel), the residual's mean component against that drag (px/s), the share of steps
 whose residual action is at its bound on an axis (|a| >= 0.99, a residual of alpha * v_max there)
-and the share whose command u_nom + alpha v_max a the speed envelope clips (|.| > v_max). A contact-gated residual is zero outside `push`
-by construction (checked in the tests); the ablation without the gate may act everywhere. Per method, flow scale and curve
-group the table gives success and the around-entries per episode with the stress study's
+and the share whose command u_nom + alpha v_max a the speed envelope clips (|.| > v_max). A
+contact-gated residual is zero outside `push` by construction (checked in the tests); the
+ablation without the gate may act everywhere. Per method, flow scale and curve group the table gives success and the around-entries per episode with the stress study's
 stratified-bootstrap intervals (training seeds pooled), the mean length of a spell going round,
 the share of steps in each phase and the step-weighted mean residual in each.
 """
@@ -86,6 +86,11 @@ def with_phases(episodes: pd.DataFrame, run_dir: Path) -> pd.DataFrame:
     return merged
 
 
+def weighted(values: pd.Series, weights: pd.Series) -> float:
+    """The mean of per-episode means weighted by their steps: the mean over every step (NaN if none)."""
+    return (values.fillna(0.0) * weights).sum() / weights.sum() if weights.sum() else np.nan
+
+
 def table(df: pd.DataFrame) -> pd.DataFrame:
     df = df.assign(method=df.contender.map(method_of))
     out = []
@@ -103,11 +108,9 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         for p in PHASES:
             steps = rows[f"steps_{p}"]
             row[f"share_{p}"] = steps.sum() / total
-            # step-weighted: the mean over every step the method spent in the phase
-            row[f"residual_{p}"] = (rows[f"residual_{p}"].fillna(0.0) * steps).sum() / steps.sum() if steps.sum() else np.nan
-        push = rows.steps_push
+            row[f"residual_{p}"] = weighted(rows[f"residual_{p}"], steps)
         for name in ("drift_push", "against_push", "bound_push", "clipped_push"):
-            row[name] = (rows[name].fillna(0.0) * push).sum() / push.sum() if push.sum() else np.nan
+            row[name] = weighted(rows[name], rows.steps_push)
         out.append(row)
     return pd.DataFrame(out)
 

@@ -57,7 +57,7 @@ class Episode:
     def step(self) -> StepResult:
         task, controller, sim = self.task, self.controller, self.task.sim
         flow_speed = sim.flow.speed  # the speed acting during this step
-        drift = sim.cell_drift  # and its drag on the cell where the step starts
+        drift = sim.cell_drift if self.trace is not None else None  # its drag on the cell as the step starts
         u = controller.act(self.obs)
         result = self.result = task.step(u)
         applied = sim.u_applied
