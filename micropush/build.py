@@ -19,12 +19,14 @@ from micropush.control.mpc import MPCController
 from micropush.task.pushing import PushingTask
 
 
-def build_task(cfg: DictConfig, **overrides: Any) -> PushingTask:
+def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: Any) -> PushingTask:
+    """The task of `cfg`; `curve`: another curve node than cfg.curve (the training's validation)."""
+    curve = cfg.curve if curve is None else curve
     flow = instantiate(cfg.flow)
     sim = instantiate(cfg.simulator, flow=flow)
-    waypoints = instantiate(cfg.curve)
+    waypoints = instantiate(curve)
     check_in_workspace(waypoints, cfg)
-    closed = bool(cfg.curve.get("closed", True))  # only a file curve can be open
+    closed = bool(curve.get("closed", True))  # only a file curve can be open
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 

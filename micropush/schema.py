@@ -17,6 +17,9 @@ from typing import Any, List, Optional
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
 
+VALIDATION_CURVES = ["circle", "clover", "square", "ellipse", "lemniscate", "rose", "rounded_polygon"]
+
+
 class ConfigError(ValueError):
     """A config value that is not allowed; the message is one line."""
 
@@ -348,6 +351,33 @@ class PlantRangesSchema:
 
 
 @dataclass
+class ValidationCellSchema:
+    """One fixed validation condition: a built-in curve at its defaults and a flow scale."""
+
+    curve: str = _v(choices=VALIDATION_CURVES)
+    flow_scale: float = _v(ge=0)
+
+
+@dataclass
+class ValidationSchema:
+    """train.validation: the policy paired against the MPC alone (micropush.learn.validation)."""
+
+    every: int = _v(ge=1, unit="env steps")
+    seed: int = _v(ge=20)  # the test seeds 0-19 are never validated on
+    episodes: int = _v(ge=2, le=1000)
+    n_resamples: int = _v(ge=100, le=100000)
+    cells: List[ValidationCellSchema] = MISSING
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        if len(node.cells) == 0:
+            raise ConfigError(f"{key}.cells=[] is not allowed: must list at least one {{curve, flow_scale}}")
+        for i, cell in enumerate(node.cells):
+            for f in dataclasses.fields(ValidationCellSchema):
+                _check_value(f"{key}.cells[{i}].{f.name}", cell[f.name], f.metadata)
+
+
+@dataclass
 class TrainSchema:
     total_steps: int = _v(ge=1)
     learning_starts: int = _v(ge=0)
@@ -357,10 +387,9 @@ class TrainSchema:
     tau: float = _v(gt=0, le=1)
     lr: float = _v(gt=0)
     updates_per_step: int = _v(ge=0)
+    update_every: int = _v(ge=1, unit="env steps")
     hidden: List[int] = _v(ge=1)
-    eval_every: int = _v(ge=1)
-    eval_episodes: int = _v(ge=1)
-    eval_seed: int = _v(ge=0)
+    validation: ValidationSchema = MISSING
     checkpoint_every: int = _v(ge=1)
     reward_norm: bool = MISSING
     loss: str = _v(choices=["fused", "torchrl"])

@@ -19,6 +19,12 @@ train:
     flow_scale: [1.0, 2.5]   # the MPC loses episodes from 1.5x the paper's bounds (the robustness study)
     latency_steps: [0, 0]
     gain_factor: [1.0, 1.0]
+  validation:                # where the MPC starts to fail: 4 cells x 12 seeds = 48 pairs (see validation.py)
+    cells:
+      - {curve: clover, flow_scale: 1.5}
+      - {curve: clover, flow_scale: 2.0}
+      - {curve: square, flow_scale: 1.5}
+      - {curve: square, flow_scale: 2.0}
 
 hydra:
   mode: MULTIRUN

@@ -10,11 +10,17 @@ buffer_size: 100000
 gamma: 0.99
 tau: 0.005                # target soft update
 lr: 3.0e-4                # Adam, actor, critics and entropy coefficient
-updates_per_step: 2       # gradient steps per environment step
+updates_per_step: 2       # gradient steps ...
+update_every: 1           # ... every this many environment steps
 hidden: [256, 256]        # MLP of actor and both critics
-eval_every: 5000          # deterministic evaluation every this many steps ...
-eval_episodes: 10         # ... over this many episodes (clover, evaluation resets)
-eval_seed: 1000           # their seeds start here (apart from the 20 test seeds 0-19)
+validation:               # the policy paired against the MPC alone on fixed conditions (micropush.learn.validation)
+  every: 25000            # env steps; each validation also keeps the policy in dir/snapshots/
+  seed: 1000              # the episodes' seeds start here (never the test seeds 0-19) ...
+  episodes: 12            # ... the same seeds in every cell
+  n_resamples: 2000       # of the bootstrap intervals
+  cells:                  # at the paper's flow success saturates: the paired CTE and time see learning
+    - {curve: clover, flow_scale: 1.0}
+    - {curve: square, flow_scale: 1.0}
 checkpoint_every: 5000    # everything a resume needs, atomically
 reward_norm: true         # scale rewards by the running return std (training only)
 loss: fused               # fused: SACLoss's losses on plain tensors (same numbers, about 1.25x the loop's steps/s here); torchrl: SACLoss itself

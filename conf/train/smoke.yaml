@@ -8,6 +8,10 @@ learning_starts: 100
 batch_size: 32
 buffer_size: 1000
 hidden: [32, 32]
-eval_every: 100
-eval_episodes: 1
+validation:
+  every: 100
+  episodes: 2
+  n_resamples: 100
+  cells:
+    - {curve: clover, flow_scale: 1.0}
 checkpoint_every: 100

@@ -83,7 +83,7 @@ def trainer_state(trainer) -> dict:
         "obs_norm": trainer.obs_norm.state_dict(), "rew_scale": trainer.rew_scale.state_dict(),
         "rng": trainer.rng.bit_generator.state, "env_rng": trainer.env.episode_stream_state,
         "torch_rng": torch.get_rng_state(), "sample_gen": trainer.sample_gen.get_state(),
-        "log": trainer.log, "wall_s": trainer.wall_s, "wall_from_step": trainer.wall_from_step,
+        "log": trainer.log, "val_rows": trainer.val_rows, "wall_s": trainer.wall_s, "wall_from_step": trainer.wall_from_step,
         "segments": trainer.segments,
     }
 
@@ -106,6 +106,7 @@ def restore_trainer(trainer, state: dict) -> None:
     trainer.sample_gen.set_state(state["sample_gen"])
     trainer.buffer.loads(state["_dir"] / "buffer")
     trainer.log = [row for row in state["log"] if row["step"] <= trainer.step]
+    trainer.val_rows = [row for row in state.get("val_rows", []) if row["step"] <= trainer.step]
     # checkpoints from before these records: the wall time and code of those steps are unknown
     trainer.wall_s = state.get("wall_s", 0.0)
     trainer.wall_from_step = state.get("wall_from_step", trainer.step)

@@ -1,23 +1,26 @@
 """The training job of `python -m micropush.run mode=train controller=resrl`: SAC for the residual
 into `train.dir` (eval.csv, checkpoint/, policy.pt + policy.json), resumable, one training per
-directory; eval_reference.csv holds the nominal MPC alone on the same evaluation seeds and plant
-randomisation (written once: the level the evaluation rows are read against); with
-`train.final_eval`, the trained policy's test-seed evaluation goes into its sidecar."""
+directory; each validation (micropush.learn.validation) pairs the policy against the nominal MPC
+alone on fixed conditions and keeps it in snapshots/; with `train.final_eval`, the trained
+policy's test-seed evaluation goes into its sidecar."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from micropush.build import build_nominal_mpc, build_task
+from micropush.build import build_nominal_mpc, build_task, nominal_model
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import native_bf16
-from micropush.learn.sac import SACTrainer, evaluate_policy
-from micropush.results import summary_table, write_atomic
+from micropush.learn.reward import RewardWeights
+from micropush.learn.sac import SACTrainer
+from micropush.learn.validation import Cell, Validation
+from micropush.results import summary_table
 
 
 class TrainJobError(ValueError):
@@ -42,41 +45,39 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         raise TrainJobError(str(e)) from None
 
 
-REFERENCE = "eval_reference.csv"
-
-
-def make_env(cfg: DictConfig, randomize: bool) -> ResidualPushEnv:
-    """The training (`randomize=True`: randomised resets) or the evaluation environment. Both draw
-    the plant from `train.randomize`: the validation episodes (seeds train.eval_seed...) run under
-    the same plant randomisation as training; the test seeds 0-19 (train.final_eval, mode=eval)
-    never do."""
+def make_env(cfg: DictConfig) -> ResidualPushEnv:
+    """The training environment: randomised resets, the plant drawn from `train.randomize` at each."""
     ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
     ctl = cfg.controller
-    return ResidualPushEnv(build_task(cfg, randomize=randomize, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
+    return ResidualPushEnv(build_task(cfg, randomize=True, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
                            gate=ctl.gate, observe_flow=ctl.observe_flow)
 
 
-def write_reference(cfg: DictConfig, out: Path) -> Path:
-    """The nominal MPC alone on the training's evaluation seeds and plant randomisation, as one row
-    in out/eval_reference.csv; on its own copy of the evaluation task, so that the training's
-    evaluations are untouched."""
-    seeds = list(range(cfg.train.eval_seed, cfg.train.eval_seed + cfg.train.eval_episodes))
-    row = {"reference": "mpc", "seeds": f"{seeds[0]}-{seeds[-1]}", **evaluate_policy(make_env(cfg, randomize=False), None, seeds)}
-    return write_atomic(pd.DataFrame([row]), out / REFERENCE)
+def make_validation(cfg: DictConfig, weights: RewardWeights = RewardWeights()) -> Validation:
+    """`train.validation` built: per cell a task on its curve (the built-in one at its defaults) at
+    its flow scale, evaluation resets and no plant randomisation, and the nominal MPC."""
+    v = cfg.train.validation
+    cells = []
+    for cell in v.cells:
+        plant = copy.deepcopy(cfg)
+        plant.flow.scale = float(cell.flow_scale)
+        task = build_task(plant, curve=OmegaConf.create({"_target_": f"micropush.task.curves.{cell.curve}"}))
+        cells.append(Cell(f"{cell.curve}_{cell.flow_scale:g}", task, build_nominal_mpc(plant)))
+    model = nominal_model(cfg)
+    return Validation(cells, range(v.seed, v.seed + v.episodes), cfg.controller.alpha, cfg.controller.gate,
+                      cfg.controller.observe_flow, weights, model.v_max, seed=cfg.train.seed, n_resamples=v.n_resamples)
 
 
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     from micropush.jobs import evaluate
 
-    env, eval_env = make_env(cfg, randomize=True), make_env(cfg, randomize=False)
-    if not (out / REFERENCE).exists():
-        write_reference(cfg, out)
+    env = make_env(cfg)
     config = OmegaConf.to_container(cfg, resolve=True)
     # a training reads no policy: the composed default (the shipped one) would read in its sidecar
     # as if this policy had been built from it
     config["controller"]["policy"] = None
     meta = {"config": config, "choices": choices, "commit": provenance.git_commit(), "command": provenance.command_line()}
-    final = SACTrainer(env, eval_env, OmegaConf.to_object(cfg.train), out, meta).train()
+    final = SACTrainer(env, OmegaConf.to_object(cfg.train), out, meta, make_validation(cfg, env.weights)).train()
     print(f"final evaluation: {final}")
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
     if cfg.train.final_eval:

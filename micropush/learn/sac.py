@@ -9,8 +9,10 @@ The loop, top to bottom (cleanrl / TorchRL sota-implementations style):
     for each env step:
         act (uniform before `learning_starts`, then the stochastic actor on normalised obs)
         step the environment; store the raw transition; update the normalisers
-        after `learning_starts`: `updates_per_step` gradient steps on replay batches
-        every `eval_every` steps: deterministic evaluation, a row in eval.csv, a checkpoint
+        after `learning_starts`, every `update_every` steps: `updates_per_step` gradient steps
+        every `validation.every` steps: the policy paired against the MPC alone
+            (micropush.learn.validation), a row in eval.csv, the policy kept in snapshots/
+        every `checkpoint_every` steps: a checkpoint
 
 Observations are stored raw and normalised with the running statistics when sampled; rewards are
 scaled by the running std of the discounted return (training only). At a checkpoint the
@@ -20,7 +22,6 @@ replays exactly what an uninterrupted run would have done.
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
@@ -34,49 +35,33 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from tqdm import tqdm
 
 from micropush.control.policy_file import ResidualPolicy, save_policy
-from micropush.control.resrl import ResidualMPCController
-from micropush.evaluate import run_episode
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import FusedSACLoss
 from micropush.learn.networks import make_actor, make_qvalue, policy_from_actor
 from micropush.learn.normalize import ObservationNorm, RewardScale
-from micropush.learn.reward import ReturnMeter
+from micropush.learn.validation import Validation
 from micropush.results import write_atomic
 from micropush.schema import TrainSchema
 
 
-def evaluate_policy(env: ResidualPushEnv, policy: ResidualPolicy | None, seeds: list[int]) -> dict:
-    """Deterministic episodes of ResRL-MPC with the frozen `policy` on the evaluation task, through
-    `run_episode` and `EpisodeMetrics` like every other evaluation; mean return, success,
-    progress, CTE (px, over all steps) and completion time (s, over successes). `policy=None`:
-    the nominal MPC alone (alpha = 0, which reproduces it exactly), the level a training's
-    evaluation rows are read against."""
-    controller = (ResidualMPCController(env.mpc, 0.0) if policy is None else
-                  ResidualMPCController(env.mpc, env.alpha, policy, gate=env.gate, observe_flow=env.observe_flow))
-    meter = ReturnMeter(env.weights, env.v_max)
-    rows = [run_episode(env.task, controller, s, trace=False, meters=[meter])[0] for s in seeds]
-    times = [r["completion_time_s"] for r in rows]
-    return {
-        "eval_return": float(np.mean([r["return"] for r in rows])),
-        "eval_success": float(np.mean([r["success"] for r in rows])),
-        "eval_progress": float(np.mean([r["progress"] for r in rows])),
-        "eval_cte": float(np.mean([r["cte_mean"] for r in rows])),
-        "eval_time_succ": float(np.nanmean(times)) if any(r["success"] for r in rows) else math.nan,
-    }
+REFERENCE = "validation_reference.csv"  # the MPC alone on the validation's episodes
 
 
 class SACTrainer:
     """Builds the networks, loss, optimisers and buffer; `train()` runs (or resumes) the loop.
 
     Args:
-        env: training environment (randomised resets); eval_env: deterministic evaluation one.
-        cfg: the hyperparameters (`train.*`, e.g. `micropush.config.train_config()`); out_dir: where eval.csv, checkpoint/ and policy.pt go.
+        env: training environment (randomised resets).
+        cfg: the hyperparameters (`train.*`, e.g. `micropush.config.train_config()`); out_dir: where
+            eval.csv, validation.csv, snapshots/, checkpoint/ and policy.pt go.
         meta: config and provenance recorded in the policy's sidecar.
+        validation: the paired validation (None: no validation rows or snapshots).
     """
 
-    def __init__(self, env: ResidualPushEnv, eval_env: ResidualPushEnv, cfg: TrainSchema, out_dir: Path, meta: dict | None = None):
-        self.env, self.eval_env, self.cfg = env, eval_env, cfg
+    def __init__(self, env: ResidualPushEnv, cfg: TrainSchema, out_dir: Path, meta: dict | None = None,
+                 validation: Validation | None = None):
+        self.env, self.cfg, self.validation = env, cfg, validation
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.meta = meta or {}
@@ -115,7 +100,8 @@ class SACTrainer:
         self.wall_from_step = 0  # ... counted from this step (later than 0 for runs begun before the record)
         # one entry per start or resume: from which step, with which code and loss implementation
         self.segments: list[dict] = []
-        self.log: list[dict] = []
+        self.log: list[dict] = []  # eval.csv: one summary row per validation
+        self.val_rows: list[dict] = []  # validation.csv: its episodes
         try:  # TensorBoard when installed; eval.csv always
             from torch.utils.tensorboard import SummaryWriter
 
@@ -139,6 +125,7 @@ class SACTrainer:
     def write_log(self) -> None:
         if self.log:
             write_atomic(pd.DataFrame(self.log), self.out / "eval.csv")
+            write_atomic(pd.DataFrame(self.val_rows), self.out / "validation.csv")
             if self.tb is not None:
                 row = self.log[-1]
                 for k, v in row.items():
@@ -152,7 +139,28 @@ class SACTrainer:
     def export(self, path: Path, final_eval: dict) -> None:
         counters = {"steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
                     "wall_s": self.wall_s, "wall_from_step": self.wall_from_step}
-        save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))
+        # building the exported MLP draws torch's RNG: forked, so that exporting changes nothing
+        with torch.random.fork_rng(devices=[]):
+            save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))
+
+    def validate(self, start_step: int, start_wall: float) -> dict:
+        """The paired validation of the current policy: a row in eval.csv, its episodes in
+        validation.csv, the policy in snapshots/step_<step>.pt (what the learning-curve study
+        evaluates)."""
+        with torch.random.fork_rng(devices=[]):
+            policy = self.policy()
+        if not hasattr(self, "_reference"):  # the MPC alone: deterministic, so run once per process
+            self._reference = self.validation.episodes(None)
+            write_atomic(pd.DataFrame(self._reference), self.out / REFERENCE)
+        episodes = self.validation.episodes(policy)
+        row = {"step": self.step, "episodes": self.episodes, "updates": self.updates,
+               **self.validation.compare(episodes, self._reference), **self.last_losses,
+               "steps_per_s": (self.step - start_step) / (time.perf_counter() - start_wall)}
+        self.log.append(row)
+        self.val_rows += [{"step": self.step, **e} for e in episodes]
+        self.write_log()
+        self.export(self.out / "snapshots" / f"step_{self.step:07d}.pt", row)
+        return row
 
     # ------------------------------------------------------------------ learning
     def update(self) -> dict:
@@ -201,7 +209,7 @@ class SACTrainer:
                    disable=None if cfg.progress else True)  # None: no bar where stderr is not a terminal (logs)
         if resumed:
             bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
-        last_losses: dict = {}
+        self.last_losses: dict = {}
         while self.step < cfg.total_steps:
             action = self.act(obs)
             next_obs, r, term, trunc = self.env.step_numpy(action.astype(float))
@@ -217,20 +225,15 @@ class SACTrainer:
             if term or trunc:
                 self.episodes += 1
                 obs = self.env.reset()["observation"].numpy()
-            if self.step >= cfg.learning_starts:
+            if self.step >= cfg.learning_starts and self.step % cfg.update_every == 0:
                 for _ in range(cfg.updates_per_step):
-                    last_losses = self.update()
+                    self.last_losses = self.update()
             bar.update(1)
             if not evaluate:
                 continue
-            if self.step % cfg.eval_every == 0 or self.step == cfg.total_steps:
-                row = {"step": self.step, "episodes": self.episodes, "updates": self.updates,
-                       **evaluate_policy(self.eval_env, self.policy(), list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))),
-                       **last_losses,
-                       "steps_per_s": (self.step - start_step) / (time.perf_counter() - start_wall)}
-                self.log.append(row)
-                self.write_log()
-                bar.set_postfix(eval_success=f"{row['eval_success']:.2f}", eval_return=f"{row['eval_return']:.1f}")
+            if self.validation is not None and (self.step % cfg.validation.every == 0 or self.step == cfg.total_steps):
+                row = self.validate(start_step, start_wall)
+                bar.set_postfix(success_diff=f"{row['val_success_diff']:+.2f}", cte_diff=f"{row['val_cte_diff']:+.2f}")
             if self.step % cfg.checkpoint_every == 0 or self.step == cfg.total_steps:
                 # cut the episode here (a time-limit truncation), so that a resumed run, which starts
                 # with a fresh episode, replays this run exactly; the reset comes after the save.
@@ -243,10 +246,8 @@ class SACTrainer:
                 self.save_checkpoint()
                 if self.step < cfg.total_steps:
                     # the policy of the last checkpoint, for evaluation while the training goes on
-                    # (its sidecar's steps < total_steps); the end of the run replaces it. Building
-                    # the exported MLP draws torch's RNG: forked, so a resumed run still replays
-                    with torch.random.fork_rng(devices=[]):
-                        self.export(self.out / "policy.pt", self.log[-1] if self.log else {})
+                    # (its sidecar's steps < total_steps); the end of the run replaces it
+                    self.export(self.out / "policy.pt", self.log[-1] if self.log else {})
                     obs = self.env.reset()["observation"].numpy()
         bar.close()
         final = self.log[-1] if self.log else {}

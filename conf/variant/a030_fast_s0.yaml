@@ -1,0 +1,11 @@
+# @package _global_
+# stress-trained ResRL-MPC, alpha = 0.30, training seed 0, with the cheaper protocol (train=fast).
+defaults:
+  - override /train: fast
+controller:
+  alpha: 0.3
+  gate: true
+  observe_flow: false
+train:
+  seed: 0
+  dir: runs/train/stress_a030_fast_s0
