@@ -12,8 +12,9 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
 
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
-holding only the seeds the figures draw. `training` copies each train.dir's eval.csv (and its
-eval_reference.csv where it has one) to training/<train dir name>/. Files are written
+holding only the seeds the figures draw. `training` copies each train.dir's eval.csv, validation.csv
+and validation_reference.csv (eval_reference.csv for logs from before the paired validation) to
+training/<train dir name>/. Files are written
 atomically; a rerun with the same runs writes the same bytes.
 """
 
@@ -87,10 +88,11 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
     for root in roots:
         for log in sorted(Path(root).rglob("eval.csv")):
             if Path(log.parent.name).match(pattern):
-                written.append(write_atomic(pd.read_csv(log), out / study / log.parent.name / "eval.csv"))
-                reference = log.with_name("eval_reference.csv")  # the MPC alone on the same seeds
-                if reference.exists():
-                    written.append(write_atomic(pd.read_csv(reference), out / study / log.parent.name / reference.name))
+                # the log, the validation's episodes and the MPC alone on the same episodes
+                # (eval_reference.csv: the unpaired reference of logs written before the validation)
+                for name in ("eval.csv", "validation.csv", "validation_reference.csv", "eval_reference.csv"):
+                    if log.with_name(name).exists():
+                        written.append(write_atomic(pd.read_csv(log.with_name(name)), out / study / log.parent.name / name))
     if not written:
         raise SystemExit(f"no eval.csv of a {pattern} train dir under {', '.join(roots)}")
     return written

@@ -43,7 +43,7 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
 def ours(steps: int, loss: str, precision: str = "fp32") -> tuple[float, dict]:
     cfg = train_config(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
     with TemporaryDirectory() as d:
-        trainer = SACTrainer(make_env(), make_env(1), cfg, Path(d))
+        trainer = SACTrainer(make_env(), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
         env = trainer.env
         parts = {"env step (MPC + sim)": 0.0, "2 SAC updates": 0.0}

@@ -132,3 +132,11 @@ def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_r
     assert {"comparison.md", "alpha_sweep.tex", "robustness.md", "generalisation.tex"} <= set(written)
     for name in written:
         assert (tables / name).read_text() == (ROOT / "tables" / name).read_text(), name
+
+
+def test_bootstrap_ci_is_the_2_5_and_97_5_percentiles_of_the_resampled_means():
+    v = np.random.default_rng(5).normal(size=30)
+    m, lo, hi = bootstrap_ci(v, np.random.default_rng(9), n_boot=2000)
+    rng = np.random.default_rng(9)  # the same generator: the same resamples
+    means = v[rng.integers(0, len(v), size=(2000, len(v)))].mean(axis=1)
+    assert m == v.mean() and (lo, hi) == tuple(np.percentile(means, [2.5, 97.5]))

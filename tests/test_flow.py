@@ -121,3 +121,19 @@ def test_flow_scale_is_paired_on_the_episode_trace():
 
     one, two = flow_trace(1.0), flow_trace(2.0)
     assert len(one) == len(two) == 300 and np.array_equal(two, 2.0 * one) and np.abs(one).max() > 1.0
+
+
+def test_the_noisy_target_stays_within_the_bounds_at_a_large_sigma():
+    from micropush.sim.flow import RelaxationProcess
+
+    p = RelaxationProcess(-10.8, 10.8, tau=1.2, sigma=60.0)
+    p.reset(np.random.default_rng(0))
+    targets, values = [], []
+    for _ in range(20000):
+        values.append(p.advance(0.05))
+        targets.append(p.target)
+    targets, values = np.array(targets), np.array(values)
+    assert targets.min() >= -10.8 and targets.max() <= 10.8
+    assert values.min() >= -10.8 and values.max() <= 10.8
+    # at this sigma the unclipped walk would leave the bounds within a few steps: the clip is hit
+    assert (targets == 10.8).sum() > 100 and (targets == -10.8).sum() > 100

@@ -193,8 +193,7 @@ def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):
 
     from micropush.learn.sac import SACTrainer
 
-    trainer = SACTrainer(make_env(), make_env(randomize=False), train_config(learning_starts=0, hidden=[16, 16],
-                                                                             progress=False), tmp_path)
+    trainer = SACTrainer(make_env(), train_config(learning_starts=0, hidden=[16, 16], progress=False), tmp_path)
     obs = np.zeros(OBS_DIM, dtype=np.float32)
     actions = np.stack([trainer.act(obs) for _ in range(20)])
     assert actions.std(axis=0).min() > 0.05  # SAC samples its actions while collecting
@@ -212,8 +211,7 @@ def test_updates_train_the_actor_that_is_exported(tmp_path):
 
     from micropush.learn.sac import SACTrainer
 
-    trainer = SACTrainer(make_env(), make_env(randomize=False), train_config(hidden=[16, 16], batch_size=8,
-                                                                             progress=False), tmp_path)
+    trainer = SACTrainer(make_env(), train_config(hidden=[16, 16], batch_size=8, progress=False), tmp_path)
     for _ in range(50):
         trainer.buffer.add(TensorDict({"observation": torch.randn(OBS_DIM), "action": torch.rand(2) * 2 - 1,
                                        "next": {"observation": torch.randn(OBS_DIM), "reward": torch.randn(1),
@@ -243,9 +241,8 @@ def test_the_terminal_observation_carries_the_mpcs_command_for_that_state():
 def test_a_checkpoint_cut_restarts_the_return_of_the_reward_scaler(tmp_path):
     from micropush.learn.sac import SACTrainer
 
-    cfg = train_config("smoke", total_steps=130, learning_starts=200, eval_every=130, checkpoint_every=130,
-                       eval_episodes=1, progress=False)
-    trainer = SACTrainer(make_env(max_steps=1000), make_env(randomize=False, max_steps=20), cfg, tmp_path)
+    cfg = train_config("smoke", total_steps=130, learning_starts=200, checkpoint_every=130, progress=False)
+    trainer = SACTrainer(make_env(max_steps=1000), cfg, tmp_path)
     trainer.train()
     assert trainer.episodes == 1  # no episode ended on its own: the only end is the cut at step 130
     assert trainer.rew_scale.ret == 0.0
@@ -309,11 +306,74 @@ def test_the_readme_stable_baselines3_example_trains_a_few_steps():
     assert scope["model"].num_timesteps == 120
 
 
-def test_the_training_reference_is_the_mpc_alone():
-    from micropush.learn.sac import evaluate_policy
+def test_the_validation_pairs_the_policy_with_the_mpc_alone_on_the_same_episodes():
+    from micropush.learn.validation import Cell, Validation
 
-    env = make_env(alpha=0.3, randomize=False, max_steps=400)
-    ref = evaluate_policy(env, None, [1000, 1001])
-    rows = [run_episode(env.task, MPCController(), s, trace=False)[0] for s in (1000, 1001)]
-    assert ref["eval_cte"] == np.mean([r["cte_mean"] for r in rows])
-    assert ref["eval_progress"] == np.mean([r["progress"] for r in rows]) > 0
+    task = PushingTask(Simulator(flow=PoiseuilleFlow(scale=1.5)), curves.clover(), max_steps=300)
+    val = Validation([Cell("clover_1.5", task, MPCController())], [1000, 1001], alpha=0.3, gate=True,
+                     observe_flow=False, weights=RewardWeights(), v_max=50.0)
+    ref = val.episodes(None)
+    rows = [run_episode(task, MPCController(), s, trace=False)[0] for s in (1000, 1001)]
+    assert [r["cte"] for r in ref] == [r["cte_mean"] for r in rows]  # alpha = 0 is the MPC alone
+    assert [r["seed"] for r in ref] == [1000, 1001] and {r["cell"] for r in ref} == {"clover_1.5"}
+    # the MPC against itself: every paired difference is zero, its interval the point
+    same = val.compare(ref, ref)
+    assert same["val_cte_diff"] == 0.0 and same["val_cte_diff_lo"] == same["val_cte_diff_hi"] == 0.0
+    assert same["val_pairs"] == 2 and same["val_cte"] == same["val_cte_mpc"] == np.mean([r["cte_mean"] for r in rows])
+    # a policy one px worse on the first seed and three on the second: the mean of the pairs, inside its interval
+    worse = [dict(r, cte=r["cte"] + d) for r, d in zip(ref, (1.0, 3.0))]
+    diff = val.compare(worse, ref)
+    assert diff["val_cte_diff"] == pytest.approx(2.0) and 1.0 <= diff["val_cte_diff_lo"] <= 2.0 <= diff["val_cte_diff_hi"] <= 3.0
+
+
+def test_the_bootstrap_interval_is_the_2_5_and_97_5_percentiles_of_resampled_means():
+    from micropush.learn.validation import interval
+
+    x = np.random.default_rng(3).normal(size=40)
+    lo, hi = interval(x, seed=7, n_resamples=4000)
+    rng = np.random.default_rng(11)
+    means = x[rng.integers(0, len(x), size=(20000, len(x)))].mean(axis=1)
+    want = np.percentile(means, [2.5, 97.5])
+    # the same percentiles of an independent resampling, to Monte-Carlo precision
+    assert abs(lo - want[0]) < 0.03 and abs(hi - want[1]) < 0.03
+    se = x.std(ddof=1) / np.sqrt(len(x))
+    assert hi - lo == pytest.approx(2 * 1.96 * se, rel=0.1)  # not a 90% (5/95) interval: that is 1.645 se
+
+
+
+def test_the_reward_weights_are_the_papers():
+    # Tab. IV of the paper, as literals: a test that derives its expectation from RewardWeights
+    # itself cannot see a changed weight
+    w = RewardWeights()
+    assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
+    assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
+    z = np.zeros(2)
+    # a step that moves nothing costs exactly the time penalty; each other term one at a time
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "", 50.0) == -0.002
+    assert reward(w, 3.0, 2.0, 1, 1.0, z, z, "", 50.0) == pytest.approx(5.0 + 3.0 - 0.12 - 0.002)
+    assert reward(w, 2.0, 2.0, 0, 0.0, np.array([50.0, 0.0]), z, "", 50.0) == pytest.approx(-0.002 - 0.005 - 0.002)
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "success", 50.0) == pytest.approx(8.0 - 0.002)
+    assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "failure", 50.0) == pytest.approx(-2.0 - 0.002)
+
+
+def test_training_resets_differ_and_repeat_from_the_training_seed(tmp_path):
+    from micropush.learn.sac import SACTrainer
+
+    def first_episodes(seed, n=5):
+        env = make_env(max_steps=50)
+        SACTrainer(env, train_config(seed=seed, hidden=[8, 8], progress=False), tmp_path / str(seed))
+        starts = []
+        for _ in range(n):
+            obs = env.reset()["observation"].numpy()
+            starts.append((env.episode_seed, np.array(env.task.sim.cell_xy), obs))
+        return starts
+
+    a, again, other = first_episodes(3), first_episodes(3), first_episodes(4)
+    seeds = [s for s, _, _ in a]
+    assert len(set(seeds)) == 5  # every reset is a new episode ...
+    cells = np.array([c for _, c, _ in a])
+    assert len({tuple(np.round(c, 6)) for c in cells}) == 5  # ... with another randomised start
+    # ... and the sequence is the training seed's: the same again, another for another seed
+    assert seeds == [s for s, _, _ in again]
+    assert all(np.array_equal(x, y) for (_, _, x), (_, _, y) in zip(a, again))
+    assert not set(seeds) & {s for s, _, _ in other}

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from analysis.stress import cube, mean_stat, method_of, paired_diff, prob_improvement, recovered, stratified_bootstrap, table
 
@@ -149,3 +150,14 @@ def test_steps_label_says_of_how_many_steps_a_snapshot_is():
                          "policy.total_steps": [500000, 500000, np.nan]})
     assert steps_label(rows) == "500k, 265k of 500k, 265k of ?"
     assert steps_label(rows.drop(columns=["policy.steps"])) == "-"
+
+
+def test_stratified_bootstrap_is_the_2_5_and_97_5_percentiles_of_its_resamples():
+    data = np.random.default_rng(2).random((3, 2, 20))  # runs x tasks x seeds
+    point, lo, hi = stratified_bootstrap(mean_stat, [data], np.random.default_rng(4), n_boot=1000)
+    rng = np.random.default_rng(4)  # the same draws, by hand
+    runs = rng.integers(0, 3, size=(1000, 2, 3))
+    seeds = rng.integers(0, 20, size=(1000, 2, 20))
+    t = np.arange(2)[None, :, None, None]
+    values = data[runs[..., None], t, seeds[:, :, None, :]].mean(axis=(1, 2, 3))
+    assert point == pytest.approx(data.mean()) and (lo, hi) == tuple(np.percentile(values, [2.5, 97.5]))

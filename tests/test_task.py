@@ -142,3 +142,29 @@ def test_training_plant_ranges_are_drawn_per_reset_from_the_episode_seed():
     plain = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
     a, b = plain.reset(np.random.default_rng(3)), task.reset(np.random.default_rng(3))
     assert np.array_equal(a.p_c, b.p_c) and np.array_equal(a.p_r, b.p_r)
+
+
+def test_a_waypoint_is_reached_at_exactly_the_reach_radius_and_not_beyond():
+    # model.md: reached when |p_c - w_i| <= r_wp. For a simulated cell the boundary has probability
+    # zero, so `<` would change no episode; the rule is still the spec's, and a cell placed on it
+    # is reached
+    w = np.array([[0.0, 0.0], [20.0, 0.0], [40.0, 0.0], [60.0, 0.0]])
+    tr = WaypointTracker(w, reach_radius=2.0)
+    tr.reset(1)
+    assert tr.update((22.0, 0.0)) == 1 and tr.index == 2  # exactly 2 px: reached
+    tr.reset(1)
+    assert tr.update((20.0, 2.0000001)) == 0 and tr.index == 1  # a hair outside: not
+    tr.reset(1)
+    assert tr.update((23.0, 0.0)) == 0 and tr.index == 1  # 1.5 r_wp: not reached
+    assert tr.distance((23.0, 0.0)) == pytest.approx(3.0)
+
+
+def test_a_cell_at_one_and_a_half_reach_radii_never_advances_the_task():
+    task = quiet_task(curves.circle(), max_steps=5)
+    task.reset(np.random.default_rng(0))
+    goal = task.tracker.goal
+    start = task.tracker.index
+    # hold the cell 1.5 r_wp from the active waypoint, radially outward (no flow, no noise: it stays)
+    task.sim.reset(task.sim.robot_xy, goal * (1 + 1.5 * task.reach_radius / np.linalg.norm(goal)), np.random.default_rng(1))
+    result = task.step(np.zeros(2))
+    assert result.advances == 0 and task.tracker.index == start and task.tracker.advances == 0

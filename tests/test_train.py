@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import torch
 
 from micropush.control.mpc import MPCController
@@ -21,7 +22,8 @@ from micropush.task import curves
 from micropush.task.pushing import PushingTask
 
 ROOT = Path(__file__).resolve().parent.parent
-METRICS = ["step", "episodes", "updates", "eval_return", "eval_success", "eval_progress", "eval_cte", "loss_qvalue", "alpha"]
+METRICS = ["step", "episodes", "updates", "val_return", "val_success", "val_success_diff", "val_cte", "val_cte_diff",
+           "val_cte_diff_lo", "val_cte_diff_hi", "loss_qvalue", "alpha"]
 
 
 def cmd(out, *extra):
@@ -39,8 +41,18 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     assert episodes["controller.policy"].iloc[0].endswith("policy.pt")
     log = pd.read_csv(out / "eval.csv")
     assert list(log.step) == [100, 200, 300]
-    ref = pd.read_csv(out / "eval_reference.csv")  # the MPC alone on the validation seed
-    assert list(ref.reference) == ["mpc"] and list(ref.seeds) == ["1000-1000"] and 0 < ref.eval_progress[0] <= 1
+    ref = pd.read_csv(out / "validation_reference.csv")  # the MPC alone on the validation's episodes
+    assert list(ref.seed) == [1000, 1001] and set(ref.cell) == {"clover_1"}
+    val = pd.read_csv(out / "validation.csv")  # the policy's, at each validation, on the same episodes
+    assert list(val.step) == [100, 100, 200, 200, 300, 300] and list(val.seed) == [1000, 1001] * 3
+    assert log.val_cte_mpc.eq(ref.cte.mean()).all() and log.val_pairs.eq(2).all()
+    assert log.val_cte_diff.tolist() == pytest.approx((val.groupby("step").cte.mean() - ref.cte.mean()).tolist())
+    # every validation keeps its policy, with a sidecar saying at which step
+    snaps = sorted((out / "snapshots").glob("*.pt"))
+    assert [p.name for p in snaps] == ["step_0000100.pt", "step_0000200.pt", "step_0000300.pt"]
+    assert json.loads(snaps[0].with_suffix(".json").read_text())["steps"] == 100
+    obs300 = torch.randn(20, 16, dtype=torch.float64)
+    assert not torch.equal(load_policy(snaps[0])(obs300), load_policy(snaps[2])(obs300))
     assert (out / "policy.json").exists() and (out / "checkpoint" / "state.pt").exists()
     sidecar = json.loads((out / "policy.json").read_text())
     assert sidecar["config"]["controller"]["policy"] is None  # not the composed default: a training reads none
@@ -108,8 +120,9 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     resumed, full = pd.read_csv(out / "eval.csv"), pd.read_csv(ref / "eval.csv")
     assert list(resumed.step) == [100, 200, 300, 400, 500, 600]
-    # a resumed run replays the uninterrupted one exactly
+    # a resumed run replays the uninterrupted one exactly, its validation episodes included
     pd.testing.assert_frame_equal(resumed[METRICS], full[METRICS])
+    pd.testing.assert_frame_equal(pd.read_csv(out / "validation.csv"), pd.read_csv(ref / "validation.csv"))
     # the sidecar records both segments and the wall time of all 600 steps
     sidecar = json.loads((out / "policy.json").read_text())
     assert [s["from_step"] for s in sidecar["segments"]][0] == 0 and len(sidecar["segments"]) == 2

@@ -1,0 +1,155 @@
+"""Mutation check: does the suite fail when the code is wrong? (`make mutants`; not part of `make test`)
+
+Each mutant is a one-line bug (an exact text, found once in its file, replaced by another) with the
+test files most likely to catch it. For each: apply it, run those tests (`-x`, no slow tests), put
+the file back, and count it killed when the tests fail. It prints one line per mutant and the kill
+rate, exits 1 if any mutant survives, and leaves the tree as it found it (every file is restored in
+a `finally`, and the run refuses to start on a file with uncommitted changes, so `git checkout`
+would undo anything a hard kill left).
+
+    python tests/mutants.py              # all of them
+    python tests/mutants.py reach flow   # those whose name contains one of the words
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str  # relative to the repository root
+    old: str  # must occur exactly once in the file
+    new: str
+    tests: tuple[str, ...]  # pytest arguments: files or node ids
+
+
+MUTANTS = (
+    # physics and the envelope
+    Mutant("envelope at 0.9 v_max", "micropush/sim/actuation.py",
+           "scale = min(1.0, v_max / (math.hypot(ux, uy) + eps))", "scale = min(1.0, 0.9 * v_max / (math.hypot(ux, uy) + eps))",
+           ("tests/test_physics.py",)),
+    Mutant("mu_s swapped with mu_k", "micropush/sim/simulator.py",
+           "h_nf, h_touch, ell, mu_s, mu_k = self.h_nf, self.h_touch, self.ell, self.mu_s, self.mu_k",
+           "h_nf, h_touch, ell, mu_s, mu_k = self.h_nf, self.h_touch, self.ell, self.mu_k, self.mu_s",
+           ("tests/test_physics.py",)),
+    Mutant("flow target not clipped", "micropush/sim/flow.py",
+           "self.target = min(max(target, self.low), self.high)", "self.target = target",
+           ("tests/test_flow.py",)),
+    # the task
+    Mutant("CTE sign flipped", "micropush/task/waypoints.py",
+           "return (px - wx) * -ty + (py - wy) * tx", "return (px - wx) * ty - (py - wy) * tx",
+           ("tests/test_task.py",)),
+    Mutant("reach radius doubled", "micropush/task/waypoints.py",
+           "self.r_wp = float(reach_radius)", "self.r_wp = 2.0 * float(reach_radius)",
+           ("tests/test_task.py",)),
+    Mutant("reach at < r_wp instead of <=", "micropush/task/waypoints.py",
+           "if math.hypot(cx - wx, cy - wy) > self.r_wp:", "if math.hypot(cx - wx, cy - wy) >= self.r_wp:",
+           ("tests/test_task.py",)),
+    # seeding
+    Mutant("one seed stream for task and controller", "micropush/seeding.py",
+           "return np.random.default_rng(task_ss), np.random.default_rng(controller_ss)",
+           "return np.random.default_rng(task_ss), np.random.default_rng(task_ss)",
+           ("tests/test_seeding.py",)),
+    Mutant("every episode seeded 0", "micropush/seeding.py",
+           "task_ss, controller_ss = np.random.SeedSequence(seed).spawn(2)",
+           "task_ss, controller_ss = np.random.SeedSequence(0).spawn(2)",
+           ("tests/test_seeding.py",)),
+    Mutant("episodes ignore their seed", "micropush/evaluate.py",
+           "task_rng, controller_rng = episode_rngs(seed)", "task_rng, controller_rng = episode_rngs(0)",
+           ("tests/test_seeding.py",)),
+    # the controllers
+    Mutant("contact gate dropped", "micropush/control/residual.py",
+           "if (gate and not contact) or alpha == 0.0:", "if alpha == 0.0:",
+           ("tests/test_resrl.py",)),
+    Mutant("residual bound x1.1", "micropush/control/residual.py",
+           "du = alpha * v_max * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)",
+           "du = 1.1 * alpha * v_max * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)",
+           ("tests/test_resrl.py",)),
+    Mutant("condensed MPC cell weight x1.1", "micropush/control/mpc_problem.py",
+           "q = (2.0 * dt) * (W.cell * self.w_c * (Lt @ cell) @ nn",
+           "q = (2.0 * dt) * (1.1 * W.cell * self.w_c * (Lt @ cell) @ nn",
+           ("tests/test_mpc.py",)),
+    Mutant("policy normaliser updating at evaluation", "micropush/control/policy_file.py",
+           "x = np.clip((np.asarray(obs, dtype=np.float64) - self.mean) * self.inv_std, -self.clip, self.clip).astype(np.float32)",
+           "self.mean = 0.99 * self.mean + 0.01 * np.asarray(obs); "
+           "x = np.clip((np.asarray(obs, dtype=np.float64) - self.mean) * self.inv_std, -self.clip, self.clip).astype(np.float32)",
+           ("tests/test_resrl.py",)),
+    # learning
+    Mutant("reward time weight +10%", "micropush/learn/reward.py",
+           "time: float = 0.002", "time: float = 0.0022",
+           ("tests/test_resrl.py",)),
+    Mutant("training resets from a fixed generator", "micropush/learn/env.py",
+           "return self.reset_to(int(self._seed_rng.integers(2**31)))",
+           "return self.reset_to(int(np.random.default_rng(0).integers(2**31)))",
+           ("tests/test_resrl.py",)),
+    Mutant("validation difference reversed", "micropush/learn/validation.py",
+           "diff = ours - theirs", "diff = theirs - ours",
+           ("tests/test_resrl.py",)),
+    Mutant("validation interval at 90%", "micropush/learn/validation.py",
+           "confidence_level=0.95", "confidence_level=0.90",
+           ("tests/test_resrl.py",)),
+    # statistics
+    Mutant("table bootstrap percentiles 5/95", "analysis/tables.py",
+           "return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))",
+           "return float(v.mean()), float(np.percentile(means, 5)), float(np.percentile(means, 95))",
+           ("tests/test_analysis.py", "-k", "not redraw and not small_multirun")),
+    Mutant("stratified bootstrap percentiles 5/95", "analysis/stress.py",
+           "lo, hi = np.nanpercentile(values, [2.5, 97.5])", "lo, hi = np.nanpercentile(values, [5, 95])",
+           ("tests/test_stress_analysis.py",)),
+)
+
+
+def apply(m: Mutant) -> str:
+    """Write the mutant into its file; returns the original text."""
+    path = ROOT / m.path
+    text = path.read_text()
+    count = text.count(m.old)
+    if count != 1:
+        raise SystemExit(f"mutant {m.name!r}: its text occurs {count} times in {m.path} (must be once): update the list")
+    path.write_text(text.replace(m.old, m.new))
+    return text
+
+
+def run(m: Mutant) -> tuple[bool, float]:
+    """(killed, seconds) of one mutant; the file is restored whatever happens."""
+    original = apply(m)
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow", *m.tests],
+                           cwd=ROOT, capture_output=True, text=True)
+    finally:
+        (ROOT / m.path).write_text(original)
+    # 1: a test failed; 2-4: the suite could not run the mutated code (an error is a kill too);
+    # 5: no test ran, which must not count as a kill
+    return p.returncode not in (0, 5), time.perf_counter() - t0
+
+
+def main(words: list[str]) -> int:
+    chosen = [m for m in MUTANTS if not words or any(w in m.name for w in words)]
+    if not chosen:
+        raise SystemExit(f"no mutant's name contains any of {words}; names: " + "; ".join(m.name for m in MUTANTS))
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", *sorted({m.path for m in chosen})], cwd=ROOT,
+                           capture_output=True, text=True).stdout.strip()
+    if dirty:
+        raise SystemExit(f"uncommitted changes in files the mutants edit (commit or stash them first):\n{dirty}")
+    start = time.perf_counter()
+    killed = 0
+    for i, m in enumerate(chosen, 1):
+        caught, seconds = run(m)
+        killed += caught
+        print(f"[{i:2d}/{len(chosen)}] {'caught  ' if caught else 'SURVIVED'} {m.name} ({m.path}; {' '.join(m.tests)}; {seconds:.0f} s)",
+              flush=True)
+    print(f"{killed} of {len(chosen)} mutants caught ({100 * killed / len(chosen):.0f}%) in {time.perf_counter() - start:.0f} s")
+    return 0 if killed == len(chosen) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
