@@ -16,7 +16,6 @@ from typing import Any, List, Optional
 
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
-
 VALIDATION_CURVES = ["circle", "clover", "square", "ellipse", "lemniscate", "rose", "rounded_polygon"]
 
 

@@ -44,7 +44,6 @@ from micropush.learn.validation import Validation
 from micropush.results import write_atomic
 from micropush.schema import TrainSchema
 
-
 REFERENCE = "validation_reference.csv"  # the MPC alone on the validation's episodes
 
 
