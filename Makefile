@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval learning-curve test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -120,9 +120,19 @@ generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves
 	$(BIN)/python -m micropush.run experiment=generalisation
 	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
 
+TRAININGS ?= stress_a030_fast_s0,stress_a030_fast_s1,stress_a030_fast_s2
+SNAPSHOT_STEPS ?= 50000,100000,200000,300000,400000,500000
+SNAPSHOTS = $(shell for t in $(subst $(comma), ,$(TRAININGS)); do for s in $(subst $(comma), ,$(SNAPSHOT_STEPS)); do \
+	printf 'runs/train/%s/snapshots/step_%07d.pt\n' $$t $$s; done; done | paste -sd, -)
+learning-curve: $(STAMP) ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); refreshes analysis/results
+	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=learning_curve controller.policy=$(SNAPSHOTS)
+	$(BIN)/python -m analysis.publish learning_curve runs/learning_curve --trace-seeds '' --format parquet
+
 # the stress study's table and figures, once its results exist (a clean clone has them committed)
 STRESS_ANALYSIS = @if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \
 	else echo "no $(RESULTS)/stress_eval yet (make stress-eval): the stress table and figures are not drawn"; fi
+LEARNING_ANALYSIS = @if [ -d $(RESULTS)/learning_curve ]; then $(BIN)/python -m analysis.learning_curve $(RESULTS)/learning_curve --base $(RESULTS)/stress_eval --tables tables --figures figures >/dev/null; \
+	else echo "no $(RESULTS)/learning_curve yet (make learning-curve): the learning-curve table and figure are not drawn"; fi
 GATING_ANALYSIS = @if [ -d $(RESULTS)/gating ]; then $(BIN)/python -m analysis.gating $(RESULTS)/gating --tables tables >/dev/null; \
 	else echo "no $(RESULTS)/gating yet (make gating): the gating table is not drawn"; fi
 
@@ -132,12 +142,14 @@ tables: $(STAMP) ## comparison, alpha-sweep and robustness tables (Markdown + La
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
 	$(STRESS_ANALYSIS)
 	$(GATING_ANALYSIS)
+	$(LEARNING_ANALYSIS)
 
 figures: $(STAMP) ## every figure (PNG + PDF) from analysis/results, into figures/
 	$(BIN)/python -m analysis.figures --runs $(RESULTS)/main_table --train $(RESULTS)/training --out figures
 	$(BIN)/python -m analysis.robustness $(RESULTS)/robustness --tables tables --figures figures
 	$(BIN)/python -m analysis.generalisation $(RESULTS)/generalisation --tables tables --figures figures
 	$(STRESS_ANALYSIS)
+	$(LEARNING_ANALYSIS)
 	$(BIN)/python -m analysis.curves_figure --out figures
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)

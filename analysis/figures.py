@@ -142,6 +142,28 @@ def poiseuille(ep: pd.DataFrame, out: Path) -> None:
     save(fig, out, "poiseuille")
 
 
+def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note: str) -> None:
+    """The paired validation of trainings (eval.csv rows with val_* columns, micropush.learn.validation):
+    success, CTE and completion-time differences from the MPC alone, with their 95% intervals; the
+    MPC alone is zero. `logs`: label -> log."""
+    metrics = (("success", "success - MPC"), ("cte", "mean |CTE| - MPC (px)"), ("time", "completion time - MPC (s)"))
+    fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.4))
+    colours = dict(zip(logs, sns.color_palette("tab10", n_colors=max(len(logs), 1))))
+    for label, log in logs.items():
+        for ax, (m, _) in zip(axes, metrics):
+            x = log.step / 1000
+            ax.plot(x, log[f"val_{m}_diff"], lw=1.2, marker="o", ms=2.5, color=colours[label], label=label)
+            ax.fill_between(x, log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], color=colours[label], alpha=0.12, lw=0)
+    for ax, (_, title) in zip(axes, metrics):
+        ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label="MPC alone")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("training steps (thousands)")
+    axes[0].legend(fontsize=7)
+    fig.text(0.5, 0.005, note, ha="center", fontsize=7)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    save(fig, out, name)
+
+
 def alpha_training(train_roots, out: Path, window: int = 5) -> None:
     logs = []
     for root in train_roots:

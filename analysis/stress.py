@@ -34,7 +34,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.figures import save  # noqa: E402
+from analysis.figures import save, validation_curves  # noqa: E402
 from analysis.tables import N_BOOT, keyed_rng, write  # noqa: E402
 
 # method (a contender without its training-seed suffix) -> label, in the table's order
@@ -47,13 +47,16 @@ METHODS = {
     "stress_a015": "ResRL-MPC, stress training (a=0.15)",
     "stress_a030_nogate": "no contact gate (a=0.30)",
     "stress_a030_flowobs": "sees the flow (a=0.30)",
+    "stress_a030_fast": "ResRL-MPC, stress training (a=0.30), train=fast",
 }
 GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 BASE = "mpc"
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
 MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
-ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs")
+# read against MAIN too: the ablations and the cheaper training protocol of the same residual
+ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast")
+CLASSICAL = ("pid", "mpc", "mpc_measured")  # no training protocol
 
 
 def method_of(contender: str) -> str:
@@ -147,6 +150,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
     for method, scale, group, tasks, at in cells(df, METHODS):
         rows, base = at[at.method == method], at[at.method == BASE]
         row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(),
+               "protocol": "-" if method in CLASSICAL or "train" not in rows else "train=" + "/".join(sorted(rows["train"].unique())),
                "steps": steps_label(rows), "n": len(rows)}
         success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
         if success is None:
@@ -195,7 +199,7 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
                 for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
 
     return pd.DataFrame({
-        "method": t.method.map(METHODS), "runs": t.runs, "policy steps": t.steps,
+        "method": t.method.map(METHODS), "runs": t.runs, "protocol": t.protocol, "policy steps": t.steps,
         "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
         "success": ci("success"), "success - MPC": ci("d_success", sign=True),
         "P(better than MPC)": ci("p_improve"), "share of flow-aware gain": ci("recovered", sign=True),
@@ -210,8 +214,10 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           "of improvement on the per-run success rates (ties count half), averaged over the curves. share of flow-aware "
           "gain: (success - MPC) / (flow-aware MPC - MPC), on the same resamples, shown where the flow-aware MPC's gain "
           "has its interval above 0 (1 = a residual that does as well as knowing the flow). success - stress a=0.30: "
-          "an ablation's (alpha 0.15, no contact gate, sees the flow) paired success difference from the stress-trained "
-          "alpha = 0.30 residual, both methods' training seeds resampled. CTE: whole-episode "
+          "an ablation's (alpha 0.15, no contact gate, sees the flow) or the cheaper protocol's paired success difference "
+          "from the stress-trained alpha = 0.30 residual of the paper protocol, both methods' training seeds resampled. "
+          "protocol: the SAC protocol of the training (train=sac: the paper's; train=fast: 1 update every 4 steps). "
+          "CTE: whole-episode "
           "mean |CTE|, every episode. policy steps: training steps of each run's policy (\"of 500k\": exported at a "
           "checkpoint of an unfinished training).")
 
@@ -252,6 +258,15 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
 
 def training_figure(root: Path, out: Path) -> None:
     logs = [(d.name, pd.read_csv(d / "eval.csv")) for d in sorted(root.glob("stress_*")) if (d / "eval.csv").exists()]
+    # the paired validation's logs get their own figure; the older unpaired ones keep theirs
+    paired = {name.removeprefix("stress_"): log for name, log in logs if "val_success_diff" in log}
+    if paired:
+        cells = pd.read_csv(next(root.glob("stress_*/validation_reference.csv")))
+        validation_curves(paired, out, "stress_validation",
+                          f"paired against the MPC alone on the same {len(cells)} episodes: "
+                          f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"
+                          f"{cells.seed.max()}; bands: 95% bootstrap intervals")
+    logs = [(name, log) for name, log in logs if "eval_success" in log]
     if not logs:
         return
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))

@@ -4,7 +4,8 @@ Both run the paper's update ratio (one environment step, then 2 gradient steps o
 [256, 256] actor and twin critics, buffer 1e5) on the clover training environment with the MPC
 inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each of
 ours (the default float32 fused loss, its opt-in bfloat16 variant, TorchRL's SACLoss) and SB3's,
-the ratios, and where our loop's time goes.
+the ratios, and where our loop's time goes; then the cheaper protocol (train=fast: 1 update every
+4 environment steps) beside the paper's (train=sac), both measured in the same run.
 
 It also times the bare-update floor: one SAC update written in plain PyTorch (cleanrl style: two
 `nn.Linear` critics, their targets, the actor, fused Adam, Polyak targets) on random batches of the
@@ -40,12 +41,18 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
     return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
 
 
-def ours(steps: int, loss: str, precision: str = "fp32") -> tuple[float, dict]:
-    cfg = train_config(total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
+def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac") -> tuple[float, dict]:
+    """Env steps/s of our loop under the `train=<preset>` protocol, and (for the paper's) where a step goes."""
+    cfg = train_config(preset, total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
         env = trainer.env
+        if preset != "sac":
+            trainer.cfg.total_steps = trainer.step + steps
+            t0 = time.perf_counter()
+            trainer.train(evaluate=False)
+            return steps / (time.perf_counter() - t0), {}
         parts = {"env step (MPC + sim)": 0.0, "2 SAC updates": 0.0}
         n = 100
         for _ in range(n):
@@ -155,6 +162,14 @@ def main() -> None:
         rates[name], parts = ours(args.steps, loss, precision)
         print(f"  where one step of ours ({name}) goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()),
               flush=True)
+    # the cheaper protocol against the paper's, same loop and loss, measured in this run
+    fast = ours(4 * args.steps, "fused", "fp32", preset="fast")[0]
+    paper = rates["train.loss=fused (default)"]
+    steps = train_config().total_steps
+    print(f"Training protocols, {steps} env steps each, 1 thread (validation not included):")
+    print(f"  train=sac (the paper's: 2 updates every step)  {paper:6.1f} env steps/s   a training {steps / paper / 3600:.2f} h")
+    print(f"  train=fast (1 update every 4 steps)          {fast:6.1f} env steps/s   a training {steps / fast / 3600:.2f} h "
+          f"({paper / fast:.2f} of the paper protocol's time)", flush=True)
     floor = bare_update_ms()
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")

@@ -1,0 +1,124 @@
+"""How many training steps does a residual need? The learning-curve study's table and figure.
+
+    python -m analysis.learning_curve analysis/results/learning_curve \
+        --base analysis/results/stress_eval --tables tables --figures figures
+
+From the episode rows of `experiment=learning_curve` (each validation snapshot of the trainings
+on the stress study's test cells: flow scale 1.5 and 2 x clover, square, circle x test seeds
+0-19) and the MPC's rows on the same cells and seeds (the stress study's). A snapshot's training
+is the directory its policy came from (runs/train/<training>/snapshots/step_<steps>.pt); the
+trainings of one method (their names without the _s<seed> suffix) are its runs. Per method and
+training steps, the paired success difference from the MPC, pooled over the six (curve, flow
+scale) tasks with equal weight: a stratified bootstrap over runs and seeds within each task
+(analysis.stress). "Steps to the final gain": the first snapshot from which every later one's
+gain lies inside the final snapshot's 95% interval.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from analysis.collect import collect  # noqa: E402
+from analysis.figures import save  # noqa: E402
+from analysis.stress import BASE, cube, mean_stat, method_of, paired_diff, stratified_bootstrap  # noqa: E402
+from analysis.tables import N_BOOT, keyed_rng, write  # noqa: E402
+
+SCALES = (1.5, 2.0)
+
+
+def with_tasks(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows of the learning-curve cells, each (curve, flow scale) one task: `curve` becomes
+    curve@scale, the key analysis.stress's cubes stratify on."""
+    df = df[df["flow.scale"].isin(SCALES)]
+    return df.assign(curve=df.curve + "@" + df["flow.scale"].map(lambda s: f"{s:g}"))
+
+
+def snapshots(df: pd.DataFrame) -> pd.DataFrame:
+    """The snapshot rows with their training (as `contender`), method and steps."""
+    training = df["controller.policy"].map(lambda p: Path(p).parts[-3])
+    return with_tasks(df.assign(contender=training, method=training.map(method_of), steps=df["policy.steps"].astype(int)))
+
+
+def table(snaps: pd.DataFrame, base: pd.DataFrame) -> pd.DataFrame:
+    tasks = tuple(sorted(snaps.curve.unique()))
+    base_success = cube(base, "success", tasks)
+    out = []
+    for (method, steps), rows in snaps.groupby(["method", "steps"], sort=True):
+        success = cube(rows, "success", tasks)
+        if success is None or base_success is None:
+            continue  # a snapshot with missing jobs: not a complete point
+        rng = keyed_rng("learning_curve", method, int(steps))
+        row = {"method": method, "steps": int(steps), "runs": rows.contender.nunique(), "n": len(rows)}
+        row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
+        row["gain"], row["gain_lo"], row["gain_hi"] = stratified_bootstrap(paired_diff, [success, base_success], rng)
+        out.append(row)
+    t = pd.DataFrame(out)
+    for method, rows in t.groupby("method"):
+        final = rows.iloc[-1]
+        inside = (rows.gain >= final.gain_lo) & (rows.gain <= final.gain_hi)
+        # the first step from which every later snapshot is inside the final interval
+        reached = rows.steps[inside[::-1].cummin()[::-1]].min()
+        t.loc[rows.index, "reached"] = [s == reached for s in rows.steps]
+    return t
+
+
+def shown(t: pd.DataFrame) -> pd.DataFrame:
+    def ci(name, sign=False):
+        f = "{:+.2f}" if sign else "{:.2f}"
+        return [f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+
+    return pd.DataFrame({"method": t.method, "training steps": [f"{s // 1000}k" for s in t.steps], "runs": t.runs,
+                         "n": t.n, "success": ci("success"), "success - MPC": ci("gain", sign=True),
+                         "final gain reached": ["from here" if r else "" for r in t.reached]})
+
+
+LEGEND = (f"Each training's validation snapshots on flow scale 1.5 and 2 x clover, square, circle x test seeds 0-19 "
+          f"(n episodes per row), the runs (training seeds) pooled. Mean [95% interval, stratified bootstrap over runs "
+          f"and seeds within each of the six curve x flow-scale tasks, {N_BOOT} resamples], the tasks weighted equally. "
+          "success - MPC: paired on the same seeds and cells. final gain reached: the first snapshot from which every "
+          "later snapshot's gain lies inside the final snapshot's interval.")
+
+
+def figure(t: pd.DataFrame, base_level: float, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(5.6, 3.4))
+    colours = dict(zip(sorted(t.method.unique()), sns.color_palette("tab10")))
+    for method, rows in t.groupby("method"):
+        ax.plot(rows.steps / 1000, rows.gain, marker="o", ms=3, color=colours[method], label=method)
+        ax.fill_between(rows.steps / 1000, rows.gain_lo, rows.gain_hi, color=colours[method], alpha=0.15, lw=0)
+    ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label=f"MPC alone (success {base_level:.2f})")
+    ax.set_xlabel("training steps (thousands)")
+    ax.set_ylabel("success - MPC (paired)")
+    ax.set_title("test seeds at 1.5x and 2x the flow, clover + square + circle", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    save(fig, out, "learning_curve")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+", help="the learning_curve results or sweep directories")
+    p.add_argument("--base", type=Path, required=True, help="the stress study's results (the MPC's rows)")
+    p.add_argument("--tables", default="tables")
+    p.add_argument("--figures", default="figures")
+    args = p.parse_args()
+    sns.set_theme(style="whitegrid", context="paper")
+    snaps = snapshots(collect(*args.roots))
+    base = collect(args.base)
+    base = with_tasks(base[base.contender == BASE])
+    base = base[base.curve.isin(set(snaps.curve)) & base.seed.isin(set(snaps.seed))]
+    t = table(snaps, base)
+    write(shown(t), Path(args.tables) / "learning_curve", LEGEND)
+    figure(t, float(base.success.mean()), Path(args.figures))
+    print(shown(t).to_markdown(index=False))
+
+
+if __name__ == "__main__":
+    main()
