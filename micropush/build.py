@@ -25,20 +25,24 @@ def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: An
     flow = instantiate(cfg.flow)
     sim = instantiate(cfg.simulator, flow=flow)
     waypoints = instantiate(curve)
-    check_in_workspace(waypoints, cfg)
+    check_in_workspace(waypoints, cfg, curve)
     closed = bool(curve.get("closed", True))  # only a file curve can be open
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 
-def check_in_workspace(waypoints, cfg: DictConfig) -> None:
-    """The cell on any waypoint with the robot behind it must fit inside the walls (one-line error)."""
+def check_in_workspace(waypoints, cfg: DictConfig, curve: DictConfig | None = None) -> None:
+    """The cell on any waypoint with the robot behind it must fit inside the walls (one-line error,
+    naming the file of a file curve)."""
     import numpy as np
+
+    curve = cfg.curve if curve is None else curve
+    name = f"curve.path={str(curve.path)!r}" if "path" in curve else "curve"
 
     sim = cfg.simulator
     room = sim.half_extent - sim.cell_radius - 2.0 * sim.robot_radius - cfg.task.spawn_gap
     reach = float(np.abs(np.asarray(waypoints)).max())
     if reach > room:
-        raise ValueError(f"curve is not allowed: it reaches {reach:.1f} px from the centre, beyond the {room:.1f} px the "
+        raise ValueError(f"{name} is not allowed: it reaches {reach:.1f} px from the centre, beyond the {room:.1f} px the "
                          f"workspace leaves (half_extent {sim.half_extent:g} - cell radius - robot diameter - spawn gap); "
                          "scale it down (curve.fit for a file)")
 

@@ -26,6 +26,13 @@ def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def current_umask() -> int:
+    """The process's umask (read by setting it and putting it back: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
     """Call `write(tmp)` on a temporary file beside `path`, then rename it onto `path`: readers
     never see a partial file, and a crash leaves the previous one."""
@@ -35,7 +42,7 @@ def atomic(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
     os.close(fd)
     try:
         write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a result file is for everyone to read
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it private: give it what open() would
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

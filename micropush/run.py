@@ -1,6 +1,7 @@
 """The command-line entry point: `python -m micropush.run [group=option ...] [key=value ...]`.
 
-Composes the Hydra config, validates it against the schemas (one-line errors, nothing written),
+Composes the Hydra config, validates it against the schemas (one-line errors; a refused run
+leaves no directory),
 builds the task and controller from their `_target_`s and, in `mode=eval`, rolls out
 `eval.episodes` seeded episodes, writing `episodes.csv` and `trace.parquet` to the run directory;
 in `mode=train` (controller=resrl) trains the residual policy with SAC into `train.dir`. A job
@@ -10,6 +11,7 @@ that fails leaves `error.txt` in its directory; in a multirun the other jobs go 
 from __future__ import annotations
 
 import re
+import shutil
 import sys
 import traceback
 from pathlib import Path
@@ -46,6 +48,9 @@ def main(cfg: DictConfig) -> None:
     except BaseException as e:
         if isinstance(e, KeyboardInterrupt) or (isinstance(e, SystemExit) and e.code in (0, None)):
             raise
+        if hc.mode != RunMode.MULTIRUN and getattr(e, "micropush_message", None):
+            discard(out_dir)  # a refused run (its one line is on stderr) leaves nothing behind
+            raise
         # a failed job leaves its reason beside its config; in a sweep the other jobs go on
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "error.txt").write_text(getattr(e, "micropush_message", None) or traceback.format_exc())
@@ -54,6 +59,25 @@ def main(cfg: DictConfig) -> None:
         if not isinstance(e, SystemExit):
             print(f"micropush: error: job {hc.job.num} failed: {type(e).__name__}: {e} (see {out_dir / 'error.txt'})",
                   file=sys.stderr)
+
+
+HYDRA_FILES = {".hydra", "run.log"}  # what Hydra writes into a run directory before the job starts
+
+
+def discard(out_dir: Path) -> None:
+    """Remove a refused run's directory, if it holds only what Hydra made, and the folders above
+    it that this leaves empty (below the working directory)."""
+    if not out_dir.is_dir() or not {p.name for p in out_dir.iterdir()} <= HYDRA_FILES:
+        return
+    shutil.rmtree(out_dir)
+    cwd = Path.cwd().resolve()
+    parent = out_dir.resolve().parent
+    while parent != cwd and cwd in parent.parents:
+        try:
+            parent.rmdir()  # only an empty one
+        except OSError:
+            break
+        parent = parent.parent
 
 
 def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:

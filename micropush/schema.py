@@ -63,8 +63,17 @@ def _check_value(key: str, value: Any, meta: dict) -> None:
             raise ConfigError(f"{key}={value!r} is not allowed: must be {_allowed(meta)}")
 
 
+def check_across(cfg: DictConfig) -> None:
+    """Bounds that join two groups."""
+    if "simulator" in cfg and "task" in cfg and cfg.simulator.latency_steps >= cfg.task.max_steps:
+        raise ConfigError(f"simulator.latency_steps={cfg.simulator.latency_steps} is not allowed: must be < "
+                          f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
+
+
 def validate(cfg: DictConfig, prefix: str = "") -> None:
     """Check every schema-typed node of `cfg` (recursively); raise ConfigError on the first bad value."""
+    if not prefix:
+        check_across(cfg)
     for name in cfg:
         node = cfg._get_node(name)
         key = f"{prefix}{name}"
@@ -72,6 +81,10 @@ def validate(cfg: DictConfig, prefix: str = "") -> None:
             continue
         schema = OmegaConf.get_type(node)
         if dataclasses.is_dataclass(schema):
+            names = [f.name for f in dataclasses.fields(schema)]
+            for extra in (k for k in node if k not in names):  # a +key=value under a schema
+                raise ConfigError(f"{key}.{extra} is not allowed: {key} has no such key (its keys: "
+                                  f"{', '.join(n for n in names if not n.startswith('_'))})")
             for f in dataclasses.fields(schema):
                 if f.name.startswith("_") or OmegaConf.is_interpolation(node, f.name):
                     continue  # an interpolated value is checked where it is defined
@@ -93,9 +106,10 @@ def _order(node: DictConfig, key: str, low: str, high: str) -> None:
 @dataclass
 class SimulatorSchema:
     _target_: str = "micropush.sim.simulator.Simulator"
-    dt: float = _v(gt=0, unit="s")
-    n_sub: int = _v(ge=1)
-    half_extent: float = _v(gt=0, unit="px")
+    # upper bounds keep memory and time sane: each is far beyond any physical setting
+    dt: float = _v(gt=0, le=1.0, unit="s")
+    n_sub: int = _v(ge=1, le=1000)
+    half_extent: float = _v(gt=0, le=1e5, unit="px")
     robot_radius: float = _v(gt=0, unit="px")
     cell_radius: float = _v(gt=0, unit="px")
     v_max: float = _v(gt=0, unit="px/s")
@@ -116,7 +130,7 @@ class SimulatorSchema:
     contact_gap: float = _v(ge=0, unit="px")
     position_noise: float = _v(ge=0, unit="px")
     velocity_filter_tau: float = _v(ge=0, unit="s")
-    latency_steps: int = _v(ge=0, unit="steps")
+    latency_steps: int = _v(ge=0, le=10000, unit="steps")  # and below task.max_steps (check_across)
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
@@ -170,14 +184,14 @@ class TurningPoiseuilleFlowSchema(PoiseuilleFlowSchema):
 @dataclass
 class CircleSchema:
     _target_: str = "micropush.task.curves.circle"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     radius: float = _v(gt=0, unit="px")
 
 
 @dataclass
 class CloverSchema:
     _target_: str = "micropush.task.curves.clover"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     a: float = _v(gt=0, unit="px")
     b: float = _v(gt=0, unit="px")
 
@@ -185,14 +199,14 @@ class CloverSchema:
 @dataclass
 class SquareSchema:
     _target_: str = "micropush.task.curves.square"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     side: float = _v(gt=0, unit="px")
 
 
 @dataclass
 class EllipseSchema:
     _target_: str = "micropush.task.curves.ellipse"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     a: float = _v(gt=0, unit="px")
     b: float = _v(gt=0, unit="px")
 
@@ -200,14 +214,14 @@ class EllipseSchema:
 @dataclass
 class LemniscateSchema:
     _target_: str = "micropush.task.curves.lemniscate"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     a: float = _v(gt=0, unit="px")
 
 
 @dataclass
 class RoseSchema:
     _target_: str = "micropush.task.curves.rose"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     petals: int = _v(ge=2)
     radius: float = _v(gt=0, unit="px")
     inner: float = _v(gt=0, lt=1)
@@ -216,7 +230,7 @@ class RoseSchema:
 @dataclass
 class RoundedPolygonSchema:
     _target_: str = "micropush.task.curves.rounded_polygon"
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     sides: int = _v(ge=3)
     radius: float = _v(gt=0, unit="px")
     corner_radius: float = _v(ge=0, unit="px")
@@ -226,7 +240,7 @@ class RoundedPolygonSchema:
 class FileCurveSchema:
     _target_: str = "micropush.task.curves.from_file"
     path: str = MISSING
-    n_waypoints: int = _v(ge=3)
+    n_waypoints: int = _v(ge=3, le=100_000)
     units: str = _v(choices=("px", "um"))
     closed: bool = MISSING
     centre: bool = MISSING
@@ -239,7 +253,7 @@ class TaskSchema:
     _target_: str = "micropush.task.pushing.PushingTask"
     reach_radius: float = _v(gt=0, unit="px")
     max_cte: float = _v(gt=0, unit="px")
-    max_steps: int = _v(ge=1)
+    max_steps: int = _v(ge=1, le=1_000_000)
     spawn_gap: float = _v(ge=0, unit="px")
     randomize: bool = MISSING
     centre_jitter: float = _v(ge=0, unit="px")
@@ -378,16 +392,16 @@ class ValidationSchema:
 
 @dataclass
 class TrainSchema:
-    total_steps: int = _v(ge=1)
+    total_steps: int = _v(ge=1, le=1_000_000_000)
     learning_starts: int = _v(ge=0)
-    batch_size: int = _v(ge=1)
-    buffer_size: int = _v(ge=1)
+    batch_size: int = _v(ge=1, le=65536)
+    buffer_size: int = _v(ge=1, le=100_000_000)
     gamma: float = _v(ge=0, le=1)
     tau: float = _v(gt=0, le=1)
     lr: float = _v(gt=0)
-    updates_per_step: int = _v(ge=0)
+    updates_per_step: int = _v(ge=0, le=1000)
     update_every: int = _v(ge=1, unit="env steps")
-    hidden: List[int] = _v(ge=1)
+    hidden: List[int] = _v(ge=1, le=8192)
     validation: ValidationSchema = MISSING
     checkpoint_every: int = _v(ge=1)
     reward_norm: bool = MISSING
@@ -405,9 +419,9 @@ class TrainSchema:
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
-    episodes: int = _v(ge=1)
-    seed: int = _v(ge=0)
-    workers: int = _v(ge=1)
+    episodes: int = _v(ge=1, le=1_000_000)
+    seed: int = _v(ge=0, lt=2**31)
+    workers: int = _v(ge=1, le=256)
     trace: bool = MISSING
     progress: bool = MISSING
 

@@ -135,6 +135,8 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
 
     where = f"curve.path={str(path)!r}"
     p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{where} is not allowed: it is a directory, not a curve file (.csv or .npy)")
     if not p.is_file():
         raise ValueError(f"{where} is not allowed: no such file")
     if units not in ("px", "um"):
@@ -156,9 +158,10 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ValueError(f"{where} is not allowed: unreadable or non-numeric rows ({first[:100]})") from None
     pts = np.asarray(pts, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] < 2:
-        raise ValueError(f"{where} is not allowed: need two columns x, y (got shape {pts.shape})")
-    pts = pts[:, :2]
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        # a third column could be anything (z, time, an index): which two are x, y is not guessed
+        raise ValueError(f"{where} is not allowed: need exactly two columns x, y, or a header naming x and y "
+                         f"(got shape {pts.shape})")
     if not np.isfinite(pts).all():
         raise ValueError(f"{where} is not allowed: it holds NaN or infinite values")
     distinct = np.unique(pts, axis=0)

@@ -1,0 +1,72 @@
+"""Bad input gets one line that names the bad value, and a refused run writes nothing."""
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# (command-line arguments, what the one line must name)
+BAD = [
+    (["simulator.latency_steps=1000000000"], "simulator.latency_steps=1000000000"),
+    (["simulator.latency_steps=3000"], "task.max_steps=3000"),
+    (["curve.n_waypoints=10000000"], "curve.n_waypoints=10000000"),
+    (["simulator.dt=1e300"], "simulator.dt"),
+    (["simulator.n_sub=100000000"], "simulator.n_sub"),
+    (["task.max_steps=10000000000"], "task.max_steps"),
+    (["eval.episodes=0"], "eval.episodes=0"),
+    (["eval.workers=100000"], "eval.workers=100000"),
+    (["+eval.foo=1"], "eval.foo"),
+    (["+simulator.massive=2"], "simulator.massive"),
+    (["flow.u_min=5", "flow.u_max=1"], "flow.u_min=5"),
+    (["simulator.mu_kinetic=0.5"], "simulator.mu_kinetic=0.5"),
+    (["mode=tran"], "mode='tran'"),
+    (["controller=nope"], "controller=nope"),
+    (["curve=file"], "curve.path"),
+    (["curve=file", "curve.path=missing.csv"], "missing.csv"),
+    (["curve=file", "curve.path=curves"], "'curves' is not allowed: it is a directory"),
+    (["curve=file", "curve.path=letters.csv"], "letters.csv"),
+    (["curve=file", "curve.path=three.csv"], "three.csv"),
+    (["curve=file", "curve.path=two.csv"], "two.csv"),
+    (["curve=file", "curve.path=far.csv", "curve.fit=2000"], "far.csv"),
+    (["curve=clover", "curve.n_waypoints=141"], "curve.n_waypoints=141"),
+    (["curve=square", "curve.n_waypoints=142"], "curve.n_waypoints=142"),
+    (["controller.policy=nope.pt"], "nope.pt"),
+    (["controller.policy=curves"], "'curves'"),
+    (["controller.policy=notapolicy.pt"], "notapolicy.pt"),
+    (["controller=resrl", "controller.alpha=0.3"], "controller.alpha=0.3"),
+    (["mode=train", "controller=pid"], "controller=pid"),
+    (["mode=train", "train.validation.cells=[]"], "train.validation.cells"),
+    (["mode=train", "train.validation.seed=3"], "train.validation.seed=3"),
+]
+
+
+def files(d: Path) -> None:
+    (d / "curves").mkdir()
+    (d / "letters.csv").write_text("x,y\n0,0\n1,a\n2,2\n")
+    (d / "three.csv").write_text("0,0,0\n10,0,1\n10,10,2\n")
+    (d / "two.csv").write_text("x,y\n0,0\n0,0\n")
+    (d / "far.csv").write_text("x,y\n0,0\n100,0\n100,100\n")
+    (d / "notapolicy.pt").write_text("not a policy")
+
+
+def refuse(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "micropush.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env=env)
+
+
+def test_each_bad_input_gets_one_line_naming_it_and_writes_nothing(tmp_path):
+    files(tmp_path)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda case: refuse(case[0], tmp_path), BAD))
+    for (args, named), p in zip(BAD, results):
+        lines = [line for line in p.stderr.splitlines() if line.strip()]
+        assert p.returncode != 0, (args, p.stdout[-500:])
+        assert len(lines) == 1 and lines[0].startswith("micropush: error: "), (args, p.stderr[-2000:])
+        assert named in lines[0], (args, lines[0])
+    # nothing written: no run directory, no runs/, no outputs, no error.txt
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
