@@ -4,9 +4,12 @@ into one tidy table."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import pandas as pd
+
+from micropush.progress import read_status
 
 
 def collect(*roots: str | Path) -> pd.DataFrame:
@@ -15,6 +18,12 @@ def collect(*roots: str | Path) -> pd.DataFrame:
     for root in roots:
         files = sorted([*Path(root).rglob("episodes.csv"), *Path(root).rglob("episodes.parquet")])
         for f in files:
+            status = read_status(f.parent)
+            if status is not None and not status.get("complete", True):
+                # a run in progress or interrupted (micropush.progress): its rows are not a result yet
+                print(f"left out {f.parent}: incomplete ({status.get('done')} of {status.get('of')} episodes; "
+                      "rerun its command with eval.resume=true to finish it)", file=sys.stderr)
+                continue
             # a parquet file may carry the index it was written with: rows align by position here
             df = (pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)).reset_index(drop=True)
             frames.append(pd.concat([pd.DataFrame({"run_dir": [str(f.parent)] * len(df)}), df], axis=1))

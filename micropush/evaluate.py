@@ -7,6 +7,7 @@ are fully reset. So episodes can run in any order or process and give identical 
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Protocol
@@ -107,6 +108,8 @@ _worker: tuple[PushingTask, Controller] | None = None
 
 def _init_worker(make: Callable[[], tuple[PushingTask, Controller]]) -> None:
     global _worker
+    # Ctrl-C reaches the whole process group: the parent handles it (and keeps what is finished)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker = make()
 
 
@@ -130,5 +133,9 @@ def iter_episodes(
         for seed in seeds:
             yield run_episode(task, controller, seed, trace)
         return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(make,)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(make,))
+    try:
         yield from pool.map(_run_in_worker, seeds, [trace] * len(seeds))
+    finally:
+        # an interrupted caller (Ctrl-C, SIGTERM) waits for the running episodes only
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -3,6 +3,7 @@ config into `episodes.csv` and `trace.parquet`, every row carrying the config's 
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 
@@ -13,44 +14,88 @@ from tqdm import tqdm
 from micropush.build import Builder
 from micropush.control.policy_file import policy_columns
 from micropush.evaluate import iter_episodes
+from micropush.progress import Progress, config_key
 from micropush.results import flatten, write_atomic
 
 GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant", "contender")
 
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
-    """The columns every result row carries: the group choices, then every config value."""
+    """The columns every result row carries: the group choices, then every config value (but
+    eval.resume, which says how the run was started, not what it computed)."""
     cols = {g: choices.get(g) for g in GROUPS}
     tree = OmegaConf.to_container(cfg, resolve=True)
     cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
+    cols.pop("eval.resume", None)
     if cols.get("controller.policy"):
         cols.update(policy_columns(str(cols["controller.policy"])))
     return cols
 
 
+class Interrupted(SystemExit):
+    """Ctrl-C or SIGTERM during an evaluation, after its one line: what it finished is kept."""
+
+
+def _terminate(signum, frame):  # SIGTERM as Ctrl-C, so that one handler keeps what is finished
+    raise KeyboardInterrupt
+
+
 def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
-    """Roll out `eval.episodes` seeded episodes; write episodes.csv (and trace.parquet) atomically."""
+    """Roll out `eval.episodes` seeded episodes; write episodes.csv (and trace.parquet) atomically.
+
+    Each finished episode is kept as it arrives (micropush.progress). A Ctrl-C or SIGTERM writes
+    the episodes finished so far, marks the run incomplete (status.json) and exits in one line;
+    the same command with eval.resume=true in the same directory runs only the missing seeds and
+    writes what an uninterrupted run would have. With eval.resume=true a complete run of the same
+    config is kept as it is (a rerun sweep skips its finished jobs)."""
     seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
-    rows, traces = [], []
-    bar = tqdm(total=len(seeds), desc=f"{choices.get('controller')} on {choices.get('curve')}",
+    columns = config_columns(cfg, choices)
+    progress = Progress(out_dir, config_key(columns), len(seeds))
+    if cfg.eval.resume and progress.finished():
+        print(f"complete already (eval.resume=true): kept {out_dir / 'episodes.csv'}")
+        return pd.read_csv(out_dir / "episodes.csv")
+    done = set(progress.start(cfg.eval.resume))
+    todo = [s for s in seeds if s not in done]
+    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc=f"{choices.get('controller')} on {choices.get('curve')}",
                unit="ep", file=sys.stderr,
                disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs)
-    for row, trace in iter_episodes(Builder(cfg), seeds, cfg.eval.workers, cfg.eval.trace):
-        rows.append(row)
-        if trace is not None:
-            traces.append(pd.DataFrame(trace))
-        bar.update(1)
-        bar.set_postfix(success=f"{sum(r['success'] for r in rows)}/{len(rows)}")
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: SIGTERM keeps its default
+        previous = None
+    try:
+        for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace):
+            progress.add(row, pd.DataFrame(trace) if trace is not None else None)
+            bar.update(1)
+    except KeyboardInterrupt:
+        bar.close()
+        n = write_results(progress, seeds, columns, choices, out_dir)
+        print(f"micropush: interrupted: kept {n} of {len(seeds)} episodes in {out_dir / 'episodes.csv'} (marked "
+              f"incomplete in status.json); to finish, rerun with eval.resume=true hydra.run.dir={out_dir}", file=sys.stderr)
+        raise Interrupted(130) from None
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     bar.close()
-    columns = config_columns(cfg, choices)
-    episodes = pd.DataFrame([{**columns, "episode": i, **r} for i, r in enumerate(rows)])
+    write_results(progress, seeds, columns, choices, out_dir)
+    return pd.read_csv(out_dir / "episodes.csv")
+
+
+def write_results(progress: Progress, seeds: list[int], columns: dict, choices: dict, out_dir: Path) -> int:
+    """episodes.csv (and trace.parquet) from the finished episodes, in seed order; the status says
+    whether every seed is in. Returns the number of episodes written."""
+    by_seed = {r["seed"]: r for r in progress.rows()}
+    finished = [s for s in seeds if s in by_seed]
+    episodes = pd.DataFrame([{**columns, "episode": seeds.index(s), **by_seed[s]} for s in finished])
     write_atomic(episodes, out_dir / "episodes.csv")
+    traces = progress.traces(finished)
     if traces:
         trace_df = pd.concat(traces, ignore_index=True)
         for g in ("controller", "curve", "flow"):
             trace_df.insert(0, g, choices.get(g))
         write_atomic(trace_df, out_dir / "trace.parquet")
-    return episodes
+    progress.finish(len(finished), complete=len(finished) == len(seeds))
+    return len(finished)
 
 
 def group_file_values(group: str, option: str) -> dict:

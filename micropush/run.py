@@ -43,11 +43,14 @@ def fail(message: str) -> None:
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
+    (out_dir / "error.txt").unlink(missing_ok=True)  # a rerun job's earlier failure is not this run's
     try:
         run_job(cfg, out_dir, dict(hc.runtime.choices))
     except BaseException as e:
-        if isinstance(e, KeyboardInterrupt) or (isinstance(e, SystemExit) and e.code in (0, None)):
-            raise
+        from micropush.jobs import Interrupted
+
+        if isinstance(e, (KeyboardInterrupt, Interrupted)) or (isinstance(e, SystemExit) and e.code in (0, None)):
+            raise  # an interrupted evaluation has said so and kept its episodes: no error.txt
         if hc.mode != RunMode.MULTIRUN and getattr(e, "micropush_message", None):
             discard(out_dir)  # a refused run (its one line is on stderr) leaves nothing behind
             raise
@@ -98,7 +101,12 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
             if isinstance(cause, (FileNotFoundError, ValueError)):
                 fail(str(cause).strip('"'))
             raise
-        episodes = evaluate(cfg, out_dir, choices)
+        from micropush.progress import ResumeError
+
+        try:
+            episodes = evaluate(cfg, out_dir, choices)
+        except ResumeError as e:
+            fail(str(e))
         # the summary row names every physics, flow or belief value that is not its group file's
         changed = non_defaults(cfg, choices)
         label = episodes.assign(flow=episodes.flow + (f" ({changed})" if changed else ""))

@@ -424,6 +424,7 @@ class EvalSchema:
     workers: int = _v(ge=1, le=256)
     trace: bool = MISSING
     progress: bool = MISSING
+    resume: bool = MISSING
 
 
 def register() -> None:

@@ -8,6 +8,7 @@ mode: eval
 eval:
   trace: true
   progress: false
+  resume: true            # a rerun keeps the finished jobs and completes the rest (rm -r the sweep dir to start over)
 
 hydra:
   mode: MULTIRUN

@@ -15,6 +15,7 @@ controller:
 eval:
   trace: false
   progress: false
+  resume: true            # a rerun keeps the finished jobs and completes the rest (rm -r the sweep dir to start over)
 
 hydra:
   mode: MULTIRUN

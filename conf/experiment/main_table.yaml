@@ -6,11 +6,13 @@ defaults:
   - override /flow: poiseuille
 
 mode: eval
+eval:
+  resume: true                # a rerun keeps the finished jobs and completes the rest (rm -r runs/main_table to start over)
 
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: runs/main_table      # a fixed place for make tables / make figures; a rerun replaces its jobs
+    dir: runs/main_table      # a fixed place for make tables / make figures
   sweeper:
     params:
       controller: pid,mpc,mpc_measured,resrl

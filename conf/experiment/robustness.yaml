@@ -9,11 +9,12 @@ mode: eval
 eval:
   trace: false            # episode rows only: the grid's traces would be gigabytes
   progress: false
+  resume: true            # a rerun keeps the finished jobs and completes the rest (rm -r the sweep dir to start over)
 
 hydra:
   mode: MULTIRUN
   sweep:
-    dir: runs/robustness      # a fixed place for make robustness; a rerun replaces its jobs
+    dir: runs/robustness      # a fixed place for make robustness; a rerun keeps its finished jobs
     subdir: ${hydra:runtime.choices.stress}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
   sweeper:
     params:

@@ -9,6 +9,7 @@ mode: eval
 eval:
   trace: false
   progress: false
+  resume: true            # a rerun keeps the finished jobs and completes the rest (rm -r the sweep dir to start over)
 
 hydra:
   mode: MULTIRUN
