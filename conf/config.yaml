@@ -17,10 +17,10 @@ mode: eval                # eval: roll out eval.episodes seeded episodes and wri
 
 hydra:
   run:
-    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
+    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.controller}_${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}}
   sweep:
     dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra:runtime.choices.controller}_${hydra:runtime.choices.curve}
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.controller}_${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}}
   job:
     chdir: false
   callbacks:

@@ -156,10 +156,12 @@ def precheck(args: list[str]) -> None:
     except Exception as e:  # noqa: BLE001 - any parse error becomes the one-line message
         fail(_one_line(e))
     fixed = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
-    variants = [fixed]
+    variants = []
     for o in parsed:
         if o.is_sweep_override() and not o.key_or_group.startswith("hydra"):
             variants += [fixed + [f"{o.get_key_element()}={v}"] for v in o.sweep_string_iterator()]
+    # a sweep's fixed overrides alone may lack what each job gets (curve=file with curve.path=a,b)
+    variants = variants or [fixed]
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         for overrides in variants:
             try:

@@ -454,3 +454,15 @@ def register() -> None:
         ("eval", "default", EvalSchema),
     ):
         cs.store(group=f"schema/{group}", name=name, node=node)
+    if not OmegaConf.has_resolver("curve_label"):
+        OmegaConf.register_new_resolver("curve_label", curve_label)
+
+
+def curve_label(choice: str, path: str | None = None) -> str:
+    """A run directory's name for its curve: the group option, and a file curve's file stem
+    (`file-my_curve`), so that a sweep over curve files gives each its own directory."""
+    from pathlib import Path
+
+    if choice == "file" and path:
+        return f"file-{Path(str(path)).stem}"
+    return str(choice)
