@@ -336,6 +336,7 @@ class ResRLSchema:
     policy: str = MISSING
     gate: bool = MISSING
     observe_flow: bool = MISSING
+    unrecorded_policy: bool = MISSING
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:

@@ -37,6 +37,8 @@ BAD = [
     (["controller.policy=curves"], "'curves'"),
     (["controller.policy=notapolicy.pt"], "notapolicy.pt"),
     (["controller=resrl", "controller.alpha=0.3"], "controller.alpha=0.3"),
+    (["controller.policy=bare/policy.pt"], "has no sidecar policy.json"),
+    (["controller.policy=misshapen/policy.pt"], "size mismatch"),
     (["mode=train", "controller=pid"], "controller=pid"),
     (["mode=train", "train.validation.cells=[]"], "train.validation.cells"),
     (["mode=train", "train.validation.seed=3"], "train.validation.seed=3"),
@@ -50,6 +52,20 @@ def files(d: Path) -> None:
     (d / "two.csv").write_text("x,y\n0,0\n0,0\n")
     (d / "far.csv").write_text("x,y\n0,0\n100,0\n100,100\n")
     (d / "notapolicy.pt").write_text("not a policy")
+    import shutil
+
+    import torch
+
+    from micropush.control.policy_file import resolve_policy
+
+    shipped = resolve_policy("resrl_clover_a015")
+    (d / "bare").mkdir()
+    shutil.copy(shipped, d / "bare" / "policy.pt")  # the weights without their sidecar
+    (d / "misshapen").mkdir()
+    blob = torch.load(shipped, weights_only=True)
+    blob["hidden"] = [128, 128]  # a shape record its weights do not have
+    torch.save(blob, d / "misshapen" / "policy.pt")
+    shutil.copy(shipped.with_suffix(".json"), d / "misshapen" / "policy.json")
 
 
 def refuse(args: list[str], cwd: Path) -> subprocess.CompletedProcess:

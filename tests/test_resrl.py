@@ -172,8 +172,11 @@ def test_residual_controller_uses_policy_only_in_contact(tmp_path):
     policy = policy_from_actor(actor, np.zeros(OBS_DIM), np.ones(OBS_DIM), [32, 32])
     with torch.no_grad():
         policy.mlp[-1].bias[:2] = 5.0  # a policy that always pushes +x, +y
-    path = save_policy(policy, tmp_path / "p.pt")
-    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(path))
+    path = save_policy(policy, tmp_path / "p.pt")  # no sidecar: nothing records its training's settings ...
+    with pytest.raises(ValueError, match="has no sidecar p.json"):
+        ResidualMPCController(MPCController(), alpha=0.15, policy=str(path))
+    # ... so it runs only when the user states that these are its settings
+    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(path), unrecorded_policy=True)
     task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.circle(), max_steps=300)
     _, tr = run_episode(task, ctl, seed=0)
     du = np.stack([tr["u_x"] - tr["u_nom_x"], tr["u_y"] - tr["u_nom_y"]], axis=1)
@@ -377,3 +380,20 @@ def test_training_resets_differ_and_repeat_from_the_training_seed(tmp_path):
     assert seeds == [s for s, _, _ in again]
     assert all(np.array_equal(x, y) for (_, _, x), (_, _, y) in zip(a, again))
     assert not set(seeds) & {s for s, _, _ in other}
+
+
+def test_the_gymnasium_environment_refuses_bad_names_and_non_finite_actions_in_one_line():
+    import gymnasium as gym
+
+    import micropush.learn.gym_env  # noqa: F401 - registers the id
+
+    for kwargs, named in (({"curve": "nope"}, "curve=nope"), ({"flow": "nah"}, "flow=nah"),
+                          ({"alpha": 2.0}, "controller.alpha=2.0")):
+        with pytest.raises(ValueError, match=named) as e:
+            gym.make("micropush/ResidualPush-v0", **kwargs)
+        assert "\n" not in str(e.value)
+    env = make_env(max_steps=20)
+    env.reset()
+    for bad in ([np.nan, 0.0], [0.0, np.inf]):
+        with pytest.raises(ValueError, match="must be finite"):
+            env.step_numpy(np.array(bad))

@@ -121,9 +121,10 @@ def load_policy(path: str | os.PathLike) -> ResidualPolicy:
         policy = ResidualPolicy(int(blob["obs_dim"]), 2, blob["hidden"])
         policy.load_state_dict(blob["state_dict"])
     except (RuntimeError, TypeError, ValueError) as e:
-        first = str(e).strip().splitlines()[0]
+        # torch's message puts its detail on the lines after a heading that ends in a colon
+        detail = " ".join(line.strip() for line in str(e).strip().splitlines() if line.strip())
         raise PolicyFileError(f"controller.policy={str(path)!r} does not match its own shape record "
-                              f"(obs_dim={blob.get('obs_dim')}, hidden={blob.get('hidden')}): {first[:120]}") from None
+                              f"(obs_dim={blob.get('obs_dim')}, hidden={blob.get('hidden')}): {detail[:300]}") from None
     policy.eval()
     return policy
 

@@ -13,7 +13,16 @@ import numpy as np
 from micropush.control.base import Controller
 from micropush.control.model import NominalModel
 from micropush.control.mpc import MPCController
-from micropush.control.policy_file import NumpyPolicy, ResidualPolicy, load_policy, policy_settings, resolve_policy, trained_alpha
+from micropush.control.policy_file import (
+    NumpyPolicy,
+    ResidualPolicy,
+    load_policy,
+    policy_settings,
+    read_sidecar,
+    resolve_policy,
+    sidecar_path,
+    trained_alpha,
+)
 from micropush.control.residual import compose, obs_dim, observation
 from micropush.task.pushing import TaskObservation
 
@@ -27,11 +36,13 @@ class ResidualMPCController(Controller):
         model: the nominal model (for a factory `mpc`; default: the shipped nominal values).
         gate: the contact gate (False: the ablation whose residual acts in every phase).
         observe_flow: the policy also sees the measured centreline speed (a 17-d observation).
+        unrecorded_policy: accept a policy file without its sidecar (whose alpha, gate and
+            inputs are then the ones given here).
     """
 
     def __init__(self, mpc: MPCController | Callable[..., MPCController], alpha: float = 0.15,
                  policy: str | ResidualPolicy = "resrl_clover_a015", model: NominalModel | None = None,
-                 gate: bool = True, observe_flow: bool = False):
+                 gate: bool = True, observe_flow: bool = False, unrecorded_policy: bool = False):
         super().__init__()
         self.mpc = mpc if isinstance(mpc, MPCController) else mpc(model=model if model is not None else NominalModel())
         self.model = self.mpc.model
@@ -42,6 +53,11 @@ class ResidualMPCController(Controller):
             self.policy = policy
         elif self.alpha > 0:
             path = resolve_policy(policy)
+            if read_sidecar(path) is None and not unrecorded_policy:
+                # without policy.json nothing says which alpha, gate and inputs the policy was trained for
+                raise ValueError(f"controller.policy={policy!r} is not allowed: it has no sidecar {sidecar_path(path).name} "
+                                 "recording its training's alpha, gate and inputs; pass controller.unrecorded_policy=true to "
+                                 "run it with controller.alpha, controller.gate and controller.observe_flow as given")
             trained = trained_alpha(path)
             if trained is not None and not np.isclose(trained, self.alpha):
                 # the policy's actions are fractions of its training bound: another alpha rescales them silently

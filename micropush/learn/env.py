@@ -93,6 +93,8 @@ class ResidualPushEnv(EnvBase):
 
     def step_numpy(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool]:
         """One step with a numpy action; returns (observation, reward, terminated, truncated)."""
+        if not np.isfinite(action).all():  # a NaN would poison the state and every later observation
+            raise ValueError(f"action={np.asarray(action).tolist()} is not allowed: must be finite (in [-1, 1]^2)")
         contact = self.mpc.contact
         u, du = compose(self._u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
         res = self.task.step(u)

@@ -46,20 +46,21 @@ class GymResidualPushEnv(gym.Env):
 def make(curve: str = "clover", flow: str = "poiseuille", alpha: float = 0.15, randomize: bool = True,
          overrides: list[str] | tuple[str, ...] = (), seed: int = 0) -> GymResidualPushEnv:
     """The residual-learning environment of `controller=resrl curve=<curve> flow=<flow>` with the
-    config's plant, nominal MPC and training plant ranges (`train.randomize`)."""
-    from omegaconf import OmegaConf
-
-    from micropush.build import build_nominal_mpc, build_task
+    config's plant, nominal MPC and training plant ranges (`train.randomize`): the training job's
+    own builder (`micropush.learn.job.make_env`). A bad name or value raises a one-line ValueError."""
     from micropush.config import compose_config
-    from micropush.schema import validate
+    from micropush.learn.job import make_env
+    from micropush.run import _one_line
+    from micropush.schema import ConfigError, validate
 
-    cfg = compose_config(["controller=resrl", f"curve={curve}", f"flow={flow}", f"controller.alpha={alpha}", *overrides])
-    validate(cfg)
-    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
-    task = build_task(cfg, randomize=randomize, plant_ranges=ranges)
-    env = ResidualPushEnv(task, build_nominal_mpc(cfg), cfg.controller.alpha, seed=seed,
-                          gate=cfg.controller.gate, observe_flow=cfg.controller.observe_flow)
-    return GymResidualPushEnv(env)
+    try:
+        cfg = compose_config(["controller=resrl", f"curve={curve}", f"flow={flow}", f"controller.alpha={alpha}", *overrides])
+        validate(cfg)
+    except ConfigError:
+        raise
+    except Exception as e:  # noqa: BLE001 - Hydra's multi-line composition errors, as one line
+        raise ValueError(_one_line(e)) from None
+    return GymResidualPushEnv(make_env(cfg, randomize=randomize, seed=seed))
 
 
 if ENV_ID not in gym.registry:

@@ -45,12 +45,14 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         raise TrainJobError(str(e)) from None
 
 
-def make_env(cfg: DictConfig) -> ResidualPushEnv:
-    """The training environment: randomised resets, the plant drawn from `train.randomize` at each."""
+def make_env(cfg: DictConfig, randomize: bool = True, seed: int = 0) -> ResidualPushEnv:
+    """The training environment (TorchRL's; `micropush.learn.gym_env` wraps the same): randomised
+    resets (`randomize`), the plant drawn from `train.randomize` at each; `seed` starts its stream
+    of episode seeds (the trainer reseeds it from train.seed)."""
     ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
     ctl = cfg.controller
-    return ResidualPushEnv(build_task(cfg, randomize=True, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
-                           gate=ctl.gate, observe_flow=ctl.observe_flow)
+    return ResidualPushEnv(build_task(cfg, randomize=randomize, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
+                           seed=seed, gate=ctl.gate, observe_flow=ctl.observe_flow)
 
 
 def make_validation(cfg: DictConfig, weights: RewardWeights = RewardWeights()) -> Validation:
