@@ -11,6 +11,7 @@ defaults:
   - stress: nominal       # stress=<axis>_<level>: one robustness stress on the plant (conf/stress/)
   - experiment: null      # experiment=alpha_sweep | main_table: the paper's sweeps
   - override hydra/launcher: local   # hydra/launcher=slurm for a SLURM cluster
+  - override hydra/job_logging: none  # the jobs log nothing: no empty run.log in every run directory
 
 mode: eval                # eval: roll out eval.episodes seeded episodes and write the results;
                           # train: SAC for controller=resrl (writes to train.dir, resumable)

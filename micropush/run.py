@@ -64,7 +64,7 @@ def main(cfg: DictConfig) -> None:
                   file=sys.stderr)
 
 
-HYDRA_FILES = {".hydra", "run.log"}  # what Hydra writes into a run directory before the job starts
+HYDRA_FILES = {".hydra", "run.log"}  # what Hydra writes into a run directory before the job (run.log: with job logging on)
 
 
 def discard(out_dir: Path) -> None:

@@ -300,10 +300,17 @@ def _full_redraw_s(viewer, n: int = 10) -> float:
     return (time.perf_counter() - t0) / n
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments get one line (argparse adds a usage line; --help still shows it)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    p = argparse.ArgumentParser(prog="python -m micropush.view", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = OneLineParser(prog="python -m micropush.view", description=__doc__,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("target", nargs="*", help="a run directory (holds trace.parquet), or Hydra overrides key=value")
     p.add_argument("--seed", type=int, default=None, help="the episode seed (default: the run's first; live: 0)")
     p.add_argument("--save", type=Path, default=None, help="PATH.png (a still at --time) or PATH.gif / PATH.mp4")
@@ -313,6 +320,12 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     if args.save is not None and args.save.suffix.lower() not in (".png", ".gif", ".mp4"):
         p.error(f"--save {args.save}: the suffix must be .png, .gif or .mp4")
+    if args.save is not None and not args.save.parent.is_dir():
+        p.error(f"--save {args.save}: no such folder {args.save.parent} (create it first)")
+    if args.every < 1:
+        p.error(f"--every {args.every}: must be >= 1 (control steps per frame)")
+    if args.time is not None and not args.time >= 0:
+        p.error(f"--time {args.time}: must be >= 0 (s)")
     overrides = [a for a in args.target if "=" in a]
     if overrides or not args.target:
         source = LiveSource(overrides, args.seed if args.seed is not None else 0)

@@ -74,3 +74,12 @@ def test_the_real_window_opens_under_xvfb_and_draws_a_frame(run_dir, tmp_path):
         assert "FigureManagerTk" in p.stdout and shot.stat().st_size > 20_000
     finally:
         xvfb.terminate()
+
+
+@pytest.mark.parametrize("args, named", [(["--save", "/no/such/folder/x.gif"], "no such folder"),
+                                         (["--every", "0"], "--every 0"), (["--save", "x.txt"], "suffix"),
+                                         (["--time", "-1"], "--time -1.0")])
+def test_bad_viewer_arguments_get_one_line(args, named):
+    p = subprocess.run([sys.executable, "-m", "micropush.view", *args], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and named in lines[0], p.stderr
