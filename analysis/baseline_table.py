@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+import pandas as pd
+
 from analysis.collect import collect
 from micropush.results import summary_table
 
@@ -24,12 +26,15 @@ def main() -> None:
         if extra in df.columns and df[extra].notna().any() and extra not in by:
             df[extra] = df[extra].fillna("-")
             by.append(extra)
-    table = summary_table(df, by)
-    fmt = lambda x: f"{x:.3f}"  # noqa: E731
+    table = summary_table(df, by).reset_index().rename(columns={"controller.flow_model": "flow model"})
+    # "-" where a value does not apply (a PID has no solver fallbacks; no success, no time)
+    counts = ("n", "failures", "truncations", "fallbacks")
+    shown = table.apply(lambda col: col.map(lambda v: "-" if pd.isna(v) else f"{v:.0f}" if col.name in counts
+                                            else f"{v:.3f}" if isinstance(v, float) else v))
     if args.markdown:
-        print(table.reset_index().to_markdown(index=False, floatfmt=".3f"))
+        print(shown.to_markdown(index=False))
     else:
-        print(table.to_string(float_format=fmt))
+        print(shown.to_string(index=False))
 
 
 if __name__ == "__main__":

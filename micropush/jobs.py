@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -56,17 +57,24 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
         return pd.read_csv(out_dir / "episodes.csv")
     done = set(progress.start(cfg.eval.resume))
     todo = [s for s in seeds if s not in done]
-    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc=f"{choices.get('controller')} on {choices.get('curve')}",
+    label = f"{choices.get('controller')} on {choices.get('curve')}"
+    bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc=label,
                unit="ep", file=sys.stderr,
                disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs)
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread: SIGTERM keeps its default
         previous = None
+    # where stderr is no terminal (a pipe, a log file) the bar is off: a line every 10% instead
+    lines = cfg.eval.progress and bar.disable and not sys.stderr.isatty()
+    every, start, n = max(1, len(seeds) // 10), time.perf_counter(), len(seeds) - len(todo)
     try:
         for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace):
             progress.add(row, pd.DataFrame(trace) if trace is not None else None)
             bar.update(1)
+            n += 1
+            if lines and (n % every == 0 or n == len(seeds)):
+                print(f"{label}: {n}/{len(seeds)} episodes, {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         bar.close()
         n = write_results(progress, seeds, columns, choices, out_dir)

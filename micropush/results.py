@@ -72,5 +72,5 @@ def summary_table(episodes: pd.DataFrame, by: list[str]) -> pd.DataFrame:
         "cmd_var": g.command_variation.mean(),
     })
     if "fallbacks" in episodes:
-        table["fallbacks"] = g.fallbacks.sum()
+        table["fallbacks"] = g.fallbacks.sum(min_count=1)  # NaN for a controller without a solver
     return table

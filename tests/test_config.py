@@ -38,7 +38,8 @@ def tiny_policy(tmp_path_factory):
     from micropush.control.residual import OBS_DIM
 
     torch.manual_seed(0)  # a fixed tiny policy: its actions are not zero
-    return save_policy(ResidualPolicy(OBS_DIM, 2, [8]), tmp_path_factory.mktemp("policy") / "policy.pt")
+    sidecar = {"config": {"controller": {"alpha": 0.15, "gate": True, "observe_flow": False}}}  # what it runs as
+    return save_policy(ResidualPolicy(OBS_DIM, 2, [8]), tmp_path_factory.mktemp("policy") / "policy.pt", sidecar)
 
 
 @pytest.mark.parametrize("sim,flow,curve,task,controller,ev,train", COMBOS)

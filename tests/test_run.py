@@ -70,6 +70,7 @@ def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
     missing = tmp_path / "missing.pt"
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "micropush.run", "-m", "controller=resrl", f"controller.policy={good},{missing}",
+           "controller.unrecorded_policy=true",
            "eval.episodes=1", "task.max_steps=50", "eval.progress=false", f"hydra.sweep.dir={out}"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode != 0  # the sweep reports its failed job
