@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval learning-curve test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'

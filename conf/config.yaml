@@ -7,9 +7,10 @@ defaults:
   - controller: resrl      # resrl (the shipped alpha = 0.15 clover policy), mpc, mpc_measured, pid
   - eval: default
   - train: sac            # used by mode=train
+  - reward: paper         # the training reward's weights (mode=train)
   - _self_
   - stress: nominal       # stress=<axis>_<level>: one robustness stress on the plant (conf/stress/)
-  - experiment: null      # experiment=alpha_sweep | main_table: the paper's sweeps
+  - experiment: null      # experiment=<study>: the studies as multiruns (conf/experiment/)
   - override hydra/launcher: local   # hydra/launcher=slurm for a SLURM cluster
   - override hydra/job_logging: none  # the jobs log nothing: no empty run.log in every run directory
 

@@ -417,6 +417,20 @@ class TrainSchema:
     randomize: PlantRangesSchema = MISSING
 
 
+# --------------------------------------------------------------------------- reward
+@dataclass
+class RewardSchema:
+    _target_: str = "micropush.learn.reward.RewardWeights"
+    progress: float = _v(ge=0, unit="per px")
+    waypoint: float = _v(ge=0, unit="per waypoint")
+    track: float = _v(ge=0, unit="per px")
+    time: float = _v(ge=0, unit="per step")
+    residual: float = _v(ge=0)
+    residual_smooth: float = _v(ge=0)
+    success: float = _v(ge=0)
+    failure: float = _v(ge=0)
+
+
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
@@ -452,6 +466,7 @@ def register() -> None:
         ("controller", "mpc", MPCSchema),
         ("controller", "resrl", ResRLSchema),
         ("train", "default", TrainSchema),
+        ("reward", "paper", RewardSchema),
         ("eval", "default", EvalSchema),
     ):
         cs.store(group=f"schema/{group}", name=name, node=node)

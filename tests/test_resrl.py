@@ -347,9 +347,15 @@ def test_the_bootstrap_interval_is_the_2_5_and_97_5_percentiles_of_resampled_mea
 def test_the_reward_weights_are_the_papers():
     # Tab. IV of the paper, as literals: a test that derives its expectation from RewardWeights
     # itself cannot see a changed weight
+    from hydra.utils import instantiate
+
+    from micropush.config import compose_config
+
+    # the reward group a training builds its weights from, and the dataclass's defaults
+    for w in (instantiate(compose_config(["mode=train"]).reward), RewardWeights()):
+        assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
+        assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
     w = RewardWeights()
-    assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
-    assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
     z = np.zeros(2)
     # a step that moves nothing costs exactly the time penalty; each other term one at a time
     assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "", 50.0) == -0.002

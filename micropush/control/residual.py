@@ -16,11 +16,12 @@ from micropush.task.waypoints import signed_cte
 
 OBS_DIM = 16          # the paper's observation
 OBS_DIM_FLOW = 17     # ... plus the measured centreline speed (controller.observe_flow)
+WORKSPACE_EXTENT = 400.0  # px, the scale of position-like observation terms (the workspace's width)
 
 
 def obs_dim(observe_flow: bool) -> int:
+    """The policy's input count: 16, or 17 when it also sees the flow."""
     return OBS_DIM_FLOW if observe_flow else OBS_DIM
-WORKSPACE_EXTENT = 400.0  # px, the scale of position-like observation terms
 
 
 def compose(u_mpc: np.ndarray, action: np.ndarray, alpha: float, v_max: float, contact: bool,

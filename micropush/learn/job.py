@@ -10,6 +10,7 @@ import copy
 from pathlib import Path
 
 import pandas as pd
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.build import build_nominal_mpc, build_task, nominal_model
@@ -52,10 +53,10 @@ def make_env(cfg: DictConfig, randomize: bool = True, seed: int = 0) -> Residual
     ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
     ctl = cfg.controller
     return ResidualPushEnv(build_task(cfg, randomize=randomize, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
-                           seed=seed, gate=ctl.gate, observe_flow=ctl.observe_flow)
+                           weights=instantiate(cfg.reward), seed=seed, gate=ctl.gate, observe_flow=ctl.observe_flow)
 
 
-def make_validation(cfg: DictConfig, weights: RewardWeights = RewardWeights()) -> Validation:
+def make_validation(cfg: DictConfig, weights: RewardWeights) -> Validation:
     """`train.validation` built: per cell a task on its curve (the built-in one at its defaults) at
     its flow scale, evaluation resets and no plant randomisation, and the nominal MPC."""
     v = cfg.train.validation

@@ -10,7 +10,8 @@ import numpy as np
 @dataclass(frozen=True)
 class RewardWeights:
     """Coefficients [paper]: progress, waypoint, tracking (per px), time, residual magnitude and
-    smoothness (per (px/s / v_max)^2), success and failure terminals."""
+    smoothness (per (px/s / v_max)^2), success and failure terminals. A training builds them from
+    the `reward` config group (conf/reward/paper.yaml); the defaults here are the same values."""
 
     progress: float = 5.0
     waypoint: float = 3.0
