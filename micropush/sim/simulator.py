@@ -160,6 +160,18 @@ class Simulator:
         """True-state contact indicator I_ct (h <= contact_gap)."""
         return self.gap <= self.contact_gap
 
+    def draw_plant(self, ranges: dict, rng: np.random.Generator) -> dict:
+        """Set the plant quantities of `ranges` ({name: (low, high)}) to uniform draws, for the
+        next episodes: `flow_scale` (the flow's multiplier), `latency_steps` (an integer in
+        [low, high]) and `gain_factor`. Returns what was drawn."""
+        drawn = {"flow_scale": float(rng.uniform(*ranges["flow_scale"])),
+                 "latency_steps": int(rng.integers(ranges["latency_steps"][0], ranges["latency_steps"][1] + 1)),
+                 "gain_factor": float(rng.uniform(*ranges["gain_factor"]))}
+        self.flow.scale = drawn["flow_scale"]
+        self.latency_steps = drawn["latency_steps"]
+        self.gain_factor = drawn["gain_factor"]
+        return drawn
+
     def reset(self, robot: np.ndarray, cell: np.ndarray, rng: np.random.Generator, heading: float = 0.0) -> Observation:
         """Place the bodies and start the random streams of a new episode.
 

@@ -156,16 +156,9 @@ class PushingTask:
         return self.observe()
 
     def draw_plant(self, rng: np.random.Generator) -> dict:
-        """Set the plant quantities of `plant_ranges` to uniform draws; returns them."""
-        r = self.plant_ranges
-        drawn = {"flow_scale": float(rng.uniform(*r["flow_scale"])),
-                 "latency_steps": int(rng.integers(r["latency_steps"][0], r["latency_steps"][1] + 1)),
-                 "gain_factor": float(rng.uniform(*r["gain_factor"]))}
-        self.sim.flow.scale = drawn["flow_scale"]
-        self.sim.latency_steps = drawn["latency_steps"]
-        self.sim.gain_factor = drawn["gain_factor"]
-        self.plant = drawn
-        return drawn
+        """The simulator's plant drawn from `plant_ranges` (Simulator.draw_plant); returns the draw."""
+        self.plant = self.sim.draw_plant(self.plant_ranges, rng)
+        return self.plant
 
     def observe(self) -> TaskObservation:
         o = self.sim.observe()
