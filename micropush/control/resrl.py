@@ -32,7 +32,8 @@ class ResidualMPCController(Controller):
         mpc: the nominal MPC, or a factory `mpc(model=...)` of one (what Hydra builds from
             `controller.mpc`, so that the MPC gets this controller's nominal model).
         alpha: residual bound fraction; 0 gives the MPC exactly (no policy is loaded).
-        policy: path to a policy.pt, or the name of a shipped policy; or a `ResidualPolicy`.
+        policy: path to a policy.pt, or the name of a shipped policy; or a `ResidualPolicy`; None:
+            no policy (the actions come from outside, through `apply`: the training environment).
         model: the nominal model (for a factory `mpc`; default: the shipped nominal values).
         gate: the contact gate (False: the ablation whose residual acts in every phase).
         observe_flow: the policy also sees the measured centreline speed (a 17-d observation).
@@ -51,7 +52,7 @@ class ResidualMPCController(Controller):
         self.policy: ResidualPolicy | None = None
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
-        elif self.alpha > 0:
+        elif self.alpha > 0 and policy is not None:
             path = resolve_policy(policy)
             if read_sidecar(path) is None and not unrecorded_policy:
                 # without policy.json nothing says which alpha, gate and inputs the policy was trained for
@@ -91,13 +92,26 @@ class ResidualMPCController(Controller):
         return self.mpc.episode_stats()
 
     def act(self, obs: TaskObservation) -> np.ndarray:
-        u_mpc = self.mpc.act(obs)
-        contact = self.mpc.contact
+        u_mpc, contact = self.nominal_command(obs)
         action = np.zeros(2)
         if self.forward is not None and (contact or not self.gate):
-            action = self.forward(observation(obs, u_mpc, contact, self.v_max, self.observe_flow))
+            action = self.forward(self.policy_input(obs, u_mpc, contact))
+        return self.apply(u_mpc, action, contact)
+
+    # act in three parts, which the training environment calls with the learner's action between
+    def nominal_command(self, obs: TaskObservation) -> tuple[np.ndarray, bool]:
+        """The MPC's command u_mpc (px/s) for `obs` and its contact estimate I_ct."""
+        return self.mpc.act(obs), self.mpc.contact
+
+    def policy_input(self, obs: TaskObservation, u_mpc: np.ndarray, contact: bool) -> np.ndarray:
+        """The policy's observation (model.md section 8; 17 inputs when it sees the flow)."""
+        return observation(obs, u_mpc, contact, self.v_max, self.observe_flow)
+
+    def apply(self, u_mpc: np.ndarray, action: np.ndarray, contact: bool) -> np.ndarray:
+        """The command u = u_mpc + I_ct alpha v_max a for the action a in [-1, 1]^2 (before the
+        envelope); records the applied residual, the nominal command, the action and the phase."""
         u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
         self.nominal = u_mpc
-        self.action = np.clip(action, -1.0, 1.0)
+        self.action = np.clip(action, -1.0, 1.0) if (contact or not self.gate) else np.zeros(2)
         self.phase = self.mpc.phase
         return u

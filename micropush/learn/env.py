@@ -1,7 +1,7 @@
 """The TorchRL environment of ResRL-MPC: the simulator and task with the nominal MPC inside.
 
 Each step: the MPC computes u_mpc for the sensed state, the action a in [-1, 1]^2 becomes the
-contact-gated residual (`micropush.control.residual.compose`, shared with evaluation), the
+contact-gated residual through the evaluation's own `ResidualMPCController` (its `apply`), the
 simulator applies the enveloped command, and the reward of model.md section 8 is computed on the
 true state. `terminated` (success or failure) is kept apart from `truncated` (the step budget),
 so the critic bootstraps through truncation.
@@ -16,7 +16,8 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from micropush.control.mpc import MPCController
-from micropush.control.residual import compose, obs_dim, observation
+from micropush.control.residual import obs_dim
+from micropush.control.resrl import ResidualMPCController
 from micropush.learn.reward import RewardWeights, reward
 from micropush.seeding import episode_rngs
 from micropush.task.pushing import PushingTask
@@ -37,6 +38,8 @@ class ResidualPushEnv(EnvBase):
                  weights: RewardWeights = RewardWeights(), seed: int = 0, gate: bool = True, observe_flow: bool = False):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.task, self.mpc = task, mpc
+        # the controller evaluation runs, with the learner's action in place of its policy's
+        self.controller = ResidualMPCController(mpc, alpha, policy=None, gate=gate, observe_flow=observe_flow)
         self.alpha = float(alpha)
         self.v_max = mpc.model.v_max  # the bound alpha v_max and the observation scale are the controller's belief
         self.weights = weights
@@ -69,15 +72,15 @@ class ResidualPushEnv(EnvBase):
 
     def _observe(self) -> np.ndarray:
         self._obs = self.task.observe()
-        self._u_mpc = self.mpc.act(self._obs)
-        return observation(self._obs, self._u_mpc, self.mpc.contact, self.v_max, self.observe_flow)
+        self._u_mpc, self._contact = self.controller.nominal_command(self._obs)
+        return self.controller.policy_input(self._obs, self._u_mpc, self._contact)
 
     def reset_to(self, seed: int) -> TensorDict:
         """Start the episode of a given seed (used by evaluation and by `_reset`)."""
         self.episode_seed = int(seed)
         task_rng, mpc_rng = episode_rngs(self.episode_seed)
         self.task.reset(task_rng)
-        self.mpc.reset(mpc_rng)
+        self.controller.reset(mpc_rng)
         self._du_prev = np.zeros(2)
         self._d_prev = self.task.tracker.distance(self.task.sim.cell_xy)
         obs = self._observe()
@@ -95,8 +98,9 @@ class ResidualPushEnv(EnvBase):
         """One step with a numpy action; returns (observation, reward, terminated, truncated)."""
         if not np.isfinite(action).all():  # a NaN would poison the state and every later observation
             raise ValueError(f"action={np.asarray(action).tolist()} is not allowed: must be finite (in [-1, 1]^2)")
-        contact = self.mpc.contact
-        u, du = compose(self._u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
+        contact = self._contact
+        u = self.controller.apply(self._u_mpc, action, contact)
+        du = self.controller.residual
         res = self.task.step(u)
         sim = self.task.sim
         d_now = res.distance
