@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning test-slurm tables figures video clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -127,6 +127,10 @@ SNAPSHOTS = $(shell for t in $(subst $(comma), ,$(TRAININGS)); do for s in $(sub
 learning-curve: $(STAMP) ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); refreshes analysis/results
 	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=learning_curve controller.policy=$(SNAPSHOTS)
 	$(BIN)/python -m analysis.publish learning_curve runs/learning_curve --trace-seeds '' --format parquet
+
+mpc-tuning: $(STAMP) ## the MPC's own parameters tuned under the stress training's randomisation (Optuna, 100 trials of 50 validation episodes; about 25 min); best in runs/mpc_tuning/optimization_results.yaml
+	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=mpc_tuning
+	$(BIN)/python -m analysis.publish mpc_tuning runs/mpc_tuning --trace-seeds '' --format parquet
 
 # the stress study's table and figures, once its results exist (a clean clone has them committed)
 STRESS_ANALYSIS = @if [ -d $(RESULTS)/stress_eval ]; then $(BIN)/python -m analysis.stress $(RESULTS)/stress_eval --training $(RESULTS)/stress_training --tables tables --figures figures; \

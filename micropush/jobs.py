@@ -33,6 +33,12 @@ def config_columns(cfg: DictConfig, choices: dict) -> dict:
     return cols
 
 
+def objective(episodes: pd.DataFrame) -> float:
+    """A run's score for a hyperparameter search (hydra/sweeper=optuna maximises it): the success
+    rate, ties broken by the mean CTE (px) at 0.01 per px, which never outweighs one episode in 100."""
+    return float(episodes.success.mean() - 0.01 * episodes.cte_mean.mean())
+
+
 class Interrupted(SystemExit):
     """Ctrl-C or SIGTERM during an evaluation, after its one line: what it finished is kept."""
 

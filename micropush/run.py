@@ -40,12 +40,12 @@ def fail(message: str) -> None:
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
-def main(cfg: DictConfig) -> None:
+def main(cfg: DictConfig) -> float | None:
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     (out_dir / "error.txt").unlink(missing_ok=True)  # a rerun job's earlier failure is not this run's
     try:
-        run_job(cfg, out_dir, dict(hc.runtime.choices))
+        return run_job(cfg, out_dir, dict(hc.runtime.choices))  # a sweeper (optuna) reads the score
     except BaseException as e:
         from micropush.jobs import Interrupted
 
@@ -83,14 +83,14 @@ def discard(out_dir: Path) -> None:
         parent = parent.parent
 
 
-def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
-    """Validate, then dispatch on `mode`."""
+def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
+    """Validate, then dispatch on `mode`; an evaluation returns its `jobs.objective`."""
     try:
         validate(cfg)
     except ConfigError as e:
         fail(str(e))
     if cfg.mode == "eval":
-        from micropush.jobs import evaluate, non_defaults
+        from micropush.jobs import evaluate, non_defaults, objective
 
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
@@ -113,6 +113,7 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         table = summary_table(label, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
+        return objective(episodes)
     elif cfg.mode == "train":
         from micropush.learn.job import TrainJobError, train_job
 

@@ -260,6 +260,7 @@ class TaskSchema:
     scale_range: List[float] = _v(gt=0)
     pose_jitter: float = _v(ge=0, unit="px")
     angle_jitter_deg: float = _v(ge=0, unit="deg")
+    plant_ranges: Optional[PlantRangesSchema] = None  # plant draws at every reset (null: none; training: train.randomize)
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:

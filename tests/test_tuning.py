@@ -1,0 +1,34 @@
+"""The MPC tuning study is a real Hydra Optuna multirun whose score is each job's objective."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from micropush.jobs import objective
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_an_optuna_sweep_scores_each_trial_by_its_episodes_and_names_the_best(tmp_path):
+    out = tmp_path / "tune"
+    p = subprocess.run([sys.executable, "-m", "micropush.run", "experiment=mpc_tuning", "hydra.sweeper.n_trials=2",
+                        "hydra.sweeper.n_jobs=1", "eval.episodes=2", "task.max_steps=150", f"hydra.sweep.dir={out}"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    result = yaml.safe_load((out / "optimization_results.yaml").read_text())
+    trials = {d.name: pd.read_csv(d / "episodes.csv") for d in out.iterdir() if (d / "episodes.csv").exists()}
+    assert len(trials) == 2
+    scores = {name: objective(ep) for name, ep in trials.items()}
+    assert result["best_value"] == pytest.approx(max(scores.values()))
+    best = trials[max(scores, key=scores.get)]
+    assert set(result["best_params"]) == {f"controller.{k}" for k in (
+        "aim_distance", "weight_robot", "weight_smooth", "v_ref", "return_gain", "gate_deg", "orbit_angle_deg")}
+    for key, value in result["best_params"].items():
+        assert best[key].iloc[0] == pytest.approx(value)
+    # the trials ran under the stress training's randomisation, on validation seeds
+    assert list(best.seed) == [1000, 1001] and best["task.randomize"].all()
+    assert best["task.plant_ranges.flow_scale"].iloc[0] == "[1.0, 2.5]"
