@@ -119,6 +119,9 @@ def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_r
     if (RESULTS / "stress_eval").exists():  # as make tables / figures: once the stress study has results
         commands.append(["analysis.stress", RESULTS / "stress_eval", "--training", RESULTS / "stress_training",
                          "--tables", tables, "--figures", figs])
+    if (RESULTS / "learning_curve").exists():
+        commands.append(["analysis.learning_curve", RESULTS / "learning_curve", "--base", RESULTS / "stress_eval",
+                         "--tables", tables, "--figures", figs])
     for command in commands:
         p = subprocess.run([sys.executable, "-m", *map(str, command)], capture_output=True, text=True, cwd=ROOT,
                            timeout=300)

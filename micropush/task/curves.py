@@ -160,7 +160,7 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
     pts = np.asarray(pts, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         # a third column could be anything (z, time, an index): which two are x, y is not guessed
-        raise ValueError(f"{where} is not allowed: need exactly two columns x, y, or a header naming x and y "
+        raise ValueError(f"{where} is not allowed: need two columns x, y, exactly (or a header naming x and y) "
                          f"(got shape {pts.shape})")
     if not np.isfinite(pts).all():
         raise ValueError(f"{where} is not allowed: it holds NaN or infinite values")
