@@ -473,6 +473,17 @@ def register() -> None:
         cs.store(group=f"schema/{group}", name=name, node=node)
     if not OmegaConf.has_resolver("curve_label"):
         OmegaConf.register_new_resolver("curve_label", curve_label)
+    if not OmegaConf.has_resolver("snapshot_label"):
+        OmegaConf.register_new_resolver("snapshot_label", snapshot_label)
+
+
+def snapshot_label(path: str) -> str:
+    """A run directory's name for a training snapshot (runs/train/<training>/snapshots/step_N.pt):
+    `<training>-step_N`, unique across sweeps that evaluate different snapshots."""
+    from pathlib import Path
+
+    p = Path(str(path))
+    return f"{p.parent.parent.name}-{p.stem}"
 
 
 def curve_label(choice: str, path: str | None = None) -> str:

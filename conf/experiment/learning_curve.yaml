@@ -21,7 +21,7 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: runs/learning_curve
-    subdir: ${hydra.job.num}_${hydra:runtime.choices.stress}_${hydra:runtime.choices.curve}
+    subdir: ${snapshot_label:${controller.policy}}_${hydra:runtime.choices.stress}_${hydra:runtime.choices.curve}
   sweeper:
     params:
       stress: flow_scale_1.5,flow_scale_2
