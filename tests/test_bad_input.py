@@ -35,7 +35,7 @@ BAD = [
     (["curve=square", "curve.n_waypoints=142"], "curve.n_waypoints=142"),
     (["controller.policy=nope.pt"], "nope.pt"),
     (["controller.policy=curves"], "'curves'"),
-    (["controller.policy=notapolicy.pt"], "notapolicy.pt"),
+    (["controller.policy=notapolicy.pt"], "'notapolicy.pt' is not a policy file"),
     (["controller=resrl", "controller.alpha=0.3"], "controller.alpha=0.3"),
     (["controller.policy=bare/policy.pt"], "has no sidecar policy.json"),
     (["controller.policy=misshapen/policy.pt"], "size mismatch"),

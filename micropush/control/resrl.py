@@ -53,7 +53,13 @@ class ResidualMPCController(Controller):
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
         elif self.alpha > 0 and policy is not None:
+            import torch
+
+            # one torch thread: a multi-threaded pool in this process would deadlock the worker
+            # processes that eval.workers forks from it
+            torch.set_num_threads(1)
             path = resolve_policy(policy)
+            self.policy = load_policy(path)  # first: a file that is no policy says so
             if read_sidecar(path) is None and not unrecorded_policy:
                 # without policy.json nothing says which alpha, gate and inputs the policy was trained for
                 raise ValueError(f"controller.policy={policy!r} is not allowed: it has no sidecar {sidecar_path(path).name} "
@@ -64,12 +70,6 @@ class ResidualMPCController(Controller):
                 # the policy's actions are fractions of its training bound: another alpha rescales them silently
                 raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
-            import torch
-
-            # one torch thread: a multi-threaded pool in this process would deadlock the worker
-            # processes that eval.workers forks from it
-            torch.set_num_threads(1)
-            self.policy = load_policy(path)
             settings = policy_settings(path)
             for key, value in (("gate", self.gate), ("observe_flow", self.observe_flow)):
                 if key in settings and settings[key] != value:
