@@ -121,7 +121,7 @@ generalisation: $(STAMP) ## the held-out curves: 4 controllers x 6 unseen curves
 	$(BIN)/python -m analysis.publish generalisation runs/generalisation --trace-seeds ''
 
 TRAININGS ?= stress_a030_fast_s0,stress_a030_fast_s1,stress_a030_fast_s2
-SNAPSHOT_STEPS ?= 50000,100000,200000,300000,400000,500000
+SNAPSHOT_STEPS ?= 50000,100000,200000,300000,500000
 SNAPSHOTS = $(shell for t in $(subst $(comma), ,$(TRAININGS)); do for s in $(subst $(comma), ,$(SNAPSHOT_STEPS)); do \
 	printf 'runs/train/%s/snapshots/step_%07d.pt\n' $$t $$s; done; done | paste -sd, -)
 learning-curve: $(STAMP) ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); refreshes analysis/results
