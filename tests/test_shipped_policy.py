@@ -103,7 +103,8 @@ def test_a_stress_trained_policy_is_shipped_finished_with_its_training_record(na
         assert sidecar["seed"] == 0 and ctl["alpha"] == 0.3 and ctl["gate"] is True and ctl["observe_flow"] is False
     # trained under the randomised flow of experiment=stress_training, validated on seeds 1000+
     assert sidecar["config"]["train"]["randomize"]["flow_scale"] == [1.0, 2.5]
-    assert sidecar["config"]["train"]["eval_seed"] >= 1000
+    train = sidecar["config"]["train"]  # validated from seed 1000 (the paired validation's key, or the older one)
+    assert (train["validation"]["seed"] if "validation" in train else train["eval_seed"]) >= 1000
     assert sidecar["commit"] and sidecar["final_eval"]["step"] == 500_000 and sidecar["test_eval"]["n"] == 20
     assert sidecar["wall_s"] > 0 and sidecar["segments"]
     load_policy(path)  # weights only
