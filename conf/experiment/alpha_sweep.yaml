@@ -17,7 +17,7 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: runs/alpha_sweep      # a fixed place for make tables / make figures; a rerun replaces its jobs
-    subdir: alpha${controller.alpha}_seed${train.seed}   # one place per training, whatever the sweep's order
+    subdir: alpha${controller.alpha}_${hydra:runtime.choices.train}_seed${train.seed}   # one place per training and protocol
   sweeper:
     params:
       controller.alpha: 0.05,0.15,0.30

@@ -12,3 +12,5 @@ updates_per_step: 1
 update_every: 4
 validation:
   every: 50000            # 10 validations: about 10% of this protocol's wall time
+# its own place, so that a fast training never resumes (or overwrites) a paper-protocol one
+dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_fast_seed${train.seed}
