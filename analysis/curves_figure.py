@@ -24,6 +24,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="figures")
     args = p.parse_args()
+    draw(Path(args.out))
+    print(f"wrote curves (PNG + PDF) to {args.out}")
+
+
+def draw(out: Path) -> None:
+    """Every built-in curve of conf/curve with its start and direction, into `out`."""
     names = sorted(f.stem for f in (Path(CONF_DIR) / "curve").glob("*.yaml") if f.stem != "file")
     fig, axes = plt.subplots(2, (len(names) + 1) // 2, figsize=(2.6 * ((len(names) + 1) // 2), 5.4), squeeze=False)
     for ax, name in zip(axes.flat, names):
@@ -44,8 +50,7 @@ def main() -> None:
         ax.axis("off")
     fig.suptitle("reference curves (workspace [-200, 200]^2 px; start waypoint and direction in green)", fontsize=8)
     fig.tight_layout()
-    save(fig, Path(args.out), "curves")
-    print(f"wrote curves (PNG + PDF) to {args.out}")
+    save(fig, out, "curves")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,9 @@
 """The paper's figures from run files (PNG and PDF): seaborn / matplotlib, seconds to redraw.
 
-    python -m analysis.figures --runs <eval sweep dirs> --train <training dirs> --out figures/
-    (make figures: --runs analysis/results/main_table --train analysis/results/training)
+    python -m analysis.figures --runs <eval sweep dirs> --out figures/
+    (make figures: --runs analysis/results/main_table; the alpha sweep's training figure is
+    analysis.alpha_sweep's)
 
-- alpha_training: eval return and success vs steps per alpha (raw light, smoothed dark), from
-  the training dirs' eval.csv;
 - quantitative: success, completion time, CTE and progress per curve and controller, 95% CIs;
 - rollouts: per curve, reference (dashed) and executed cell paths per controller; tracking error
   with the failure threshold, flow speed and cell speed over time (one seed);
@@ -164,48 +163,25 @@ def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note:
     save(fig, out, name)
 
 
-def alpha_training(train_roots, out: Path, window: int = 5) -> None:
-    logs = []
-    for root in train_roots:
-        for f in sorted(Path(root).rglob("eval.csv")):
-            log = pd.read_csv(f)
-            name = f.parent.name
-            alpha = name.split("alpha")[1].split("_")[0] if "alpha" in name else name
-            logs.append(log.assign(alpha=alpha))
-    if not logs:
-        return
-    df = pd.concat(logs)
-    fig, axes = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
-    for (alpha, g), color in zip(df.groupby("alpha"), sns.color_palette()):
-        for ax, col in zip(axes, ("eval_return", "eval_success")):
-            ax.plot(g.step, g[col], color=color, alpha=0.25, lw=0.8)
-            ax.plot(g.step, g[col].rolling(window, min_periods=1).mean(), color=color, lw=1.8, label=f"alpha = {alpha}")
-    axes[0].set_ylabel("eval mean return")
-    axes[1].set_ylabel("eval success rate")
-    axes[1].set_xlabel("environment steps")
-    axes[0].legend(fontsize=8)
-    save(fig, out, "alpha_training")
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--runs", nargs="+", required=True, help="evaluation run or sweep directories")
-    p.add_argument("--train", nargs="*", default=[], help="training directories (eval.csv)")
     p.add_argument("--out", default="figures")
     args = p.parse_args()
-    out = Path(args.out)
+    draw(args.runs, Path(args.out))
+    print(f"wrote {', '.join(WRITTEN)} (PNG + PDF) to {args.out}")
+
+
+def draw(roots, out: Path) -> None:
+    """The main comparison's figures (Fig. 6 and 7, the snapshot, the flow profile) into `out`."""
     sns.set_theme(style="whitegrid", context="paper")
-    ep = collect(*args.runs)
-    tr = traces(args.runs)
+    ep = collect(*roots)
+    tr = traces(roots)
     quantitative(ep, out)
     poiseuille(ep, out)
     if not tr.empty:
         rollouts(tr, out)
         snapshot(tr, out)
-    alpha_training(args.train, out)
-    print(f"wrote {', '.join(WRITTEN)} (PNG + PDF) to {out}")
-    if not any(Path(r).rglob("eval.csv") for r in args.train):
-        print(f"no training logs (eval.csv) under {', '.join(args.train) or '--train'}: no training-curve figure")
 
 
 if __name__ == "__main__":

@@ -28,8 +28,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.collect import collect
-from analysis.stress import cells, cube, mean_stat, method_of, stratified_bootstrap
-from analysis.tables import N_BOOT, keyed_rng, write
+from analysis.stats import N_BOOT, cube, keyed_rng, mean_stat, stratified_bootstrap
+from analysis.stress import cells, method_of
+from analysis.tables import write
 
 PHASES = ("approach", "around", "push")
 AT_BOUND = 0.99  # |action| on an axis from which the residual counts as at its bound alpha * v_max
@@ -151,9 +152,15 @@ def main() -> None:
     p.add_argument("roots", nargs="+", help="the gating results (episodes with phase columns)")
     p.add_argument("--tables", default="tables")
     args = p.parse_args()
-    t = shown(table(collect(*args.roots)))
-    write(t, Path(args.tables) / "gating", LEGEND)
-    print(t.to_markdown(index=False))
+    print(draw(args.roots, Path(args.tables)).to_markdown(index=False))
+
+
+def draw(roots, tables: Path | None) -> pd.DataFrame:
+    """The table into `tables` (None: not written); returns it."""
+    t = shown(table(collect(*roots)))
+    if tables is not None:
+        write(t, tables / "gating", LEGEND)
+    return t
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
@@ -33,11 +34,19 @@ def main() -> None:
     p.add_argument("--tables", default="tables")
     p.add_argument("--figures", default="figures")
     args = p.parse_args()
+    print(draw(args.roots, Path(args.tables), Path(args.figures)).to_markdown(index=False))
+
+
+def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
+    """The table into `tables` and the figure into `figures` (None: not drawn); returns the table."""
     sns.set_theme(style="whitegrid", context="paper")
-    df = collect(*args.roots)
+    df = collect(*roots)
     curves = [c for c in CURVES if c in set(df.curve)]
-    table = fmt(comparison(df, "resrl", CONTROLLERS, curves, failed_jobs(args.roots)))
-    write(table, Path(args.tables) / "generalisation", legend("resrl") + " Curves none of the controllers was tuned or trained on.")
+    table = fmt(comparison(df, "resrl", CONTROLLERS, curves, failed_jobs(roots)))
+    if tables is not None:
+        write(table, tables / "generalisation", legend("resrl") + " Curves none of the controllers was tuned or trained on.")
+    if figures is None:
+        return table
     order = [c for c in CONTROLLERS if c in set(df.controller)]
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
     for ax, (col, label, data) in zip(axes, (("success", "success rate", df),
@@ -49,9 +58,8 @@ def main() -> None:
         ax.tick_params(axis="x", labelsize=7)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    save(fig, Path(args.figures), "generalisation")
-    print(table.to_markdown(index=False))
-
+    save(fig, figures, "generalisation")
+    return table
 
 if __name__ == "__main__":
     main()

@@ -28,8 +28,9 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import save  # noqa: E402
-from analysis.stress import BASE, cube, mean_stat, method_of, paired_diff, stratified_bootstrap  # noqa: E402
-from analysis.tables import N_BOOT, keyed_rng, write  # noqa: E402
+from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
+from analysis.stress import BASE, method_of  # noqa: E402
+from analysis.tables import write  # noqa: E402
 
 SCALES = (1.5, 2.0)
 
@@ -58,7 +59,7 @@ def table(snaps: pd.DataFrame, base: pd.DataFrame) -> pd.DataFrame:
         rng = keyed_rng("learning_curve", method, int(steps))
         row = {"method": method, "steps": int(steps), "runs": rows.contender.nunique(), "n": len(rows)}
         row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
-        row["gain"], row["gain_lo"], row["gain_hi"] = stratified_bootstrap(paired_diff, [success, base_success], rng)
+        row["gain"], row["gain_lo"], row["gain_hi"] = stratified_bootstrap(mean_diff, [success, base_success], rng)
         out.append(row)
     t = pd.DataFrame(out)
     for method, rows in t.groupby("method"):
@@ -109,15 +110,23 @@ def main() -> None:
     p.add_argument("--tables", default="tables")
     p.add_argument("--figures", default="figures")
     args = p.parse_args()
+    print(draw(args.roots, args.base, Path(args.tables), Path(args.figures)).to_markdown(index=False))
+
+
+def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> pd.DataFrame:
+    """The table into `tables` and the figure into `figures` (None: not drawn); returns the table.
+    `base_root`: the stress study's results, whose MPC rows are the baseline."""
     sns.set_theme(style="whitegrid", context="paper")
-    snaps = snapshots(collect(*args.roots))
-    base = collect(args.base)
+    snaps = snapshots(collect(*roots))
+    base = collect(base_root)
     base = with_tasks(base[base.contender == BASE])
     base = base[base.curve.isin(set(snaps.curve)) & base.seed.isin(set(snaps.seed))]
     t = table(snaps, base)
-    write(shown(t), Path(args.tables) / "learning_curve", LEGEND)
-    figure(t, float(base.success.mean()), Path(args.figures))
-    print(shown(t).to_markdown(index=False))
+    if tables is not None:
+        write(shown(t), tables / "learning_curve", LEGEND)
+    if figures is not None:
+        figure(t, float(base.success.mean()), figures)
+    return shown(t)
 
 
 if __name__ == "__main__":

@@ -39,17 +39,26 @@ def stable(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, column: str) -> tuple[pd.DataFrame, list]:
-    """`episodes` plus the committed rows whose `column` value (e.g. a contender) has no row in
+    """`episodes` plus the committed rows whose `column` value (e.g. a contender; several columns
+    comma-separated: their combination, e.g. a training's alpha, protocol and seed) has no row in
     `episodes`: what this machine cannot rerun (a policy that is not here) stays published, while
     every value that was rerun is replaced whole. Returns the rows and the kept values."""
-    if committed is None or column not in committed:
+    columns = column.split(",")
+    if committed is None or any(c not in committed for c in columns):
         return episodes, []
-    if column not in episodes:
-        raise SystemExit(f"--keep {column}: the new rows have no column {column!r}")
-    kept = sorted(set(committed[column]) - set(episodes[column]))
+    missing = [c for c in columns if c not in episodes]
+    if missing:
+        raise SystemExit(f"--keep {column}: the new rows have no column {missing[0]!r}")
+
+    def key(df):
+        return pd.Series(list(zip(*(df[c].astype(str) for c in columns))), index=df.index)
+
+    kept = sorted(set(key(committed)) - set(key(episodes)))
     if not kept:
         return episodes, []
-    return stable(pd.concat([episodes, committed[committed[column].isin(kept)]], ignore_index=True)), kept
+    rows = committed[key(committed).isin(kept)]
+    kept = [k[0] if len(columns) == 1 else ",".join(k) for k in kept]
+    return stable(pd.concat([episodes, rows], ignore_index=True)), kept
 
 
 def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
@@ -72,8 +81,7 @@ def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path
     for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
         (dest / stale).unlink(missing_ok=True)
     written = [write_atomic(episodes, dest / f"episodes.{fmt}")]
-    failed = pd.DataFrame(sorted(failed_jobs(roots), key=str), columns=["controller", "curve", "alpha"])
-    written.append(write_atomic(failed, dest / "failed.csv"))
+    written.append(write_atomic(failed_jobs(roots), dest / "failed.csv"))
     frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]
     if frames and trace_seeds:
         trace = pd.concat(frames, ignore_index=True)
@@ -107,12 +115,14 @@ def main() -> None:
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="of episodes (parquet for large grids: every row repeats the config columns)")
     p.add_argument("--keep", metavar="COLUMN",
-                   help="keep the already published rows of every value of COLUMN (e.g. contender) that has no row in the new runs")
+                   help="keep the already published rows of every value of COLUMN (e.g. contender; several comma-separated: "
+                        "their combination) that has no row in the new runs")
+    p.add_argument("--pattern", default="*", help="training: only the train dirs whose name matches (e.g. 'clover_alpha*')")
     p.add_argument("--phases", action="store_true",
                    help="join each episode row with its trace's per-phase steps and residual magnitudes (analysis.gating)")
     args = p.parse_args()
     if args.study == "training":
-        written = publish_training(args.roots, args.out)
+        written = publish_training(args.roots, args.out, pattern=args.pattern)
     elif args.study == "stress_training":
         written = publish_training(args.roots, args.out, "stress_training", "stress_*")
     else:

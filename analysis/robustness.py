@@ -26,7 +26,8 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import save  # noqa: E402
-from analysis.tables import N_BOOT, bootstrap_ci, keyed_rng, write  # noqa: E402
+from analysis.stats import N_BOOT, bootstrap_ci, keyed_rng, paired_bootstrap_ci  # noqa: E402
+from analysis.tables import write  # noqa: E402
 
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
 # each axis in the figure's order, its label, and the level the paper's conditions correspond to
@@ -41,14 +42,6 @@ AXES = {
     "friction": ("contact friction (x nominal)", 1.0),
 }
 BASE = "mpc"
-
-
-def paired_diff(cell: pd.DataFrame, base: pd.DataFrame, col: str, rng: np.random.Generator) -> tuple[float, float, float]:
-    """Mean and 95% bootstrap CI of cell - base over the (curve, seed) episodes both ran."""
-    a = cell.set_index(["curve", "seed"])[col]
-    b = base.set_index(["curve", "seed"])[col]
-    both = a.index.intersection(b.index)
-    return bootstrap_ci((a.loc[both] - b.loc[both]).to_numpy(dtype=float), rng)
 
 
 def table(df: pd.DataFrame) -> pd.DataFrame:
@@ -69,7 +62,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             row["success"], row["success_lo"], row["success_hi"] = bootstrap_ci(cell.success.to_numpy(), rng)
             if ctl != BASE and not base.empty:
                 for name, col in (("d_success", "success"), ("d_cte", "cte_mean")):
-                    row[name], row[f"{name}_lo"], row[f"{name}_hi"] = paired_diff(cell, base, col, rng)
+                    row[name], row[f"{name}_lo"], row[f"{name}_hi"] = paired_bootstrap_ci(cell, base, col, rng)
             for name, col in (("time_succ", "completion_time_s"), ("cte_succ", "cte_mean")):
                 row[name], row[f"{name}_lo"], row[f"{name}_hi"] = bootstrap_ci(ok[col].to_numpy(), rng)
             rows.append(row)
@@ -139,11 +132,18 @@ def main() -> None:
     p.add_argument("--tables", default="tables")
     p.add_argument("--figures", default="figures")
     args = p.parse_args()
+    print(draw(args.roots, Path(args.tables), Path(args.figures)).to_markdown(index=False))
+
+
+def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
+    """The table into `tables` and the figure into `figures` (None: not drawn); returns the table."""
     sns.set_theme(style="whitegrid", context="paper")
-    t = table(collect(*args.roots))
-    write(shown(t), Path(args.tables) / "robustness", LEGEND)
-    figure(t, Path(args.figures))
-    print(shown(t).to_markdown(index=False))
+    t = table(collect(*roots))
+    if tables is not None:
+        write(shown(t), tables / "robustness", LEGEND)
+    if figures is not None:
+        figure(t, figures)
+    return shown(t)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -29,13 +28,22 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import save, validation_curves  # noqa: E402
-from analysis.tables import N_BOOT, keyed_rng, write  # noqa: E402
+from analysis.stats import (  # noqa: E402
+    N_BOOT,
+    cube,
+    keyed_rng,
+    mean_diff,
+    mean_stat,
+    prob_improvement,
+    recovered_share,
+    stratified_bootstrap,
+)
+from analysis.tables import write  # noqa: E402
 
 # method (a contender without its training-seed suffix) -> label, in the table's order
 METHODS = {
@@ -61,68 +69,6 @@ CLASSICAL = ("pid", "mpc", "mpc_measured")  # no training protocol
 
 def method_of(contender: str) -> str:
     return re.sub(r"_s\d+$", "", contender)
-
-
-def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | None:
-    """`col` as an array (runs, tasks, seeds); None unless every (run, task) has the same seeds."""
-    runs = sorted(rows.contender.unique())
-    seeds = sorted(rows.seed.unique())
-    table = rows.pivot_table(index=["contender", "curve"], columns="seed", values=col, aggfunc="first")
-    full = pd.MultiIndex.from_product([runs, tasks], names=["contender", "curve"])
-    table = table.reindex(index=full, columns=seeds)
-    if table.isna().to_numpy().any():
-        return None
-    return table.to_numpy(dtype=float).reshape(len(runs), len(tasks), len(seeds))
-
-
-def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator, n_boot: int = N_BOOT):
-    """stat(*cubes) and its 95% percentile interval, resampling within each task every cube's runs
-    (each from its own) and the seeds, which all cubes share (the pairing)."""
-    n_runs, n_tasks, n_seeds = cubes[0].shape
-    runs = rng.integers(0, n_runs, size=(n_boot, n_tasks, n_runs))
-    seeds = rng.integers(0, n_seeds, size=(n_boot, n_tasks, n_seeds))
-    # drawn after the seeds and only for a cube of several runs: a one-run baseline (a classical
-    # controller) draws nothing, so the comparisons with it keep their random stream
-    others = [np.zeros((n_boot, n_tasks, 1), dtype=int) if c.shape[0] == 1 else
-              rng.integers(0, c.shape[0], size=(n_boot, n_tasks, c.shape[0])) for c in cubes[1:]]
-    t = np.arange(n_tasks)[None, :, None, None]
-    s = seeds[:, :, None, :]
-
-    def take(c, r):
-        return c[r[..., None], t, s]  # (n_boot, tasks, runs, seeds)
-
-    boots = [take(cubes[0], runs)] + [take(c, r) for c, r in zip(cubes[1:], others)]
-    values = stat(*boots)
-    point = stat(*[c.transpose(1, 0, 2)[None] for c in cubes])  # the data itself, as (1, tasks, runs, seeds)
-    # nan-aware: a ratio is undefined in the rare resample whose denominator is not positive
-    # (and in all of them where there is nothing to divide by: the interval is then nan too)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        lo, hi = np.nanpercentile(values, [2.5, 97.5])
-    return float(point[0]), float(lo), float(hi)
-
-
-def mean_stat(x):
-    return x.mean(axis=(1, 2, 3))
-
-
-def paired_diff(x, base):
-    return x.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
-
-
-def recovered(x, base, ref):
-    """(x - base) / (ref - base) in success: the share of the reference's gain over the baseline
-    that x recovers (nan where the reference gains nothing in a resample)."""
-    gain = ref.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(gain > 0, paired_diff(x, base) / gain, np.nan)
-
-
-def prob_improvement(x, base):
-    """Per task, P(run score > the baseline's score) with ties half, averaged over tasks."""
-    xs, bs = x.mean(axis=3), base.mean(axis=3)[:, :, :1]  # (n, tasks, runs), (n, tasks, 1)
-    p = (xs > bs).astype(float) + 0.5 * (xs == bs)
-    return p.mean(axis=(1, 2))
 
 
 def steps_label(rows: pd.DataFrame) -> str:
@@ -161,7 +107,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         base_success = cube(base, "success", tasks)
         if method != BASE and base_success is not None:
             row["d_success"], row["d_success_lo"], row["d_success_hi"] = stratified_bootstrap(
-                paired_diff, [success, base_success], rng)
+                mean_diff, [success, base_success], rng)
             row["p_improve"], row["p_improve_lo"], row["p_improve_hi"] = stratified_bootstrap(
                 prob_improvement, [success, base_success], rng)
         out.append(row)
@@ -177,7 +123,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
         cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, BASE, REF)]
         t.loc[i, ["recovered", "recovered_lo", "recovered_hi"]] = stratified_bootstrap(
-            recovered, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
+            recovered_share, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
     # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's,
     # paired on the seeds, both methods' training seeds resampled
     for i, r in t[t.method.isin(ABLATIONS)].iterrows():
@@ -186,7 +132,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, MAIN)]
         if cubes[1] is not None:
             t.loc[i, ["d_main", "d_main_lo", "d_main_hi"]] = stratified_bootstrap(
-                paired_diff, cubes, keyed_rng("ablation", r.method, float(r.flow_scale), r.curves))
+                mean_diff, cubes, keyed_rng("ablation", r.method, float(r.flow_scale), r.curves))
     return t
 
 
@@ -299,14 +245,22 @@ def main() -> None:
     p.add_argument("--tables", default="tables")
     p.add_argument("--figures", default="figures")
     args = p.parse_args()
+    print(draw(args.roots, args.training, Path(args.tables), Path(args.figures)).to_markdown(index=False))
+
+
+def draw(roots, training: Path | None, tables: Path | None, figures: Path | None) -> pd.DataFrame:
+    """The table into `tables`, the figures (and, with `training`, the trainings' validation
+    figures) into `figures` (None: not drawn); returns the table."""
     sns.set_theme(style="whitegrid", context="paper")
-    df = collect(*args.roots)
+    df = collect(*roots)
     t = table(df)
-    write(shown(t), Path(args.tables) / "stress", LEGEND)
-    figure(t, df, Path(args.figures))
-    if args.training is not None:
-        training_figure(args.training, Path(args.figures))
-    print(shown(t).to_markdown(index=False))
+    if tables is not None:
+        write(shown(t), tables / "stress", LEGEND)
+    if figures is not None:
+        figure(t, df, figures)
+        if training is not None:
+            training_figure(training, figures)
+    return shown(t)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
 
 from analysis.figures import reference  # noqa: E402
+from micropush.view import SaveProgress  # noqa: E402
 
 
 def render(trace: pd.DataFrame, out: Path, every: int = 4, fps: int = 15, a_r: float = 7.0, a_c: float = 10.0,
@@ -59,7 +60,8 @@ def render(trace: pd.DataFrame, out: Path, every: int = 4, fps: int = 15, a_r: f
         import imageio_ffmpeg
 
         matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-    anim.save(out, writer=writer)
+    with SaveProgress(out, len(frames)) as progress:
+        anim.save(out, writer=writer, progress_callback=progress)
     plt.close(fig)
     return out
 

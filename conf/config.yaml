@@ -8,6 +8,7 @@ defaults:
   - eval: default
   - train: sac            # used by mode=train
   - reward: paper         # the training reward's weights (mode=train)
+  - logger: csv           # where a run's numbers are mirrored: csv, tensorboard, mlflow, none
   - _self_
   - stress: nominal       # stress=<axis>_<level>: one robustness stress on the plant (conf/stress/)
   - experiment: null      # experiment=<study>: the studies as multiruns (conf/experiment/)

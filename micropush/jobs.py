@@ -17,17 +17,20 @@ from micropush.control.policy_file import policy_columns
 from micropush.evaluate import iter_episodes
 from micropush.progress import Progress, config_key
 from micropush.results import flatten, write_atomic
+from micropush.sweep_report import in_multirun
 
 GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant", "contender")
 
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
     """The columns every result row carries: the group choices, then every config value (but
-    eval.resume, which says how the run was started, not what it computed)."""
+    eval.resume and logger, which say how the run was started and reported, not what it computed)."""
     cols = {g: choices.get(g) for g in GROUPS}
     tree = OmegaConf.to_container(cfg, resolve=True)
     cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
     cols.pop("eval.resume", None)
+    for key in [k for k in cols if k.startswith("logger.") or k == "logger"]:
+        cols.pop(key)  # where the numbers are mirrored is not what the run computed
     if cols.get("controller.policy"):
         cols.update(policy_columns(str(cols["controller.policy"])))
     return cols
@@ -64,15 +67,17 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
     done = set(progress.start(cfg.eval.resume))
     todo = [s for s in seeds if s not in done]
     label = f"{choices.get('controller')} on {choices.get('curve')}"
+    # in a multirun the sweep prints the progress (micropush.sweep_report): parallel bars would garble
+    quiet = not cfg.eval.progress or in_multirun()
     bar = tqdm(total=len(seeds), initial=len(seeds) - len(todo), desc=label,
                unit="ep", file=sys.stderr,
-               disable=None if cfg.eval.progress else True)  # None: no bar where stderr is not a terminal (logs)
+               disable=True if quiet else None)  # None: no bar where stderr is not a terminal (logs)
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread: SIGTERM keeps its default
         previous = None
     # where stderr is no terminal (a pipe, a log file) the bar is off: a line every 10% instead
-    lines = cfg.eval.progress and bar.disable and not sys.stderr.isatty()
+    lines = not quiet and bar.disable and not sys.stderr.isatty()
     every, start, n = max(1, len(seeds) // 10), time.perf_counter(), len(seeds) - len(todo)
     try:
         for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace):

@@ -22,6 +22,7 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
+from micropush import tracking
 from micropush.build import Builder
 from micropush.config import CONF_DIR
 from micropush.results import summary_table
@@ -103,6 +104,7 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
             raise
         from micropush.progress import ResumeError
 
+        logger = start_logger(cfg, out_dir, out_dir.name)
         try:
             episodes = evaluate(cfg, out_dir, choices)
         except ResumeError as e:
@@ -113,6 +115,9 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
         table = summary_table(label, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
+        tracking.log_config(logger, cfg)
+        tracking.log_scalars(logger, table.iloc[0].to_dict(), 0, "eval")
+        tracking.close(logger)
         return objective(episodes)
     elif cfg.mode == "train":
         from micropush.learn.job import TrainJobError, train_job
@@ -123,6 +128,14 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
             fail(str(e))
     else:
         fail(f"mode={cfg.mode!r} is not allowed: must be one of eval, train")
+
+
+def start_logger(cfg: DictConfig, log_dir: Path, name: str):
+    """The run's `logger` (micropush.tracking), or its one-line refusal before anything runs."""
+    try:
+        return tracking.make_logger(cfg, log_dir, name)
+    except tracking.TrackingError as e:
+        fail(str(e))
 
 
 def _one_line(e: BaseException) -> str:
@@ -156,7 +169,10 @@ def precheck(args: list[str]) -> None:
         parsed = OverridesParser.create().parse_overrides(plain)
     except Exception as e:  # noqa: BLE001 - any parse error becomes the one-line message
         fail(_one_line(e))
-    fixed = [o.input_line for o in parsed if not o.is_sweep_override() and not o.key_or_group.startswith("hydra")]
+    # hydra.* overrides are Hydra's, but its search path decides which group options exist
+    # (a user's own config group files): the check composes with it
+    fixed = [o.input_line for o in parsed if not o.is_sweep_override()
+             and (not o.key_or_group.startswith("hydra") or o.key_or_group == "hydra.searchpath")]
     variants = []
     for o in parsed:
         if o.is_sweep_override() and not o.key_or_group.startswith("hydra"):

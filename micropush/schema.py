@@ -432,6 +432,34 @@ class RewardSchema:
     failure: float = _v(ge=0)
 
 
+# --------------------------------------------------------------------------- logger
+@dataclass
+class NoLoggerSchema:
+    _target_: Optional[str] = None
+
+
+@dataclass
+class CSVLoggerSchema:
+    _target_: str = "torchrl.record.loggers.csv.CSVLogger"
+    exp_name: str = MISSING                 # the folder under log_dir
+    log_dir: Optional[str] = None           # None: the run's directory (a training's train.dir)
+
+
+@dataclass
+class TensorboardLoggerSchema:
+    _target_: str = "torchrl.record.loggers.tensorboard.TensorboardLogger"
+    exp_name: Optional[str] = None          # None: the run directory's name
+    log_dir: str = MISSING
+
+
+@dataclass
+class MLflowLoggerSchema:
+    _target_: str = "torchrl.record.loggers.mlflow.MLFlowLogger"
+    exp_name: str = MISSING                 # the MLflow experiment; each run is named for its directory
+    tracking_uri: str = MISSING
+    artifact_location: Optional[str] = None
+
+
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
@@ -469,6 +497,10 @@ def register() -> None:
         ("train", "default", TrainSchema),
         ("reward", "paper", RewardSchema),
         ("eval", "default", EvalSchema),
+        ("logger", "none", NoLoggerSchema),
+        ("logger", "csv", CSVLoggerSchema),
+        ("logger", "tensorboard", TensorboardLoggerSchema),
+        ("logger", "mlflow", MLflowLoggerSchema),
     ):
         cs.store(group=f"schema/{group}", name=name, node=node)
     if not OmegaConf.has_resolver("curve_label"):

@@ -6,8 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
-from analysis.tables import alpha_sweep, bootstrap_ci, comparison, failed_jobs, fmt, paired_win_probability
+from analysis.stats import bootstrap_ci, p_mean_better
+from analysis.tables import comparison, failed_jobs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -19,33 +21,62 @@ def test_bootstrap_ci_brackets_the_mean():
     assert np.isnan(bootstrap_ci(np.array([]), rng)[0])
 
 
-def test_paired_win_probability():
+def test_p_mean_better():
     rng = np.random.default_rng(0)
     a = pd.DataFrame({"seed": range(20), "x": np.ones(20)})
     b = pd.DataFrame({"seed": range(20), "x": np.zeros(20)})
-    assert paired_win_probability(a, b, "x", True, rng) == 1.0
-    assert paired_win_probability(a, b, "x", False, rng) == 0.0
-    assert paired_win_probability(a, a, "x", True, rng) == 0.5
+    assert p_mean_better(a, b, "x", True, rng) == 1.0
+    assert p_mean_better(a, b, "x", False, rng) == 0.0
+    assert p_mean_better(a, a, "x", True, rng) == 0.5
 
 
-def test_alpha_sweep_table_reports_every_expected_alpha(tmp_path):
-    episodes = pd.DataFrame({"controller": "resrl", "curve": "clover", "controller.alpha": 0.15, "seed": range(4),
-                             "success": [1, 1, 0, 1], "completion_time_s": [20.0, 22.0, np.nan, 24.0],
-                             "cte_mean": [1.0, 1.2, 3.0, 1.4], "progress": [1.0, 1.0, 0.4, 1.0]})
-    # a job that failed leaves error.txt beside its .hydra files; the table names its alpha as failed
-    job = tmp_path / "2_resrl_clover"
+def sweep_rows(alpha, protocol, seed, success, rng):
+    n = len(success)
+    return pd.DataFrame({"controller": "resrl", "curve": "clover", "controller.alpha": alpha, "seed": range(n),
+                         "policy.protocol": protocol, "policy.seed": seed, "policy.steps": 500000,
+                         "policy.total_steps": 500000, "success": success,
+                         "completion_time_s": np.where(np.asarray(success) == 1, rng.normal(25, 2, n), np.nan),
+                         "cte_mean": rng.normal(1.2, 0.2, n), "progress": np.where(np.asarray(success) == 1, 1.0, 0.5)})
+
+
+def test_alpha_sweep_table_pools_training_seeds_per_protocol_and_names_missing_alphas(tmp_path):
+    from analysis import alpha_sweep
+
+    rng = np.random.default_rng(0)
+    df = pd.concat([sweep_rows(0.15, "fast", 0, [1, 1, 0, 1], rng), sweep_rows(0.15, "fast", 1, [1, 1, 1, 1], rng),
+                    sweep_rows(0.15, "sac", 0, [1, 1, 1, 1], rng), sweep_rows(0.3, "fast", 0, [1, 0, 1, 1], rng)])
+    base = sweep_rows(0.0, "-", 0, [1, 0, 1, 0], rng).assign(controller="mpc", contender="mpc")
+    t = alpha_sweep.table(alpha_sweep.runs(df), base)
+    assert [(round(a, 2), p, s) for a, p, s in zip(t.alpha, t.protocol, t.status)] == [
+        (0.05, "-", "missing"), (0.15, "fast", "ok"), (0.15, "sac", "ok"), (0.3, "fast", "ok")]
+    fast = t.iloc[1]
+    assert fast.runs == 2 and fast.n == 8 and fast.success == 7 / 8
+    assert fast.gain == pytest.approx(7 / 8 - 0.5)  # paired with the MPC on the same seeds
+    ok = df[(df["controller.alpha"] == 0.15) & (df["policy.protocol"] == "fast") & (df.success == 1)]
+    assert fast.time == pytest.approx(ok.completion_time_s.mean())  # over successes only
+    assert fast.success_lo <= fast.success <= fast.success_hi
+    shown = alpha_sweep.shown(t)
+    assert list(shown.protocol) == ["-", "train=fast", "paper (train=sac)", "train=fast"]
+    assert shown.success[0] == "missing" and shown["policy steps"][1] == "500k, 500k"
+    assert shown["paper: success / time / CTE / progress"][0] == "0.10 / 19.87 / 0.951 / 0.299"
+
+
+def test_a_failed_job_is_named_by_whatever_its_sweep_varied(tmp_path):
+    job = tmp_path / "sweep" / "7_resrl_square"
     (job / ".hydra").mkdir(parents=True)
-    (job / ".hydra" / "hydra.yaml").write_text("hydra:\n  runtime:\n    choices:\n      controller: resrl\n      curve: clover\n")
-    (job / ".hydra" / "config.yaml").write_text("controller:\n  alpha: 0.3\n")
-    (job / "error.txt").write_text("Traceback ...")
-    failed = failed_jobs([tmp_path])
-    assert failed == {("resrl", "clover", 0.3)}
-    table = alpha_sweep(episodes, [0.05, 0.15, 0.30], failed)
-    assert list(table.alpha) == [0.05, 0.15, 0.30] and list(table.status) == ["missing", "ok", "failed"]
-    row = table.iloc[1]
-    assert row.n == 4 and row.success == 0.75 and row.time_succ == 22.0  # time over successes only
-    shown = fmt(table)
-    assert shown.success[0] == "missing" and shown.success[1].startswith("0.750 [") and shown.success[2] == "failed"
+    (job / ".hydra" / "hydra.yaml").write_text("hydra:\n  runtime:\n    choices:\n      controller: resrl\n      curve: square\n")
+    (job / ".hydra" / "overrides.yaml").write_text("- +contender=stress_a030_s1\n- flow.scale=2.0\n")
+    (job / "error.txt").write_text("micropush: error: controller.policy='resrl_clover_a030_stress_s1' is not allowed\n")
+    failed = failed_jobs([tmp_path / "sweep"])
+    assert failed.to_dict("records") == [{
+        "job": "7_resrl_square", "controller": "resrl", "curve": "square",
+        "overrides": "+contender=stress_a030_s1 flow.scale=2.0",
+        "reason": "micropush: error: controller.policy='resrl_clover_a030_stress_s1' is not allowed"}]
+    # published, then read back as the same record
+    failed.to_csv(tmp_path / "failed.csv", index=False)
+    assert failed_jobs([tmp_path]).iloc[0].overrides == "+contender=stress_a030_s1 flow.scale=2.0"
+    table = comparison(pd.DataFrame(columns=["curve", "controller"]), "resrl", ["resrl"], ["square"], failed)
+    assert table.status.tolist() == ["failed"]
 
 
 def test_a_cells_intervals_do_not_depend_on_the_other_cells():
@@ -57,17 +88,11 @@ def test_a_cells_intervals_do_not_depend_on_the_other_cells():
                              "cte_mean": rng.normal(1.2, 0.2, 20), "progress": 1.0})
 
     mpc, resrl, pid = episodes("mpc", "clover"), episodes("resrl", "clover"), episodes("pid", "clover")
-    both = comparison(pd.concat([mpc, resrl]), "resrl", ["mpc", "resrl"], ["clover"], set())
-    three = comparison(pd.concat([pid, mpc, resrl]), "resrl", ["pid", "mpc", "resrl"], ["clover"], set())
+    both = comparison(pd.concat([mpc, resrl]), "resrl", ["mpc", "resrl"], ["clover"], failed_jobs([]))
+    three = comparison(pd.concat([pid, mpc, resrl]), "resrl", ["pid", "mpc", "resrl"], ["clover"], failed_jobs([]))
     cols = ["time_succ_lo", "time_succ_hi", "cte_succ_lo", "p_cte_method_better"]
     assert both.iloc[0][cols].tolist() == three.iloc[1][cols].tolist()
     assert both.iloc[0].time_succ_lo != three.iloc[0].time_succ_lo  # cells do not share one stream either
-    low = episodes("resrl", "clover", alpha=0.05)
-    one = alpha_sweep(resrl, [0.05, 0.15], set())
-    two = alpha_sweep(pd.concat([low, resrl]), [0.05, 0.15], set())
-    assert one.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist() == two.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist()
-    # the same episodes, the same intervals, in either table
-    assert two.iloc[1][["time_succ_lo", "cte_succ_hi"]].tolist() == three.iloc[2][["time_succ_lo", "cte_succ_hi"]].tolist()
 
 
 def test_tables_and_figures_from_a_small_multirun(tmp_path):
@@ -101,31 +126,21 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "ep.gif").stat().st_size > 10_000
+    assert f"saving {tmp_path / 'ep.gif'}: encoding" in p.stderr  # the save shows its progress
 
 
 RESULTS = ROOT / "analysis" / "results"
 
 
 def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_results(tmp_path):
-    """What `make figures` and `make tables` run, on the committed results, gives the committed bytes."""
+    """What `make figures` and `make tables` run (every study of analysis.studies, once each), on
+    the committed results, gives the committed bytes."""
     figs, tables = tmp_path / "figures", tmp_path / "tables"
-    commands = [
-        ["analysis.figures", "--runs", RESULTS / "main_table", "--train", RESULTS / "training", "--out", figs],
-        ["analysis.tables", RESULTS / "main_table", "--sweep", RESULTS / "alpha_sweep", "--out", tables],
-        ["analysis.robustness", RESULTS / "robustness", "--tables", tables, "--figures", figs],
-        ["analysis.generalisation", RESULTS / "generalisation", "--tables", tables, "--figures", figs],
-        ["analysis.curves_figure", "--out", figs],
-    ]
-    if (RESULTS / "stress_eval").exists():  # as make tables / figures: once the stress study has results
-        commands.append(["analysis.stress", RESULTS / "stress_eval", "--training", RESULTS / "stress_training",
-                         "--tables", tables, "--figures", figs])
-    if (RESULTS / "learning_curve").exists():
-        commands.append(["analysis.learning_curve", RESULTS / "learning_curve", "--base", RESULTS / "stress_eval",
-                         "--tables", tables, "--figures", figs])
-    for command in commands:
-        p = subprocess.run([sys.executable, "-m", *map(str, command)], capture_output=True, text=True, cwd=ROOT,
-                           timeout=300)
-        assert p.returncode == 0, (command, p.stderr[-2000:])
+    for stage, out in (("tables", tables), ("figures", figs)):
+        p = subprocess.run([sys.executable, "-m", "analysis", "all", stage, "--out", str(out)], capture_output=True,
+                           text=True, cwd=ROOT, timeout=600)
+        assert p.returncode == 0, (stage, p.stderr[-2000:])
+        assert "not drawn" not in p.stdout, p.stdout  # every study's results are committed
     drawn = sorted(f.name for f in figs.iterdir())
     assert {"quantitative.png", "rollouts.pdf", "snapshot.png", "poiseuille.pdf", "robustness.png",
             "generalisation.png", "curves.png"} <= set(drawn)
@@ -143,3 +158,31 @@ def test_bootstrap_ci_is_the_2_5_and_97_5_percentiles_of_the_resampled_means():
     rng = np.random.default_rng(9)  # the same generator: the same resamples
     means = v[rng.integers(0, len(v), size=(2000, len(v)))].mean(axis=1)
     assert m == v.mean() and (lo, hi) == tuple(np.percentile(means, [2.5, 97.5]))
+
+
+def test_every_study_is_declared_once_with_its_experiment_and_make_target():
+    from omegaconf import OmegaConf
+
+    from analysis.studies import STUDIES
+
+    makefile = (ROOT / "Makefile").read_text()
+    targets = makefile.split("STUDIES := ")[1].splitlines()[0].split()
+    assert sorted(t.replace("-", "_") for t in targets) == sorted(n for n, s in STUDIES.items() if s.sweep)
+    for name, study in STUDIES.items():
+        if study.sweep is None:
+            continue
+        experiment = OmegaConf.load(ROOT / "conf" / "experiment" / f"{name}.yaml")
+        assert experiment.hydra.sweep.dir == study.sweep, name  # where it runs is where it publishes from
+        assert study.tables or study.figures, name
+        assert all(n in STUDIES for n in study.needs), name
+
+
+def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
+    p = subprocess.run([sys.executable, "-m", "analysis", "nope", "tables"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 2 and p.stderr.strip() == (
+        "analysis: error: study 'nope' is not allowed: one of main_table, alpha_sweep, robustness, generalisation, "
+        "stress_eval, gating, learning_curve, curves, all, list")
+    p = subprocess.run([sys.executable, "-m", "analysis", "all", "run"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 2 and "'all' draws tables or figures" in p.stderr
+    p = subprocess.run([sys.executable, "-m", "analysis", "list"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0 and p.stdout.count("\n") == 8 and "robustness" in p.stdout

@@ -295,17 +295,17 @@ def test_the_gymnasium_environment_is_registered_and_passes_the_env_checker():
     assert steps <= 50 and info["outcome"] in ("success", "failure", "truncated")
 
 
-def test_the_readme_stable_baselines3_example_trains_a_few_steps():
+def test_the_documented_stable_baselines3_example_trains_a_few_steps():
     pytest.importorskip("stable_baselines3")
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    code = re.search(r"```python\n(# Stable-Baselines3.*?)```", readme, re.S).group(1)
+    guide = (Path(__file__).resolve().parent.parent / "docs" / "training.md").read_text()
+    code = re.search(r"```python\n(# Stable-Baselines3.*?)```", guide, re.S).group(1)
     assert len(code.strip().splitlines()) <= 6
     code = code.replace("total_timesteps=2000", "total_timesteps=120").replace("learning_starts=1000", "learning_starts=50")
     scope: dict = {}
-    exec(code, scope)  # noqa: S102 - the README's own example
+    exec(code, scope)  # noqa: S102 - the guide's own example
     assert scope["model"].num_timesteps == 120
 
 

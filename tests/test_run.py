@@ -53,6 +53,23 @@ def test_real_two_job_multirun(tmp_path):
     assert len(files) == 2
     curves = {pd.read_csv(f).curve.iloc[0] for f in files}
     assert curves == {"circle", "square"}
+    # the sweep's own lines: what it will run, each finished job, the summary; no ledger left behind
+    assert f"micropush: sweep: 2 jobs into {out}" in p.stderr
+    assert "micropush: sweep: 2 of 2 jobs done, 0 failed" in p.stderr
+    assert "micropush: sweep done: 2 of 2 jobs succeeded, 0 failed" in p.stderr
+    assert not (out / ".jobs.jsonl").exists()
+
+
+def test_the_sweep_progress_line_counts_jobs_and_estimates_what_is_left(tmp_path):
+    from micropush.sweep_report import progress_line, read_ledger
+
+    ledger = tmp_path / "jobs.jsonl"
+    ledger.write_text('{"num": 0, "status": "COMPLETED"}\n{"num": 2, "status": "FAILED"}\n{"num": 1, "sta')
+    assert read_ledger(ledger) == (2, 1)  # a record still being written is not counted
+    assert progress_line(2, 1, 8, 120.0) == ("micropush: sweep: 2 of 8 jobs done, 1 failed, 2.0 min elapsed, "
+                                             "about 6.0 min left")
+    assert progress_line(8, 0, 8, 60.0) == "micropush: sweep: 8 of 8 jobs done, 0 failed, 1.0 min elapsed"
+    assert progress_line(1, 0, None, 30.0) == "micropush: sweep: 1 jobs done, 0 failed, 0.5 min elapsed"
 
 
 def test_mpc_run_reports_fallbacks_in_episodes_csv(tmp_path):
@@ -74,6 +91,7 @@ def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
            "eval.episodes=1", "task.max_steps=50", "eval.progress=false", f"hydra.sweep.dir={out}"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode != 0  # the sweep reports its failed job
+    assert "micropush: sweep: 2 of 2 jobs done, 1 failed" in p.stderr
     jobs = sorted(p for p in out.iterdir() if p.is_dir())
     assert len(jobs) == 2
     assert (jobs[0] / "episodes.csv").exists() and not (jobs[0] / "error.txt").exists()
@@ -82,16 +100,22 @@ def test_a_failed_job_leaves_the_other_results_and_its_reason(tmp_path):
 
 
 def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_shipped(tmp_path):
-    """The real experiment=stress_eval, cut to two contenders, one curve, one episode: the stress
-    contender's policy is not shipped (seed 1's was lost before it was, see the README), its job
-    fails in one line, the PID's rows arrive with the contender column."""
+    """The real experiment=stress_eval, cut to two contenders, one curve, one episode: a contender
+    of the user's own (a config group file on hydra.searchpath) names a policy that is not shipped;
+    its job fails in one line, the PID's rows arrive with the contender column."""
+    plugin = tmp_path / "conf" / "contender"
+    plugin.mkdir(parents=True)
+    (plugin / "stress_lost_s1.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - /variant: a030_s2\n  - override /controller: resrl\n"
+        "controller:\n  policy: resrl_clover_a030_stress_lost\n")
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_a030_s1",
-           "stress=flow_scale_2", "curve=clover", "eval.episodes=1", "task.max_steps=50", f"hydra.sweep.dir={out}"]
+    cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_lost_s1",
+           "stress=flow_scale_2", "curve=clover", "eval.episodes=1", "task.max_steps=50", f"hydra.sweep.dir={out}",
+           f"hydra.searchpath=[file://{tmp_path / 'conf'}]"]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode != 0
     pid = pd.read_csv(out / "pid_flow_scale_2_clover" / "episodes.csv")
     assert list(pid.contender) == ["pid"] and list(pid["flow.scale"]) == [2.0]
-    error = (out / "stress_a030_s1_flow_scale_2_clover" / "error.txt").read_text()
-    assert "controller.policy='resrl_clover_a030_stress_s1' is not allowed: no shipped policy" in error
+    error = (out / "stress_lost_s1_flow_scale_2_clover" / "error.txt").read_text()
+    assert "controller.policy='resrl_clover_a030_stress_lost' is not allowed: no shipped policy" in error
     assert len(error.strip().splitlines()) == 1

@@ -69,15 +69,16 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
 
 def test_ship_contender_cli_keeps_shipped_copies_and_names_the_unfinished(tmp_path):
     """`python -m micropush.learn.ship --contender` (make ship-stress-policy) where no training ran:
-    each shipped policy is kept, each unshipped training is named in one line, the exit status says so."""
+    each shipped policy is kept (every contender of conf/contender has one), and nothing is written."""
     import subprocess
     import sys
 
     p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "--contender"], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)  # train.dir is relative: nothing under tmp_path
-    assert p.returncode == 1, p.stderr
+    assert p.returncode == 0, p.stderr
     assert "stress_a030_s0: kept the shipped resrl_clover_a030_stress (train_dir=" in p.stdout
-    assert "stress_a030_s1: not shipped: train_dir='runs/train/stress_a030_s1' holds no policy.pt" in p.stderr
+    assert "stress_a030_fast_s2: kept the shipped resrl_clover_a030_stress_fast_s2" in p.stdout
+    assert "not shipped" not in p.stderr
     assert not (tmp_path / "runs").exists()
     p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "runs/x", "y", "--contender"],
                        capture_output=True, text=True, cwd=tmp_path, timeout=120)

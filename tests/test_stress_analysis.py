@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.stress import cube, mean_stat, method_of, paired_diff, prob_improvement, recovered, stratified_bootstrap, table
+from analysis.stats import cube, mean_diff, mean_stat, prob_improvement, recovered_share, stratified_bootstrap
+from analysis.stress import method_of, table
 
 
 def test_method_pools_training_seeds():
@@ -28,7 +29,7 @@ def test_bootstrap_interval_brackets_the_mean_and_paired_diff_of_equal_data_is_z
     x = rng.integers(0, 2, size=(3, 2, 20)).astype(float)
     m, lo, hi = stratified_bootstrap(mean_stat, [x], np.random.default_rng(2))
     assert m == x.mean() and lo <= m <= hi and hi - lo > 0
-    d = stratified_bootstrap(paired_diff, [x[:1], x[:1]], np.random.default_rng(3))
+    d = stratified_bootstrap(mean_diff, [x[:1], x[:1]], np.random.default_rng(3))
     assert d == (0.0, 0.0, 0.0)
 
 
@@ -88,17 +89,17 @@ def test_share_of_the_flow_aware_gain():
     half = np.zeros((2, 2, 10))
     half[0] = 1.0                                # one run of two as good as the reference, one as the MPC
     rng = np.random.default_rng(0)
-    assert stratified_bootstrap(recovered, [ref, base, ref], rng)[0] == 1.0
-    assert stratified_bootstrap(recovered, [base, base, ref], rng)[0] == 0.0
-    assert stratified_bootstrap(recovered, [half, base, ref], rng)[0] == 0.5
-    assert np.isnan(stratified_bootstrap(recovered, [ref, base, base], rng)[0])  # no gain to share
+    assert stratified_bootstrap(recovered_share, [ref, base, ref], rng)[0] == 1.0
+    assert stratified_bootstrap(recovered_share, [base, base, ref], rng)[0] == 0.0
+    assert stratified_bootstrap(recovered_share, [half, base, ref], rng)[0] == 0.5
+    assert np.isnan(stratified_bootstrap(recovered_share, [ref, base, base], rng)[0])  # no gain to share
 
 
 def test_bootstrap_resamples_the_runs_of_a_several_run_baseline_too():
     x = np.zeros((1, 2, 10))
     two = np.zeros((2, 2, 10))
     two[0] = 1.0                                  # runs of success 1 and 0: their mean 0.5
-    d, lo, hi = stratified_bootstrap(paired_diff, [x, two], np.random.default_rng(0))
+    d, lo, hi = stratified_bootstrap(mean_diff, [x, two], np.random.default_rng(0))
     # a baseline kept at its first run would give the interval [-1, -1] around a point of -0.5
     assert d == -0.5 and lo < -0.5 < hi
 

@@ -191,10 +191,13 @@ def trained_alpha(policy_path: str | os.PathLike) -> float | None:
 
 def policy_columns(policy: str) -> dict:
     """What a result row says about the policy it ran: its training steps, of how many (a policy
-    exported at a checkpoint of an unfinished training has steps < total_steps), and its commit."""
+    exported at a checkpoint of an unfinished training has steps < total_steps), its commit, and
+    the training's seed and protocol (the `train` option it ran with: sac, fast, ...), so that an
+    analysis can pool a method's training seeds and name its protocol from the rows alone."""
     try:
         sidecar = read_sidecar(resolve_policy(policy)) or {}
     except (FileNotFoundError, PolicyFileError):
         sidecar = {}
     total = sidecar.get("config", {}).get("train", {}).get("total_steps")
-    return {"policy.steps": sidecar.get("steps"), "policy.total_steps": total, "policy.commit": sidecar.get("commit")}
+    return {"policy.steps": sidecar.get("steps"), "policy.total_steps": total, "policy.commit": sidecar.get("commit"),
+            "policy.seed": sidecar.get("seed"), "policy.protocol": sidecar.get("choices", {}).get("train")}

@@ -13,6 +13,7 @@ import pandas as pd
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from micropush import tracking
 from micropush.build import build_nominal_mpc, build_task, nominal_model
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
@@ -41,7 +42,14 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
                             "or set another train.dir")
     try:
         with checkpoint.exclusive(out):
-            _train(cfg, out, out_dir, choices)
+            try:
+                logger = tracking.make_logger(cfg, out, out.name)
+            except tracking.TrackingError as e:
+                raise TrainJobError(str(e)) from None
+            try:
+                _train(cfg, out, out_dir, choices, logger)
+            finally:
+                tracking.close(logger)
     except checkpoint.InUseError as e:
         raise TrainJobError(str(e)) from None
 
@@ -71,7 +79,7 @@ def make_validation(cfg: DictConfig, weights: RewardWeights) -> Validation:
                       cfg.controller.observe_flow, weights, model.v_max, seed=cfg.train.seed, n_resamples=v.n_resamples)
 
 
-def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
+def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None) -> None:
     from micropush.jobs import evaluate
 
     env = make_env(cfg)
@@ -80,7 +88,9 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
     # as if this policy had been built from it
     config["controller"]["policy"] = None
     meta = {"config": config, "choices": choices, "commit": provenance.git_commit(), "command": provenance.command_line()}
-    final = SACTrainer(env, OmegaConf.to_object(cfg.train), out, meta, make_validation(cfg, env.weights)).train()
+    tracking.log_config(logger, cfg)
+    final = SACTrainer(env, OmegaConf.to_object(cfg.train), out, meta, make_validation(cfg, env.weights),
+                       on_row=lambda row: tracking.log_scalars(logger, row, row["step"], "train")).train()
     print(f"final evaluation: {final}")
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
     if cfg.train.final_eval:
@@ -89,6 +99,7 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict) -> None:
         episodes = evaluate(cfg, out_dir, choices)
         table = summary_table(episodes, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
+        tracking.log_scalars(logger, table.iloc[0].to_dict(), cfg.train.total_steps, "eval")
         # the test-seed result travels with the policy, beside the last training evaluation
         update_sidecar(out / "policy.pt", test_eval={
             "seeds": [int(s) for s in episodes.seed],

@@ -43,6 +43,7 @@ from micropush.learn.normalize import ObservationNorm, RewardScale
 from micropush.learn.validation import Validation
 from micropush.results import write_atomic
 from micropush.schema import TrainSchema
+from micropush.sweep_report import in_multirun
 
 REFERENCE = "validation_reference.csv"  # the MPC alone on the validation's episodes
 
@@ -56,11 +57,12 @@ class SACTrainer:
             eval.csv, validation.csv, snapshots/, checkpoint/ and policy.pt go.
         meta: config and provenance recorded in the policy's sidecar.
         validation: the paired validation (None: no validation rows or snapshots).
+        on_row: called with each new row of eval.csv (the training job mirrors it to its logger).
     """
 
     def __init__(self, env: ResidualPushEnv, cfg: TrainSchema, out_dir: Path, meta: dict | None = None,
-                 validation: Validation | None = None):
-        self.env, self.cfg, self.validation = env, cfg, validation
+                 validation: Validation | None = None, on_row=None):
+        self.env, self.cfg, self.validation, self.on_row = env, cfg, validation, on_row
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.meta = meta or {}
@@ -156,6 +158,8 @@ class SACTrainer:
                **self.validation.compare(episodes, self._reference), **self.last_losses,
                "steps_per_s": (self.step - start_step) / (time.perf_counter() - start_wall)}
         self.log.append(row)
+        if self.on_row is not None:
+            self.on_row(row)
         self.val_rows += [{"step": self.step, **e} for e in episodes]
         self.write_log()
         self.export(self.out / "snapshots" / f"step_{self.step:07d}.pt", row)
@@ -204,8 +208,9 @@ class SACTrainer:
         if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
             self.segments.append(provenance.segment(self.step, self.meta, cfg.loss, cfg.precision))
         obs = self.env.reset()["observation"].numpy()
+        # None: no bar where stderr is not a terminal (logs); none in a multirun, whose sweep reports
         bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step",
-                   disable=None if cfg.progress else True)  # None: no bar where stderr is not a terminal (logs)
+                   disable=None if cfg.progress and not in_multirun() else True)
         if resumed:
             bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
         self.last_losses: dict = {}

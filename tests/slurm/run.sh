@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # make test-slurm: a real single-node SLURM (Debian's slurmctld/slurmd with munge) on this
 # machine, a small two-job multirun of the robustness study through the submitit launcher, a
-# sweep with a failing job, then the daemons are stopped. Needs root and Debian's package
-# registry; not part of the default test run. Exits non-zero on any failed check.
+# sweep with a failing job, then the jobs, their steps and the daemons are stopped (and checked
+# gone). Needs root and Debian's package registry; not part of the default test run. Exits
+# non-zero on any failed check.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
@@ -10,11 +11,27 @@ work=$(mktemp -d /tmp/micropush-slurm.XXXXXX)
 host=$(hostname)
 say() { echo "test-slurm: $*"; }
 
+# the job steps (slurmstepd) and their srun outlive slurmd when it is killed: cancel every job
+# first, wait for the steps to end, then stop the daemons, then end any step process this run
+# started that is still there
+before_steps=$(pgrep -x 'slurmstepd|srun' || true)
+ours() { for p in $(pgrep -x 'slurmstepd|srun' || true); do grep -qx "$p" <<<"$before_steps" || echo "$p"; done; }
 stop() {
+  if command -v scancel >/dev/null && [ -f "$work/slurmctld.pid" ]; then
+    scancel --quiet --full --user="$(id -un)" 2>/dev/null || true
+    for _ in $(seq 20); do [ -z "$(squeue -h 2>/dev/null)" ] && [ -z "$(ours)" ] && break; sleep 0.5; done
+  fi
   for f in "$work"/slurmd.pid "$work"/slurmctld.pid; do
     [ -f "$f" ] && kill "$(cat "$f")" 2>/dev/null || true
   done
   [ -f "$work/munged.pid" ] && kill "$(cat "$work/munged.pid")" 2>/dev/null || true
+  for _ in $(seq 30); do pgrep -x 'slurmctld|slurmd' >/dev/null || break; sleep 0.5; done  # they take a moment to exit
+  left=$(ours)
+  if [ -n "$left" ]; then
+    say "ending $(wc -w <<<"$left") job-step process(es) that outlived slurmd"
+    kill $left 2>/dev/null || true; sleep 1
+    left=$(ours); [ -n "$left" ] && kill -9 $left 2>/dev/null || true
+  fi
 }
 trap stop EXIT
 
@@ -84,6 +101,16 @@ assert set(df["simulator.latency_steps"]) == {0, 2}
 print("test-slurm: both jobs' results arrived:", ", ".join(f"{a}: {int(s)}/2" for a, s in df.groupby("stress.axis").success.sum().items()))
 PYCHECK
 
+say "the same sweep again: its finished jobs are kept, not rerun"
+sums=$(md5sum "$out"/*/episodes.csv)
+"$PY" -m micropush.run experiment=robustness stress=nominal,latency_2 controller=pid curve=clover \
+  eval.episodes=2 task.max_steps=300 "${launcher[@]}" hydra.sweep.dir="$out" > "$work/rerun.out" 2>&1
+# a SLURM job's own output is in its submitit log, not on this terminal
+kept=$(cat "$out"/.submitit/*/*_log.out | grep -c "complete already" || true)
+[ "$kept" -eq 2 ] || { say "FAILED: the rerun kept $kept of the 2 finished jobs"; cat "$work/rerun.out"; exit 1; }
+[ "$(md5sum "$out"/*/episodes.csv)" = "$sums" ] || { say "FAILED: the rerun changed the results"; exit 1; }
+say "both jobs were complete already; their episodes.csv are unchanged"
+
 say "a sweep with a failing job"
 bad="$work/failing"
 set +e
@@ -96,4 +123,12 @@ grep -q "1 job(s) of the sweep failed" "$work/failing.err" || { say "FAILED: the
 [ "$(ls "$bad"/*/episodes.csv | wc -l)" -eq 1 ] || { say "FAILED: the good job's results are missing"; exit 1; }
 grep -rq "no such file" "$bad"/*/error.txt || { say "FAILED: no error.txt with the reason"; exit 1; }
 say "the failing job was reported (exit $rc) with its reason in error.txt; the other job's results are intact"
+
+say "stopping the daemons and every job step"
+stop
+trap - EXIT
+sleep 1
+left=$(ours)
+[ -z "$left" ] || { say "FAILED: job steps still running after the stop: $(ps -o pid=,args= -p ${left//$'\n'/,})"; exit 1; }
+for d in slurmctld slurmd; do pgrep -x "$d" >/dev/null && { say "FAILED: $d still running"; exit 1; }; done
 say "passed"

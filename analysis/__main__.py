@@ -1,0 +1,103 @@
+"""`python -m analysis <study|all> <run|publish|tables|figures>`: each stage of each study of
+analysis.studies, the one place the studies are declared (`python -m analysis list` names them)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+from analysis.studies import RESULTS, STUDIES
+
+STAGES = ("run", "publish", "tables", "figures")
+
+
+def fail(message: str) -> None:
+    print(f"analysis: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def publish(study) -> None:
+    from analysis.publish import publish_eval, publish_training
+
+    flags = list(study.publish)
+    trace = flags[flags.index("--trace-seeds") + 1] if "--trace-seeds" in flags else "0"
+    seeds = [int(s) for s in trace.split(",") if s.strip()]
+    fmt = flags[flags.index("--format") + 1] if "--format" in flags else "csv"
+    keep = flags[flags.index("--keep") + 1] if "--keep" in flags else None
+    for path in publish_eval(study.name, [study.sweep], seeds, RESULTS, fmt, keep, "--phases" in flags):
+        print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
+    if study.trainings is not None:
+        subdir, pattern = study.trainings
+        if any(Path("runs/train").glob(f"{pattern}/eval.csv")):
+            for path in publish_training(["runs/train"], RESULTS, subdir, pattern):
+                print(f"wrote {path}")
+        else:
+            print(f"no training logs runs/train/{pattern}/eval.csv here: {RESULTS / subdir} left as it is")
+
+
+def run(study, overrides: list[str]) -> int:
+    """The study's experiment (a multirun), then its rows published; the exit status of the sweep,
+    or 0 where the study publishes what arrived despite failed jobs (named by the sweep)."""
+    env = dict(os.environ)
+    if study.blas_pin and platform.machine() == "x86_64":
+        # the published rows were computed with these kernels: rerun rows are bit-identical to them
+        env.setdefault("OPENBLAS_CORETYPE", "Haswell")
+    command = [sys.executable, "-m", "micropush.run", f"experiment={study.name}", *overrides]
+    print(" ".join(command[1:]), flush=True)
+    rc = subprocess.run(command, env=env).returncode
+    if rc != 0 and not study.failed_jobs_ok:
+        return rc
+    publish(study)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
+    p.add_argument("study", help=f"one of {', '.join(STUDIES)}; 'all' (tables, figures); 'list'")
+    p.add_argument("stage", nargs="?", choices=STAGES)
+    p.add_argument("overrides", nargs="*", help="run: Hydra overrides for the experiment")
+    p.add_argument("--out", type=Path, help="tables / figures: where to write (default tables/, figures/)")
+    args = p.parse_args(argv)
+    if args.study == "list":
+        for s in STUDIES.values():
+            stages = [st for st, ok in (("run", s.sweep), ("tables", s.tables), ("figures", s.figures)) if ok]
+            print(f"{s.name:15s} {s.about} [{', '.join(stages)}]")
+        return
+    if args.stage is None:
+        fail("give a stage: run, publish, tables or figures")
+    if args.study == "all":
+        if args.stage not in ("tables", "figures"):
+            fail(f"all {args.stage} is not allowed: 'all' draws tables or figures; run each study by name")
+        studies = list(STUDIES.values())
+    elif args.study in STUDIES:
+        studies = [STUDIES[args.study]]
+    else:
+        fail(f"study {args.study!r} is not allowed: one of {', '.join(STUDIES)}, all, list")
+    if args.overrides and args.stage != "run":
+        fail(f"overrides are for the run stage, not {args.stage}: {' '.join(args.overrides)}")
+    for study in studies:
+        if args.stage in ("run", "publish") and study.sweep is None:
+            fail(f"{study.name} has no experiment to {args.stage}")
+        if args.stage == "run":
+            raise SystemExit(run(study, args.overrides))
+        if args.stage == "publish":
+            publish(study)
+            continue
+        draw = getattr(study, args.stage)
+        if draw is None:
+            continue
+        missing = [n for n in (study.name, *study.needs) if STUDIES[n].sweep and not (RESULTS / n).exists()]
+        if missing:
+            print(f"no {RESULTS / missing[0]} yet (python -m analysis {missing[0]} run): {study.name}'s {args.stage} "
+                  "are not drawn")
+            continue
+        draw(RESULTS, args.out or Path(args.stage))
+        print(f"{study.name}: {args.stage} into {args.out or args.stage}/")
+
+
+if __name__ == "__main__":
+    main()

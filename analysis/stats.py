@@ -1,0 +1,144 @@
+"""The statistics engine of every study: each estimate has one name and one definition here.
+
+- `bootstrap_ci`: the plain percentile bootstrap of a mean over seeds (one run).
+- `paired_bootstrap_ci`: the same for a paired difference on the seeds two controllers share.
+- `p_mean_better`: over paired-seed resamples, the share in which a method's mean beats a
+  baseline's (the main comparison's p columns).
+- `stratified_bootstrap` over `cube`s (runs x tasks x seeds): rliable's interval estimate for
+  several training runs, paired on the shared seeds; its statistics `mean_stat`, `mean_diff`
+  (paired difference), `recovered_share` (share of a reference's gain) and `prob_improvement`
+  (rliable's P(X > Y) over runs).
+- `keyed_rng`: each cell's bootstrap stream, named by what it is for.
+
+Intervals are 95% percentile intervals over N_BOOT resamples.
+"""
+
+from __future__ import annotations
+
+import warnings
+import zlib
+
+import numpy as np
+import pandas as pd
+
+N_BOOT = 2000
+
+
+def keyed_rng(*key, seed: int = 0) -> np.random.Generator:
+    """A bootstrap stream named by what it is for (`key`, any repr-able values): a cell's
+    intervals do not move when other cells come, go or reorder."""
+    return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(repr(key).encode())]))
+
+
+def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
+    """The bootstrap stream of one cell, from the seed and what the cell is (curve, controller and,
+    where it has one, alpha): a cell's intervals do not move when other cells come, go or reorder,
+    and the same episodes get the same intervals in every table."""
+    alphas = cell["controller.alpha"].dropna().unique() if "controller.alpha" in cell else []
+    key = (str(cell.curve.iloc[0]), str(cell.controller.iloc[0]), round(float(alphas[0]), 6) if len(alphas) == 1 else None)
+    return keyed_rng(*key, seed=seed)
+
+
+def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_BOOT) -> tuple[float, float, float]:
+    """Mean and 95% percentile-bootstrap interval of `values` over seeds (NaN when empty). The same
+    as scipy.stats.bootstrap(method="percentile") in what it computes; hand-written so that each
+    cell draws from its own keyed stream (`keyed_rng`) in a fixed order, which keeps committed
+    intervals bit-stable."""
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    if len(v) == 0:
+        return np.nan, np.nan, np.nan
+    means = v[rng.integers(0, len(v), size=(n_boot, len(v)))].mean(axis=1)
+    return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def paired_bootstrap_ci(cell: pd.DataFrame, base: pd.DataFrame, col: str, rng: np.random.Generator) -> tuple[float, float, float]:
+    """Mean and 95% percentile-bootstrap interval of cell - base over the (curve, seed) episodes
+    both ran: the paired difference on shared seeds, one run each."""
+    a = cell.set_index(["curve", "seed"])[col]
+    b = base.set_index(["curve", "seed"])[col]
+    both = a.index.intersection(b.index)
+    return bootstrap_ci((a.loc[both] - b.loc[both]).to_numpy(dtype=float), rng)
+
+
+def p_mean_better(method: pd.DataFrame, base: pd.DataFrame, col: str, higher_is_better: bool,
+                  rng: np.random.Generator, n_boot: int = N_BOOT) -> float:
+    """P(method's mean beats the baseline's) over bootstrap resamples of the seeds both ran (ties
+    half): how sure the paired seeds make us of the sign of a difference in means. Not rliable's
+    probability of improvement, which compares runs (`prob_improvement`). Hand-written: scipy's
+    bootstrap gives intervals, not this share of resamples."""
+    m = method.set_index("seed")[col]
+    b = base.set_index("seed")[col]
+    seeds = m.index.intersection(b.index)
+    if len(seeds) == 0:
+        return np.nan
+    diff = (m.loc[seeds] - b.loc[seeds]).to_numpy(dtype=float)
+    if not higher_is_better:
+        diff = -diff
+    diff = np.nan_to_num(diff)  # an unsuccessful episode's CTE is scored by its whole-episode mean
+    means = diff[rng.integers(0, len(diff), size=(n_boot, len(diff)))].mean(axis=1)
+    return float(np.mean(means > 0) + 0.5 * np.mean(means == 0))
+
+
+def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | None:
+    """`col` as an array (runs, tasks, seeds); None unless every (run, task) has the same seeds."""
+    runs = sorted(rows.contender.unique())
+    seeds = sorted(rows.seed.unique())
+    table = rows.pivot_table(index=["contender", "curve"], columns="seed", values=col, aggfunc="first")
+    full = pd.MultiIndex.from_product([runs, tasks], names=["contender", "curve"])
+    table = table.reindex(index=full, columns=seeds)
+    if table.isna().to_numpy().any():
+        return None
+    return table.to_numpy(dtype=float).reshape(len(runs), len(tasks), len(seeds))
+
+
+def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator, n_boot: int = N_BOOT):
+    """stat(*cubes) and its 95% percentile interval, resampling within each task every cube's runs
+    (each from its own) and the seeds, which all cubes share (the pairing). rliable's stratified
+    bootstrap (Agarwal et al., 2021) resamples runs within tasks; it has no shared-seed pairing
+    across methods, which the paired statistics here need, so this one is hand-written."""
+    n_runs, n_tasks, n_seeds = cubes[0].shape
+    runs = rng.integers(0, n_runs, size=(n_boot, n_tasks, n_runs))
+    seeds = rng.integers(0, n_seeds, size=(n_boot, n_tasks, n_seeds))
+    # drawn after the seeds and only for a cube of several runs: a one-run baseline (a classical
+    # controller) draws nothing, so the comparisons with it keep their random stream
+    others = [np.zeros((n_boot, n_tasks, 1), dtype=int) if c.shape[0] == 1 else
+              rng.integers(0, c.shape[0], size=(n_boot, n_tasks, c.shape[0])) for c in cubes[1:]]
+    t = np.arange(n_tasks)[None, :, None, None]
+    s = seeds[:, :, None, :]
+
+    def take(c, r):
+        return c[r[..., None], t, s]  # (n_boot, tasks, runs, seeds)
+
+    boots = [take(cubes[0], runs)] + [take(c, r) for c, r in zip(cubes[1:], others)]
+    values = stat(*boots)
+    point = stat(*[c.transpose(1, 0, 2)[None] for c in cubes])  # the data itself, as (1, tasks, runs, seeds)
+    # nan-aware: a ratio is undefined in the rare resample whose denominator is not positive
+    # (and in all of them where there is nothing to divide by: the interval is then nan too)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo, hi = np.nanpercentile(values, [2.5, 97.5])
+    return float(point[0]), float(lo), float(hi)
+
+
+def mean_stat(x):
+    return x.mean(axis=(1, 2, 3))
+
+
+def mean_diff(x, base):
+    return x.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
+
+
+def recovered_share(x, base, ref):
+    """(x - base) / (ref - base) in success: the share of the reference's gain over the baseline
+    that x recovers (nan where the reference gains nothing in a resample)."""
+    gain = ref.mean(axis=(1, 2, 3)) - base.mean(axis=(1, 2, 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(gain > 0, mean_diff(x, base) / gain, np.nan)
+
+
+def prob_improvement(x, base):
+    """Per task, P(run score > the baseline's score) with ties half, averaged over tasks."""
+    xs, bs = x.mean(axis=3), base.mean(axis=3)[:, :, :1]  # (n, tasks, runs), (n, tasks, 1)
+    p = (xs > bs).astype(float) + 0.5 * (xs == bs)
+    return p.mean(axis=(1, 2))
