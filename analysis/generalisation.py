@@ -56,8 +56,10 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("")
         ax.tick_params(axis="x", labelsize=7)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
+        ax.get_legend().remove()
+    handles, labels = axes[0].get_legend_handles_labels()  # one legend, above the panels, off the bars
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     save(fig, figures, "generalisation")
     return table
 

@@ -42,6 +42,7 @@ AXES = {
     "friction": ("contact friction (x nominal)", 1.0),
 }
 BASE = "mpc"
+COLS = 4  # stress axes per row of the figure
 
 
 def table(df: pd.DataFrame) -> pd.DataFrame:
@@ -93,13 +94,21 @@ LEGEND = (f"Per stress level and controller, clover and square x 20 seeds (n epi
 def figure(t: pd.DataFrame, out: Path) -> None:
     axes_present = [a for a in AXES if a in set(t.axis)]
     nominal = t[t.axis == "nominal"]
-    fig, grid = plt.subplots(2, len(axes_present), figsize=(2.6 * len(axes_present), 5.4), squeeze=False, sharey="row")
+    # a grid readable at page width: COLS stress axes per band, each band a success row over a time row
+    cols = min(COLS, len(axes_present))
+    bands = -(-len(axes_present) // cols)
+    fig, grid = plt.subplots(2 * bands, cols, figsize=(2.9 * cols, 2.45 * 2 * bands), squeeze=False, sharey="row")
+    for ax in grid.flat[2 * bands * cols:]:
+        ax.axis("off")
+    for j in range(len(axes_present), bands * cols):  # the last band's empty places
+        for i in range(2):
+            grid[2 * (j // cols) + i, j % cols].axis("off")
     palette = dict(zip(CONTROLLERS, sns.color_palette(n_colors=len(CONTROLLERS))))
     for j, axis in enumerate(axes_present):
         label, at_nominal = AXES[axis]
         sub = t[t.axis == axis]
         for i, (col, ylabel) in enumerate((("success", "success rate"), ("time_succ", "completion time (s)"))):
-            ax = grid[i, j]
+            ax = grid[2 * (j // cols) + i, j % cols]
             for ctl in CONTROLLERS:
                 c = sub[sub.controller == ctl].sort_values("level")
                 n = nominal[nominal.controller == ctl]
@@ -118,11 +127,12 @@ def figure(t: pd.DataFrame, out: Path) -> None:
             if i == 0:
                 ax.set_title(label, fontsize=8)
                 ax.set_ylim(-0.05, 1.05)
-            if j == 0:
+            if j % cols == 0:
                 ax.set_ylabel(ylabel)
-    grid[0, 0].legend(fontsize=7, loc="lower left")
+    handles, labels = grid[0, 0].get_legend_handles_labels()  # one legend, below the panels, off the data
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.018))
     fig.text(0.5, 0.005, "dotted: the same controller under the paper's time-varying flow", ha="center", fontsize=7)
-    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    fig.tight_layout(rect=(0, 0.045, 1, 1))
     save(fig, out, "robustness")
 
 

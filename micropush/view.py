@@ -112,27 +112,37 @@ class Viewer:
         self.u_scale = max(_value(cfg, "flow.u_max", 10.8), abs(_value(cfg, "flow.speed", 5.0)), 1.0) * _value(cfg, "flow.scale", 1.0)
 
         self.fig = plt.figure(figsize=(7.5, 9.0))
-        self.ax = self.fig.add_axes((0.08, 0.36, 0.84, 0.6))
+        self.ax = self.fig.add_axes((0.08, 0.36, 0.66, 0.6))  # the legend to its right, off the scene
         self.ax_cte = self.fig.add_axes((0.08, 0.22, 0.84, 0.1))
         self.ax_flow = self.fig.add_axes((0.08, 0.1, 0.84, 0.1), sharex=self.ax_cte)
         ax = self.ax
-        ax.set_xlim(-half, half)
-        ax.set_ylim(-half, half)
+        ref = self.reference()
+        # framed on the curve (with room for the bodies and the failure band), not the whole workspace
+        margin = 2 * (self.a_r + self.a_c) + self.e_max
+        lo = np.maximum(ref.min(axis=0) - margin, -half)
+        hi = np.minimum(ref.max(axis=0) + margin, half)
+        centre, span = (lo + hi) / 2, float((hi - lo).max()) / 2
+        ax.set_xlim(centre[0] - span, centre[0] + span)
+        ax.set_ylim(centre[1] - span, centre[1] + span)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
-        gx, gy = np.meshgrid(np.linspace(-0.9 * half, 0.9 * half, 9), np.linspace(-0.9 * half, 0.9 * half, 9))
+        ax.set_xlabel("x (px)", fontsize=7)
+        ax.set_ylabel("y (px)", fontsize=7)
+        gx, gy = np.meshgrid(np.linspace(centre[0] - 0.9 * span, centre[0] + 0.9 * span, 9),
+                             np.linspace(centre[1] - 0.9 * span, centre[1] + 0.9 * span, 9))
         channel = Channel(self.width, self.y0, np.degrees(axis))
         self.profile = np.vectorize(channel.profile)(gx, gy)
         self.gx, self.gy = gx, gy
         self.quiver = ax.quiver(gx, gy, np.zeros_like(gx), np.zeros_like(gy), color="0.75", scale=8 * self.u_scale,
                                 width=0.004, zorder=0)
-        ref = self.reference()
         ax.plot(ref[:, 0], ref[:, 1], "--", color="orange", lw=1, label="reference")
-        self.trail_c, = ax.plot([], [], color="green", lw=0.8, alpha=0.6)
-        self.trail_r, = ax.plot([], [], color="blue", lw=0.8, alpha=0.6)
-        self.cell = plt.Circle((0, 0), self.a_c, facecolor="green", alpha=0.5, edgecolor="green", lw=2)
-        self.robot = plt.Circle((0, 0), self.a_r, facecolor="blue", alpha=0.5)
-        self.reach = plt.Circle((0, 0), self.r_wp, fill=False, color="red", lw=1)
+        self.trail_c, = ax.plot([], [], color="green", lw=0.8, alpha=0.6, label=f"cell trail ({TRAIL_S:g} s)")
+        self.trail_r, = ax.plot([], [], color="blue", lw=0.8, alpha=0.6, label=f"robot trail ({TRAIL_S:g} s)")
+        self.cell = plt.Circle((0, 0), self.a_c, facecolor="green", alpha=0.5, edgecolor="green", lw=2,
+                               label="cell (red rim: contact)")
+        self.robot = plt.Circle((0, 0), self.a_r, facecolor="blue", alpha=0.5, label="robot")
+        self.reach = plt.Circle((0, 0), self.r_wp, fill=False, color="red", lw=1.5, zorder=5,
+                                label=f"reach ({self.r_wp:g} px)")
         for patch in (self.cell, self.robot, self.reach):
             ax.add_patch(patch)
         self.goal, = ax.plot([], [], "r+", ms=8, label="active waypoint")
@@ -140,11 +150,14 @@ class Viewer:
                              label="command (0.5 s)")
         self.res = ax.quiver([0], [0], [0], [0], color="magenta", angles="xy", scale_units="xy", scale=1, width=0.005,
                              label="residual (0.5 s)")
-        self.text = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=8, family="monospace")
-        ax.legend(fontsize=7, loc="lower right")
+        # the status on a white box, above the flow arrows
+        self.text = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=8, family="monospace", zorder=10,
+                            bbox={"facecolor": "white", "alpha": 0.95, "edgecolor": "none", "pad": 2})
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         ax.set_title(source.title, fontsize=9)
         self.line_cte, = self.ax_cte.plot([], [], lw=0.8)
-        self.ax_cte.axhline(self.e_max, color="r", ls=":", lw=0.8)
+        self.ax_cte.axhline(self.e_max, color="r", ls=":", lw=0.8, label=f"failure ({self.e_max:g} px)")
+        self.ax_cte.legend(fontsize=6, loc="upper right")
         self.ax_cte.set_ylabel("|CTE| (px)", fontsize=7)
         self.line_flow, = self.ax_flow.plot([], [], lw=0.8, color="tab:purple")
         self.ax_flow.set_ylabel("flow (px/s)", fontsize=7)
