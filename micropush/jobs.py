@@ -19,13 +19,13 @@ from micropush.progress import Progress, config_key
 from micropush.results import flatten, write_atomic
 from micropush.sweep_report import in_multirun
 
-GROUPS = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "stress", "variant", "contender")
-
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
     """The columns every result row carries: the group choices, then every config value (but
     eval.resume and logger, which say how the run was started and reported, not what it computed)."""
-    cols = {g: choices.get(g) for g in GROUPS}
+    # every config group the run chose (Hydra's own hydra/* aside), in the defaults list's order;
+    # not the logger, which says where the numbers were mirrored, not what was computed
+    cols = {g: c for g, c in reversed(list(choices.items())) if "/" not in g and g != "logger"}
     tree = OmegaConf.to_container(cfg, resolve=True)
     cols.update(flatten({k: v for k, v in tree.items() if k != "hydra"}))
     cols.pop("eval.resume", None)
@@ -117,18 +117,19 @@ def write_results(progress: Progress, seeds: list[int], columns: dict, choices: 
     return len(finished)
 
 
-def group_file_values(group: str, option: str) -> dict:
-    """The values an option's YAML file sets (its sibling options in `defaults` first), unresolved:
-    what a run of that option has before any override."""
-    from micropush.config import CONF_DIR
+def group_defaults(group: str, option: str) -> dict:
+    """What a run of `group=option` has before any override: the option composed alone (its own
+    defaults list and schema included), resolved."""
+    from hydra import compose
+    from hydra.core.global_hydra import GlobalHydra
 
-    raw = OmegaConf.to_container(OmegaConf.load(Path(CONF_DIR) / group / f"{option}.yaml"))
-    values: dict = {}
-    for entry in raw.pop("defaults", []):
-        if isinstance(entry, str) and not entry.startswith("/") and entry != "_self_":
-            values.update(group_file_values(group, entry))
-    values.update(raw)
-    return values
+    from micropush.config import compose_config
+
+    overrides = [f"{group}={option}"]
+    # inside a Hydra job the global config loader composes; outside one, micropush.config does
+    cfg = compose(config_name="config", overrides=overrides) if GlobalHydra.instance().is_initialized() \
+        else compose_config(overrides)
+    return OmegaConf.to_container(cfg[group], resolve=True)
 
 
 def non_defaults(cfg: DictConfig, choices: dict) -> str:
@@ -136,7 +137,7 @@ def non_defaults(cfg: DictConfig, choices: dict) -> str:
     'key=value' (so a run's one-line summary names a changed plant, e.g. flow.u_max=21.6)."""
     out = []
     for group in ("simulator", "flow"):
-        ref = group_file_values(group, choices.get(group) or "default")
+        ref = group_defaults(group, choices.get(group) or "default")
         now = OmegaConf.to_container(cfg[group], resolve=True)
         out += [f"{group}.{k}={v}" for k, v in now.items() if k != "_target_" and ref.get(k) != v]
     if "model" in cfg.controller:

@@ -42,6 +42,9 @@ BAD = [
     (["mode=train", "controller=pid"], "controller=pid"),
     (["mode=train", "train.validation.cells=[]"], "train.validation.cells"),
     (["mode=train", "train.validation.seed=3"], "train.validation.seed=3"),
+    (["logger=nope"], "logger=nope"),
+    (["+logger.foo=1"], "logger.foo"),
+    (["logger._target_=no_such_tracker.Logger"], "no_such_tracker"),
 ]
 
 
