@@ -460,6 +460,20 @@ class MLflowLoggerSchema:
     artifact_location: Optional[str] = None
 
 
+# --------------------------------------------------------------------------- stress
+STRESS_AXES = ("nominal", "flow_scale", "constant_flow", "turning_flow", "latency", "gain", "noise", "cell_radius",
+               "friction")
+
+
+@dataclass
+class StressSchema:
+    """Which stress a row ran under: the robustness and stress studies' axis and its level (the
+    stress's own unit: x the flow, px/s, steps, px, x nominal); the plant values it changes are
+    set by its group file, and checked by their own schemas."""
+    axis: str = _v(choices=STRESS_AXES)
+    level: float = _v()
+
+
 # --------------------------------------------------------------------------- eval
 @dataclass
 class EvalSchema:
@@ -497,6 +511,7 @@ def register() -> None:
         ("train", "default", TrainSchema),
         ("reward", "paper", RewardSchema),
         ("eval", "default", EvalSchema),
+        ("stress", "default", StressSchema),
         ("logger", "none", NoLoggerSchema),
         ("logger", "csv", CSVLoggerSchema),
         ("logger", "tensorboard", TensorboardLoggerSchema),

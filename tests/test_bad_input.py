@@ -42,6 +42,7 @@ BAD = [
     (["mode=train", "controller=pid"], "controller=pid"),
     (["mode=train", "train.validation.cells=[]"], "train.validation.cells"),
     (["mode=train", "train.validation.seed=3"], "train.validation.seed=3"),
+    (["stress=latency_2", "stress.axis=bogus"], "stress.axis='bogus'"),
     (["logger=nope"], "logger=nope"),
     (["+logger.foo=1"], "logger.foo"),
     (["logger._target_=no_such_tracker.Logger"], "no_such_tracker"),

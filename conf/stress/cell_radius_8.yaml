@@ -1,5 +1,8 @@
 # @package _global_
 # The true cell has radius 8 px; every controller still believes the nominal 10 px.
+defaults:
+  - /schema/stress/default@stress
+  - _self_
 
 stress:
   axis: cell_radius

@@ -1,6 +1,7 @@
 # @package _global_
 # A steady flow of centreline speed 5 px/s along the channel axis (the paper's bound is 10.8).
 defaults:
+  - /schema/stress/default@stress
   - override /flow: constant
   - _self_
 

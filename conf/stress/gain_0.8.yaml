@@ -1,5 +1,8 @@
 # @package _global_
 # Actuation gain mismatch: the robot rolls at 0.8 x the commanded speed (the controllers assume 1).
+defaults:
+  - /schema/stress/default@stress
+  - _self_
 
 stress:
   axis: gain

@@ -1,5 +1,8 @@
 # @package _global_
 # The command applied at step k is the one computed at k - 1 (1 x 1/60 s of vision-to-coil delay).
+defaults:
+  - /schema/stress/default@stress
+  - _self_
 
 stress:
   axis: latency

@@ -1,5 +1,8 @@
 # @package _global_
 # Position sensing noise sigma_p = 0.5 px (nominal 0.25).
+defaults:
+  - /schema/stress/default@stress
+  - _self_
 
 stress:
   axis: noise

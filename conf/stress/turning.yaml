@@ -1,6 +1,7 @@
 # @package _global_
 # The paper's flow whose direction also varies (flow=poiseuille_turning: +-45 deg, tau 1.2 s).
 defaults:
+  - /schema/stress/default@stress
   - override /flow: poiseuille_turning
   - _self_
 
