@@ -65,7 +65,7 @@ def build_nominal_mpc(cfg: DictConfig) -> MPCController:
 
 
 class Builder:
-    """A picklable `make()` for `micropush.evaluate.iter_episodes`."""
+    """A picklable `make()` for `micropush.rollout.iter_episodes`."""
 
     def __init__(self, cfg: DictConfig):
         self.container = OmegaConf.to_container(cfg, resolve=True)

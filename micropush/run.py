@@ -48,7 +48,7 @@ def main(cfg: DictConfig) -> float | None:
     try:
         return run_job(cfg, out_dir, dict(hc.runtime.choices))  # a sweeper (optuna) reads the score
     except BaseException as e:
-        from micropush.jobs import Interrupted
+        from micropush.jobs.eval import Interrupted
 
         if isinstance(e, (KeyboardInterrupt, Interrupted)) or (isinstance(e, SystemExit) and e.code in (0, None)):
             raise  # an interrupted evaluation has said so and kept its episodes: no error.txt
@@ -91,7 +91,7 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
     except ConfigError as e:
         fail(str(e))
     if cfg.mode == "eval":
-        from micropush.jobs import evaluate, non_defaults, objective
+        from micropush.jobs.eval import evaluate, non_defaults, objective
 
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
@@ -120,7 +120,7 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
         tracking.close(logger)
         return objective(episodes)
     elif cfg.mode == "train":
-        from micropush.learn.job import TrainJobError, train_job
+        from micropush.jobs.train import TrainJobError, train_job
 
         try:
             train_job(cfg, out_dir, choices)

@@ -63,7 +63,7 @@ class LiveSource:
     def __init__(self, overrides: list[str], seed: int):
         from micropush.build import build_controller, build_task
         from micropush.config import compose_config
-        from micropush.evaluate import TRACE_COLUMNS, Episode
+        from micropush.rollout import TRACE_COLUMNS, Episode
         from micropush.schema import ConfigError, validate
 
         self.cfg = compose_config(overrides)

@@ -62,7 +62,7 @@ MUTANTS = (
            "task_ss, controller_ss = np.random.SeedSequence(seed).spawn(2)",
            "task_ss, controller_ss = np.random.SeedSequence(0).spawn(2)",
            ("tests/test_seeding.py",)),
-    Mutant("episodes ignore their seed", "micropush/evaluate.py",
+    Mutant("episodes ignore their seed", "micropush/rollout.py",
            "task_rng, controller_rng = episode_rngs(seed)", "task_rng, controller_rng = episode_rngs(0)",
            ("tests/test_seeding.py",)),
     # the controllers

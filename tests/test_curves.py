@@ -88,7 +88,7 @@ def test_curve_files_through_the_entry_point(tmp_path):
 def test_an_open_curve_ends_at_its_last_waypoint(tmp_path):
     from micropush.control.mpc import MPCController
     from micropush.control.pid import PIDController
-    from micropush.evaluate import run_episode
+    from micropush.rollout import run_episode
     from micropush.sim.flow import NoFlow
     from micropush.sim.simulator import Simulator
     from micropush.task.pushing import PushingTask

@@ -110,7 +110,7 @@ def test_negative_scale_rejected():
 def test_flow_scale_is_paired_on_the_episode_trace():
     """Seed s's flow at scale k is exactly k times its flow at scale 1, as an episode records it."""
     from micropush.control.pid import PIDController
-    from micropush.evaluate import run_episode
+    from micropush.rollout import run_episode
     from micropush.sim.simulator import Simulator
     from micropush.task import curves
     from micropush.task.pushing import PushingTask

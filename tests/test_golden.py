@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from micropush.control.pid import PIDController
-from micropush.evaluate import run_episode
+from micropush.rollout import run_episode
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves

@@ -8,7 +8,7 @@ import pytest
 from micropush.control.geometry import alignment_gate
 from micropush.control.mpc import MPCController, flow_aware_direction
 from micropush.control.mpc_problem import PushProblem, Weights
-from micropush.evaluate import run_episode
+from micropush.rollout import run_episode
 from micropush.seeding import episode_rngs
 from micropush.sim.flow import NoFlow, PoiseuilleFlow
 from micropush.sim.simulator import Simulator

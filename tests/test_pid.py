@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from micropush.control.pid import PIDController
-from micropush.evaluate import run_episode
+from micropush.rollout import run_episode
 from micropush.sim.flow import NoFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves

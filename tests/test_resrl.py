@@ -13,11 +13,11 @@ from micropush.control.mpc import MPCController
 from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy, save_policy
 from micropush.control.residual import OBS_DIM, compose
 from micropush.control.resrl import ResidualMPCController
-from micropush.evaluate import run_episode
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.networks import make_actor, policy_from_actor
 from micropush.learn.normalize import ObservationNorm
 from micropush.learn.reward import RewardWeights, reward
+from micropush.rollout import run_episode
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves

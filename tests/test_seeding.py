@@ -17,7 +17,7 @@ def test_two_seeds_draw_differently_and_one_seed_draws_the_same():
 
 def test_an_episode_is_its_seeds_and_two_seeds_are_two_episodes():
     from micropush.control.pid import PIDController
-    from micropush.evaluate import run_episode
+    from micropush.rollout import run_episode
     from micropush.sim.flow import PoiseuilleFlow
     from micropush.sim.simulator import Simulator
     from micropush.task import curves

@@ -15,7 +15,7 @@ import torch
 from micropush.control.mpc import MPCController
 from micropush.control.policy_file import load_policy, policy_columns
 from micropush.control.resrl import ResidualMPCController
-from micropush.evaluate import run_episode
+from micropush.rollout import run_episode
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
 from micropush.task import curves

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from micropush.jobs import objective
+from micropush.jobs.eval import objective
 
 ROOT = Path(__file__).resolve().parent.parent
 

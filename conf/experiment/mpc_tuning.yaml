@@ -3,7 +3,7 @@
 # randomisation (flow scale ~ U[1, 2.5] and the training resets, at every episode), on clover (the
 # residual's training curve), on validation seeds 1000-1049 (never the test seeds 0-19), by
 # Hydra's Optuna sweeper (a seeded TPE sampler). Each trial is one evaluation job; its score is
-# micropush.jobs.objective (the success rate, ties broken by the mean CTE). The best parameters
+# micropush.jobs.eval.objective (the success rate, ties broken by the mean CTE). The best parameters
 # are written to <sweep dir>/optimization_results.yaml; conf/controller/mpc_stress.yaml ships them.
 #   python -m micropush.run experiment=mpc_tuning                      (hydra.sweeper.n_trials)
 defaults:

@@ -47,9 +47,9 @@ def make(curve: str = "clover", flow: str = "poiseuille", alpha: float = 0.15, r
          overrides: list[str] | tuple[str, ...] = (), seed: int = 0) -> GymResidualPushEnv:
     """The residual-learning environment of `controller=resrl curve=<curve> flow=<flow>` with the
     config's plant, nominal MPC and training plant ranges (`train.randomize`): the training job's
-    own builder (`micropush.learn.job.make_env`). A bad name or value raises a one-line ValueError."""
+    own builder (`micropush.learn.assemble.make_env`). A bad name or value raises a one-line ValueError."""
     from micropush.config import compose_config
-    from micropush.learn.job import make_env
+    from micropush.learn.assemble import make_env
     from micropush.run import _one_line
     from micropush.schema import ConfigError, validate
 

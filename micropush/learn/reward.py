@@ -43,7 +43,7 @@ def reward(w: RewardWeights, d_prev: float, d_now: float, advances: int, cte: fl
 
 
 class ReturnMeter:
-    """The episode's undiscounted return under `reward`, as a `micropush.evaluate.Meter` of a
+    """The episode's undiscounted return under `reward`, as a `micropush.rollout.Meter` of a
     ResRL-MPC rollout (the training evaluation's eval_return): the same terms as the environment."""
 
     def __init__(self, weights: RewardWeights, v_max: float):

@@ -30,8 +30,8 @@ from scipy.stats import bootstrap
 from micropush.control.mpc import MPCController
 from micropush.control.policy_file import ResidualPolicy
 from micropush.control.resrl import ResidualMPCController
-from micropush.evaluate import run_episode
 from micropush.learn.reward import ReturnMeter, RewardWeights
+from micropush.rollout import run_episode
 from micropush.task.pushing import PushingTask
 
 METRICS = ("success", "cte", "time")

@@ -14,9 +14,9 @@ from tqdm import tqdm
 
 from micropush.build import Builder
 from micropush.control.policy_file import policy_columns
-from micropush.evaluate import iter_episodes
 from micropush.progress import Progress, config_key
 from micropush.results import flatten, write_atomic
+from micropush.rollout import iter_episodes
 from micropush.sweep_report import in_multirun
 
 

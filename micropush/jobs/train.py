@@ -6,22 +6,17 @@ policy's test-seed evaluation goes into its sidecar."""
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import pandas as pd
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from micropush import tracking
-from micropush.build import build_nominal_mpc, build_task, nominal_model
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
-from micropush.learn.env import ResidualPushEnv
+from micropush.learn.assemble import make_env, make_validation
 from micropush.learn.fused_loss import native_bf16
-from micropush.learn.reward import RewardWeights
 from micropush.learn.sac import SACTrainer
-from micropush.learn.validation import Cell, Validation
 from micropush.results import summary_table
 
 
@@ -54,33 +49,8 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
         raise TrainJobError(str(e)) from None
 
 
-def make_env(cfg: DictConfig, randomize: bool = True, seed: int = 0) -> ResidualPushEnv:
-    """The training environment (TorchRL's; `micropush.learn.gym_env` wraps the same): randomised
-    resets (`randomize`), the plant drawn from `train.randomize` at each; `seed` starts its stream
-    of episode seeds (the trainer reseeds it from train.seed)."""
-    ranges = OmegaConf.to_container(cfg.train.randomize, resolve=True)
-    ctl = cfg.controller
-    return ResidualPushEnv(build_task(cfg, randomize=randomize, plant_ranges=ranges), build_nominal_mpc(cfg), ctl.alpha,
-                           weights=instantiate(cfg.reward), seed=seed, gate=ctl.gate, observe_flow=ctl.observe_flow)
-
-
-def make_validation(cfg: DictConfig, weights: RewardWeights) -> Validation:
-    """`train.validation` built: per cell a task on its curve (the built-in one at its defaults) at
-    its flow scale, evaluation resets and no plant randomisation, and the nominal MPC."""
-    v = cfg.train.validation
-    cells = []
-    for cell in v.cells:
-        plant = copy.deepcopy(cfg)
-        plant.flow.scale = float(cell.flow_scale)
-        task = build_task(plant, curve=OmegaConf.create({"_target_": f"micropush.task.curves.{cell.curve}"}))
-        cells.append(Cell(f"{cell.curve}_{cell.flow_scale:g}", task, build_nominal_mpc(plant)))
-    model = nominal_model(cfg)
-    return Validation(cells, range(v.seed, v.seed + v.episodes), cfg.controller.alpha, cfg.controller.gate,
-                      cfg.controller.observe_flow, weights, model.v_max, seed=cfg.train.seed, n_resamples=v.n_resamples)
-
-
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None) -> None:
-    from micropush.jobs import evaluate
+    from micropush.jobs.eval import evaluate
 
     env = make_env(cfg)
     config = OmegaConf.to_container(cfg, resolve=True)
