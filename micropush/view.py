@@ -291,7 +291,9 @@ def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> No
         viewer.seek(end if at is None else int(round(at / viewer.dt())))
         viewer.fig.savefig(path, dpi=100)
         return
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.animation import FFMpegWriter, FuncAnimation
+
+    from micropush.animation import GifStream, SaveProgress
 
     frames = list(range(0, source.ensure(10**9) + 1, every))
 
@@ -302,37 +304,9 @@ def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> No
 
     anim = FuncAnimation(viewer.fig, frame, frames=frames, blit=False)
     with SaveProgress(path, len(frames)) as progress:
-        anim.save(path, writer=PillowWriter(fps=15) if path.suffix.lower() == ".gif" else FFMpegWriter(fps=15),
+        # a GIF is written frame by frame (memory flat in the episode's length); an MP4 through ffmpeg
+        anim.save(path, writer=GifStream(fps=15) if path.suffix.lower() == ".gif" else FFMpegWriter(fps=15),
                   dpi=80, progress_callback=progress)
-
-
-class SaveProgress:
-    """Progress of an animation being saved (matplotlib's `progress_callback`): a bar on a
-    terminal, else a line every 10% of the frames; the encoder's last pass after the final frame
-    (a GIF is written whole at the end) is announced too."""
-
-    def __init__(self, path: Path, total: int):
-        from tqdm import tqdm
-
-        self.path, self.total, self.start = Path(path), int(total), time.perf_counter()
-        self.bar = tqdm(total=self.total, desc=f"saving {self.path.name}", unit="frame", file=sys.stderr, disable=None)
-        self.every = max(1, self.total // 10)
-
-    def __call__(self, i: int, n: int | None = None) -> None:
-        self.bar.update(1)
-        done = i + 1
-        if self.bar.disable and (done % self.every == 0 or done == self.total):
-            print(f"saving {self.path}: frame {done}/{self.total}, {time.perf_counter() - self.start:.0f} s",
-                  file=sys.stderr, flush=True)
-        if done == self.total:
-            self.bar.close()
-            print(f"saving {self.path}: encoding {self.total} frames", file=sys.stderr, flush=True)
-
-    def __enter__(self) -> "SaveProgress":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.bar.close()
 
 
 def _full_redraw_s(viewer, n: int = 10) -> float:

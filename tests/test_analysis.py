@@ -126,7 +126,7 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "ep.gif").stat().st_size > 10_000
-    assert f"saving {tmp_path / 'ep.gif'}: encoding" in p.stderr  # the save shows its progress
+    assert f"saving {tmp_path / 'ep.gif'}: done" in p.stderr  # the save shows its progress
 
 
 RESULTS = ROOT / "analysis" / "results"
