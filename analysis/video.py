@@ -16,10 +16,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib.animation import FFMpegWriter, FuncAnimation  # noqa: E402
+from matplotlib.animation import FuncAnimation  # noqa: E402
 
 from analysis.figures import reference  # noqa: E402
-from micropush.animation import GifStream, SaveProgress  # noqa: E402
+from micropush.animation import GifStream, SaveProgress, ffmpeg_writer  # noqa: E402
 
 
 def render(trace: pd.DataFrame, out: Path, every: int = 4, fps: int = 15, a_r: float = 7.0, a_c: float = 10.0,
@@ -55,11 +55,7 @@ def render(trace: pd.DataFrame, out: Path, every: int = 4, fps: int = 15, a_r: f
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
     out.parent.mkdir(parents=True, exist_ok=True)
-    writer = GifStream(fps=fps) if out.suffix == ".gif" else FFMpegWriter(fps=fps)
-    if out.suffix != ".gif":
-        import imageio_ffmpeg
-
-        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+    writer = GifStream(fps=fps) if out.suffix == ".gif" else ffmpeg_writer(fps)
     with SaveProgress(out, len(frames)) as progress:
         anim.save(out, writer=writer, progress_callback=progress)
     plt.close(fig)

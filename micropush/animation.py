@@ -45,6 +45,28 @@ class GifStream(AbstractMovieWriter):
         self._file.close()
 
 
+class NoEncoder(RuntimeError):
+    """No ffmpeg for an MP4: the message is one line."""
+
+
+def ffmpeg_writer(fps: int):
+    """matplotlib's FFMpegWriter on imageio-ffmpeg's bundled ffmpeg (a dependency), or on the
+    system's; one line (NoEncoder) where neither exists."""
+    import shutil
+
+    import matplotlib
+    from matplotlib.animation import FFMpegWriter
+
+    try:
+        import imageio_ffmpeg
+
+        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        if shutil.which(matplotlib.rcParams["animation.ffmpeg_path"]) is None:
+            raise NoEncoder("an .mp4 needs ffmpeg: pip install imageio-ffmpeg (or install ffmpeg), or save a .gif") from None
+    return FFMpegWriter(fps=fps)
+
+
 class SaveProgress:
     """Progress of an animation being saved (matplotlib's `progress_callback`): a bar on a
     terminal, else a line every 10% of the frames, then one when the file is complete."""

@@ -291,9 +291,9 @@ def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> No
         viewer.seek(end if at is None else int(round(at / viewer.dt())))
         viewer.fig.savefig(path, dpi=100)
         return
-    from matplotlib.animation import FFMpegWriter, FuncAnimation
+    from matplotlib.animation import FuncAnimation
 
-    from micropush.animation import GifStream, SaveProgress
+    from micropush.animation import GifStream, SaveProgress, ffmpeg_writer
 
     frames = list(range(0, source.ensure(10**9) + 1, every))
 
@@ -302,11 +302,11 @@ def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> No
         viewer.draw()
         return []
 
+    # a GIF is written frame by frame (memory flat in the episode's length); an MP4 through ffmpeg
+    writer = GifStream(fps=15) if path.suffix.lower() == ".gif" else ffmpeg_writer(15)
     anim = FuncAnimation(viewer.fig, frame, frames=frames, blit=False)
     with SaveProgress(path, len(frames)) as progress:
-        # a GIF is written frame by frame (memory flat in the episode's length); an MP4 through ffmpeg
-        anim.save(path, writer=GifStream(fps=15) if path.suffix.lower() == ".gif" else FFMpegWriter(fps=15),
-                  dpi=80, progress_callback=progress)
+        anim.save(path, writer=writer, dpi=80, progress_callback=progress)
 
 
 def _full_redraw_s(viewer, n: int = 10) -> float:
@@ -363,7 +363,12 @@ def main(argv: list[str] | None = None) -> None:
         benchmark(viewer, source)
         return
     if args.save is not None:
-        save(viewer, source, args.save, args.time, args.every)
+        from micropush.animation import NoEncoder
+
+        try:
+            save(viewer, source, args.save, args.time, args.every)
+        except NoEncoder as e:
+            p.error(f"--save {args.save}: {e}")
         print(f"wrote {args.save}")
         return
     from matplotlib.animation import FuncAnimation

@@ -44,6 +44,10 @@ def test_a_still_and_an_animation_of_a_recorded_episode(run_dir, tmp_path):
     assert Image.open(gif).n_frames == 3  # steps 0, 50, 100 of the 150
     # piped: the save reports its frames in lines, then the encoding pass
     assert f"saving {gif}: frame 3/3" in p.stderr and f"saving {gif}: done, 3 frames" in p.stderr
+    mp4 = tmp_path / "episode.mp4"  # through the bundled ffmpeg (imageio-ffmpeg)
+    p = view(run_dir, "--save", mp4, "--every", 50)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert mp4.read_bytes()[4:8] == b"ftyp" and f"saving {mp4}: done, 3 frames" in p.stderr
     p = view(run_dir, "--seed", 7, "--save", still)
     assert p.returncode != 0 and "--seed 7 is not in" in p.stderr
 
