@@ -21,19 +21,14 @@ def fail(message: str) -> None:
 
 
 def publish(study) -> None:
-    from analysis.publish import publish_eval, publish_training
+    """The study's rows (and its trainings' logs) into analysis/results, with its publish flags."""
+    from analysis import publish as publisher
 
-    flags = list(study.publish)
-    trace = flags[flags.index("--trace-seeds") + 1] if "--trace-seeds" in flags else "0"
-    seeds = [int(s) for s in trace.split(",") if s.strip()]
-    fmt = flags[flags.index("--format") + 1] if "--format" in flags else "csv"
-    keep = flags[flags.index("--keep") + 1] if "--keep" in flags else None
-    for path in publish_eval(study.name, [study.sweep], seeds, RESULTS, fmt, keep, "--phases" in flags):
-        print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
+    publisher.main([study.name, study.sweep, *study.publish, "--out", str(RESULTS)])
     if study.trainings is not None:
         subdir, pattern = study.trainings
         if any(Path("runs/train").glob(f"{pattern}/eval.csv")):
-            for path in publish_training(["runs/train"], RESULTS, subdir, pattern):
+            for path in publisher.publish_training(["runs/train"], RESULTS, subdir, pattern):
                 print(f"wrote {path}")
         else:
             print(f"no training logs runs/train/{pattern}/eval.csv here: {RESULTS / subdir} left as it is")

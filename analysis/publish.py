@@ -106,7 +106,7 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
     return written
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", help="main_table, alpha_sweep, robustness, ... or training")
     p.add_argument("roots", nargs="+", help="the study's run or sweep directories")
@@ -120,7 +120,7 @@ def main() -> None:
     p.add_argument("--pattern", default="*", help="training: only the train dirs whose name matches (e.g. 'clover_alpha*')")
     p.add_argument("--phases", action="store_true",
                    help="join each episode row with its trace's per-phase steps and residual magnitudes (analysis.gating)")
-    args = p.parse_args()
+    args = p.parse_args(argv)
     if args.study == "training":
         written = publish_training(args.roots, args.out, pattern=args.pattern)
     elif args.study == "stress_training":
