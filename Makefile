@@ -125,8 +125,9 @@ figures: $(STAMP) ## every study's figures (PNG + PDF) from analysis/results int
 
 RUN  ?= $(shell ls -t runs/*/trace.parquet 2>/dev/null | head -1 | xargs -r dirname)
 SEED ?= 0
-video: $(STAMP) ## GIF of one episode: make video RUN=<run dir> SEED=0 (default: the latest single run)
-	$(BIN)/python -m analysis.video $(RUN) --seed $(SEED) --out $(RUN)/episode_$(SEED).gif
+EVERY ?= 4
+video: $(STAMP) ## GIF of one episode (the viewer's, frame by frame): make video RUN=<run dir> SEED=0 [EVERY=4]
+	MPLBACKEND=Agg $(BIN)/python -m micropush.view $(RUN) --seed $(SEED) --every $(EVERY) --save $(RUN)/episode_$(SEED).gif
 
 clean: ## remove caches (keeps runs/ and .venv)
 	rm -rf .pytest_cache build *.egg-info

@@ -1,7 +1,6 @@
 """The paper's alpha sweep (its Tab. II and Fig. 5): the table and the training figure.
 
-    python -m analysis.alpha_sweep analysis/results/alpha_sweep --base analysis/results/main_table \
-        --training analysis/results/training --tables tables --figures figures
+    python -m analysis alpha_sweep tables|figures [--out DIR]   (from analysis/results)
 
 From the episode rows of `experiment=alpha_sweep` (each trained policy on clover's 20 test seeds
 at the paper's flow; `make alpha-sweep`, `make alpha-sweep-shipped`) and the MPC's rows on the same
@@ -16,7 +15,6 @@ validation against the MPC alone (micropush.learn.validation), from their commit
 
 from __future__ import annotations
 
-import argparse
 import warnings
 from pathlib import Path
 
@@ -142,17 +140,6 @@ def training_figure(root: Path, out: Path) -> None:
                       f"{cells.seed.max()}; bands: 95% bootstrap intervals")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+", help="the alpha_sweep results or sweep directories")
-    p.add_argument("--base", type=Path, required=True, help="the main comparison's results (the MPC's rows)")
-    p.add_argument("--training", type=Path, help="the trainings' logs (<dir>/clover_alpha*/eval.csv)")
-    p.add_argument("--tables", default="tables")
-    p.add_argument("--figures", default="figures")
-    args = p.parse_args()
-    print(draw(args.roots, args.base, args.training, Path(args.tables), Path(args.figures)).to_markdown(index=False))
-
-
 def draw(roots, base_root: Path, training: Path | None, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     """The table into `tables` and, with `training` (the trainings' logs), Fig. 5 into `figures`
     (None: not drawn); returns the table. `base_root`: the main comparison's results (the MPC)."""
@@ -167,7 +154,3 @@ def draw(roots, base_root: Path, training: Path | None, tables: Path | None, fig
     if figures is not None and training is not None:
         training_figure(training, figures)
     return shown(t)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,12 +1,11 @@
 """figures/curves.png/.pdf: every parametric curve option with its default parameters, its start
 waypoint and direction of travel (drawn from the configs, not from results).
 
-    python -m analysis.curves_figure --out figures
+    python -m analysis curves figures [--out DIR]
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import matplotlib
@@ -18,14 +17,6 @@ from hydra.utils import instantiate  # noqa: E402
 
 from analysis.figures import save  # noqa: E402
 from micropush.config import CONF_DIR, compose_config  # noqa: E402
-
-
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="figures")
-    args = p.parse_args()
-    draw(Path(args.out))
-    print(f"wrote curves (PNG + PDF) to {args.out}")
 
 
 def draw(out: Path) -> None:
@@ -51,7 +42,3 @@ def draw(out: Path) -> None:
     fig.suptitle("reference curves (workspace [-200, 200]^2 px; start waypoint and direction in green)", fontsize=8)
     fig.tight_layout()
     save(fig, out, "curves")
-
-
-if __name__ == "__main__":
-    main()

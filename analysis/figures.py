@@ -7,7 +7,7 @@
 - quantitative: success, completion time, CTE and progress per curve and controller, 95% CIs;
 - rollouts: per curve, reference (dashed) and executed cell paths per controller; tracking error
   with the failure threshold, flow speed and cell speed over time (one seed);
-- snapshot: cell, robot, reference, active waypoint with its reach region, trails;
+- snapshot: one instant of an episode, drawn by the viewer's scene (micropush.scene);
 - poiseuille: the flow profile across the channel at the bounds of the centreline speed.
 """
 
@@ -25,6 +25,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
+from micropush.scene import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
 from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
 ORDER = ["pid", "mpc", "mpc_measured", "resrl"]
@@ -67,13 +68,8 @@ def quantitative(ep: pd.DataFrame, out: Path) -> None:
     save(fig, out, "quantitative")
 
 
-def reference(tr: pd.DataFrame) -> np.ndarray:
-    wp = tr.drop_duplicates("waypoint").sort_values("waypoint")
-    pts = wp[["goal_x", "goal_y"]].to_numpy()
-    return np.vstack([pts, pts[:1]])
-
-
-def rollouts(tr: pd.DataFrame, out: Path, seed: int = 0, e_max: float = 10.0) -> None:
+def rollouts(tr: pd.DataFrame, e_max: float, out: Path, seed: int = 0) -> None:
+    """`e_max`: the failure threshold of |CTE| (px), the runs' task.max_cte."""
     tr = tr[tr.seed == seed]
     curves = [c for c in CURVES if c in set(tr.curve)]
     if not curves:
@@ -102,26 +98,22 @@ def rollouts(tr: pd.DataFrame, out: Path, seed: int = 0, e_max: float = 10.0) ->
     save(fig, out, "rollouts")
 
 
-def snapshot(tr: pd.DataFrame, out: Path, curve: str = "clover", step: int = 600, r_wp: float = 2.0,
-             a_r: float = 7.0, a_c: float = 10.0) -> None:
+def snapshot(tr: pd.DataFrame, ep: pd.DataFrame, out: Path, curve: str = "clover", step: int = 600) -> None:
+    """One instant of the first traced episode on `curve`, drawn by the viewer's scene
+    (micropush.scene) to the sizes in the episode's result row."""
     if curve not in set(tr.curve):
         curve = tr.curve.iloc[0]
     sub = tr[(tr.curve == curve) & (tr.seed == tr.seed.min())]
-    g = sub[sub.controller == sub.controller.iloc[0]]
-    now = g[g.step == min(step, g.step.max())].iloc[0]
-    ref = reference(g)
-    past = g[g.step <= now.step]
-    fig, ax = plt.subplots(figsize=(5, 5))
-    ax.plot(ref[:, 0], ref[:, 1], color="orange", ls="--", lw=1, label="reference")
-    ax.plot(past.cell_x, past.cell_y, color="green", lw=0.8, alpha=0.6, label="cell trail")
-    ax.plot(past.robot_x, past.robot_y, color="blue", lw=0.8, alpha=0.6, label="robot trail")
-    ax.add_patch(plt.Circle((now.cell_x, now.cell_y), a_c, color="green", alpha=0.5))
-    ax.add_patch(plt.Circle((now.robot_x, now.robot_y), a_r, color="blue", alpha=0.5))
-    ax.add_patch(plt.Circle((now.goal_x, now.goal_y), r_wp, fill=False, color="red", lw=1))
-    ax.plot([now.goal_x], [now.goal_y], "r+", label="active waypoint")
-    ax.set_aspect("equal")
-    ax.set_title(f"{curve}, {now.controller}, t = {now.t:.1f} s, flow {now.flow_speed:+.1f} px/s")
-    ax.legend(fontsize=7, loc="upper right")
+    g = sub[sub.controller == sub.controller.iloc[0]].reset_index(drop=True)
+    first = g.iloc[0]
+    row = ep[(ep.curve == curve) & (ep.seed == first.seed) & (ep.controller == first.controller)].iloc[0]
+    cols = {c: g[c].to_numpy() for c in g.columns}
+    k = int(np.searchsorted(cols["step"], min(step, int(cols["step"].max()))))
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    scene = Scene(ax, Geometry.from_config(row), reference(cols), status=False)
+    scene.show(cols, k)
+    ax.set_title(f"{curve}, {first.controller}, t = {cols['t'][k]:.1f} s, flow {cols['flow_speed'][k]:+.1f} px/s",
+                 fontsize=9)
     save(fig, out, "snapshot")
 
 
@@ -180,8 +172,8 @@ def draw(roots, out: Path) -> None:
     quantitative(ep, out)
     poiseuille(ep, out)
     if not tr.empty:
-        rollouts(tr, out)
-        snapshot(tr, out)
+        rollouts(tr, float(ep["task.max_cte"].iloc[0]), out)
+        snapshot(tr, ep, out)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 
     python -m micropush.run experiment=gating                 (48 jobs with traces; about 6 min)
     python -m analysis.publish gating runs/gating --trace-seeds '' --phases
-    python -m analysis.gating analysis/results/gating --tables tables
+    python -m analysis gating tables [--out DIR]   (from analysis/results)
 
 The nominal MPC is in one of three phases at each step (`approach`: moving to the push point
 behind the cell; `around`: going round the cell to get back behind it; `push`: in contact). Per
@@ -21,7 +21,6 @@ the share of steps in each phase and the step-weighted mean residual in each.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -147,21 +146,9 @@ LEGEND = ("Where the residual acts. Per method, flow scale (x the paper's flow b
           "the envelope scales it back.")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+", help="the gating results (episodes with phase columns)")
-    p.add_argument("--tables", default="tables")
-    args = p.parse_args()
-    print(draw(args.roots, Path(args.tables)).to_markdown(index=False))
-
-
 def draw(roots, tables: Path | None) -> pd.DataFrame:
     """The table into `tables` (None: not written); returns it."""
     t = shown(table(collect(*roots)))
     if tables is not None:
         write(t, tables / "gating", LEGEND)
     return t
-
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,6 @@
 """The held-out generalisation set's table and figure, from its episode rows.
 
-    python -m analysis.generalisation analysis/results/generalisation --tables tables --figures figures
+    python -m analysis generalisation tables|figures [--out DIR]   (from analysis/results)
 
 Per unseen curve and controller (20 seeds, the paper's flow): success, completion time and CTE
 over successes, progress, with 95% bootstrap CIs, and the paired-seed probabilities that
@@ -10,7 +10,6 @@ CTE_succ per curve and controller with their CIs.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import matplotlib
@@ -26,15 +25,6 @@ from analysis.tables import comparison, failed_jobs, fmt, legend, write  # noqa:
 
 CURVES = ["ellipse", "lemniscate", "rose", "rounded_polygon", "circle_small", "circle_large"]
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
-
-
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+")
-    p.add_argument("--tables", default="tables")
-    p.add_argument("--figures", default="figures")
-    args = p.parse_args()
-    print(draw(args.roots, Path(args.tables), Path(args.figures)).to_markdown(index=False))
 
 
 def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
@@ -62,6 +52,3 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     save(fig, figures, "generalisation")
     return table
-
-if __name__ == "__main__":
-    main()

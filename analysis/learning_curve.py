@@ -1,7 +1,6 @@
 """How many training steps does a residual need? The learning-curve study's table and figure.
 
-    python -m analysis.learning_curve analysis/results/learning_curve \
-        --base analysis/results/stress_eval --tables tables --figures figures
+    python -m analysis learning_curve tables|figures [--out DIR]   (from analysis/results)
 
 From the episode rows of `experiment=learning_curve` (each validation snapshot of the trainings
 on the stress study's test cells: flow scale 1.5 and 2 x clover, square, circle x test seeds
@@ -16,7 +15,6 @@ gain lies inside the final snapshot's 95% interval.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import matplotlib
@@ -103,16 +101,6 @@ def figure(t: pd.DataFrame, base_level: float, out: Path) -> None:
     save(fig, out, "learning_curve")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+", help="the learning_curve results or sweep directories")
-    p.add_argument("--base", type=Path, required=True, help="the stress study's results (the MPC's rows)")
-    p.add_argument("--tables", default="tables")
-    p.add_argument("--figures", default="figures")
-    args = p.parse_args()
-    print(draw(args.roots, args.base, Path(args.tables), Path(args.figures)).to_markdown(index=False))
-
-
 def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     """The table into `tables` and the figure into `figures` (None: not drawn); returns the table.
     `base_root`: the stress study's results, whose MPC rows are the baseline."""
@@ -127,7 +115,3 @@ def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> p
     if figures is not None:
         figure(t, float(base.success.mean()), figures)
     return shown(t)
-
-
-if __name__ == "__main__":
-    main()

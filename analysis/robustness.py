@@ -1,6 +1,6 @@
 """The robustness study's table and figure, from its episode rows (analysis/results/robustness).
 
-    python -m analysis.robustness analysis/results/robustness --tables tables --figures figures
+    python -m analysis robustness tables|figures [--out DIR]   (from analysis/results)
 
 Per stress axis and level (one axis varied at a time from the paper's conditions; `nominal` is
 the reference) and controller, over both curves and their 20 seeds each (40 episodes): success
@@ -13,7 +13,6 @@ completion time over successes.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import matplotlib
@@ -136,15 +135,6 @@ def figure(t: pd.DataFrame, out: Path) -> None:
     save(fig, out, "robustness")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+", help="the study's results or sweep directories")
-    p.add_argument("--tables", default="tables")
-    p.add_argument("--figures", default="figures")
-    args = p.parse_args()
-    print(draw(args.roots, Path(args.tables), Path(args.figures)).to_markdown(index=False))
-
-
 def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     """The table into `tables` and the figure into `figures` (None: not drawn); returns the table."""
     sns.set_theme(style="whitegrid", context="paper")
@@ -154,7 +144,3 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     if figures is not None:
         figure(t, figures)
     return shown(t)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,7 +1,6 @@
 """Does the residual help where the MPC breaks? The stress study's table and figures.
 
-    python -m analysis.stress analysis/results/stress_eval --training analysis/results/training \
-        --tables tables --figures figures
+    python -m analysis stress_eval tables|figures [--out DIR]   (from analysis/results)
 
 From the episode rows of `experiment=stress_eval` (every contender on the flow axis, clover and
 the unseen square and circle, 20 test seeds) and the trainings' eval.csv logs. Each method is a
@@ -19,7 +18,6 @@ thing of: their paired success difference, with both methods' training seeds res
 
 from __future__ import annotations
 
-import argparse
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -238,16 +236,6 @@ def training_figure(root: Path, out: Path) -> None:
     save(fig, out, "stress_training")
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("roots", nargs="+", help="the stress_eval results or sweep directories")
-    p.add_argument("--training", type=Path, help="the trainings' logs (<dir>/stress_*/eval.csv)")
-    p.add_argument("--tables", default="tables")
-    p.add_argument("--figures", default="figures")
-    args = p.parse_args()
-    print(draw(args.roots, args.training, Path(args.tables), Path(args.figures)).to_markdown(index=False))
-
-
 def draw(roots, training: Path | None, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     """The table into `tables`, the figures (and, with `training`, the trainings' validation
     figures) into `figures` (None: not drawn); returns the table."""
@@ -261,7 +249,3 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
         if training is not None:
             training_figure(training, figures)
     return shown(t)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,75 +1,124 @@
-"""Saving an animation frame by frame: a GIF writer whose memory stays flat in the episode's
-length, and the progress a save prints.
+"""Saving an episode's animation frame by frame: memory stays flat in the episode's length, and a
+save shows its progress.
 
-matplotlib's PillowWriter keeps every frame as an RGBA image until the end (about 1.2 GB for a
-450-frame episode of the viewer); `GifStream` writes each frame into the file as it is drawn,
-with its own 255-colour palette (GIF's local colour table), so only one frame is ever held.
+`save_frames` draws the figure's still parts once and, for each frame, only the artists that move
+(blitting), then hands the pixels to a sink that writes them into the file at once: `GifFrames`
+(Pillow's GIF encoder, each frame with its own 255-colour palette, GIF's local colour table) or
+`Mp4Frames` (imageio-ffmpeg's bundled ffmpeg). matplotlib's PillowWriter instead keeps every frame
+until the end (about 1.2 GB for a 450-frame episode of the viewer), and its FuncAnimation draws the
+whole figure twice a frame.
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from io import BytesIO
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from matplotlib.animation import AbstractMovieWriter
-
-
-class GifStream(AbstractMovieWriter):
-    """A looping GIF, written frame by frame (matplotlib's writer interface: `anim.save(path,
-    writer=GifStream(fps=15))`)."""
-
-    def setup(self, fig, outfile, dpi=None):
-        super().setup(fig, outfile, dpi=dpi)
-        self._file = open(outfile, "wb")
-        self._frames = 0
-
-    def grab_frame(self, **savefig_kwargs):
-        from PIL import GifImagePlugin, Image
-
-        buf = BytesIO()
-        self.fig.savefig(buf, **{**savefig_kwargs, "format": "rgba", "dpi": self.dpi})
-        rgba = Image.frombuffer("RGBA", self.frame_size, buf.getbuffer(), "raw", "RGBA", 0, 1)
-        frame = rgba.convert("RGB").quantize(colors=255)
-        duration = int(round(1000 / self.fps))
-        if self._frames == 0:  # the screen size, the loop, the first frame's palette as the global one
-            header, _ = GifImagePlugin.getheader(frame, info={"loop": 0, "duration": duration})
-            self._file.write(b"".join(header))
-        for chunk in GifImagePlugin.getdata(frame, duration=duration, include_color_table=True):
-            self._file.write(chunk)
-        self._frames += 1
-
-    def finish(self):
-        self._file.write(b";")  # the GIF trailer
-        self._file.close()
+import numpy as np
 
 
 class NoEncoder(RuntimeError):
     """No ffmpeg for an MP4: the message is one line."""
 
 
-def ffmpeg_writer(fps: int):
-    """matplotlib's FFMpegWriter on imageio-ffmpeg's bundled ffmpeg (a dependency), or on the
-    system's; one line (NoEncoder) where neither exists."""
-    import shutil
+class GifFrames:
+    """A looping GIF at `fps`, written frame by frame."""
 
-    import matplotlib
-    from matplotlib.animation import FFMpegWriter
+    def __init__(self, path: Path, fps: int):
+        self.file, self.duration, self.frames = open(path, "wb"), int(round(1000 / fps)), 0
 
+    def add(self, rgba: np.ndarray) -> None:
+        from PIL import GifImagePlugin, Image
+
+        frame = Image.fromarray(np.ascontiguousarray(rgba[..., :3])).quantize(colors=255)
+        if self.frames == 0:  # the screen size, the loop, the first frame's palette as the global one
+            header, _ = GifImagePlugin.getheader(frame, info={"loop": 0, "duration": self.duration})
+            self.file.write(b"".join(header))
+        for chunk in GifImagePlugin.getdata(frame, duration=self.duration, include_color_table=True):
+            self.file.write(chunk)
+        self.frames += 1
+
+    def close(self) -> None:
+        if not self.file.closed:
+            self.file.write(b";")  # the GIF trailer
+            self.file.close()
+
+
+class Mp4Frames:
+    """An H.264 MP4 at `fps` through imageio-ffmpeg's bundled ffmpeg, fed frame by frame."""
+
+    def __init__(self, path: Path, fps: int):
+        try:
+            import imageio_ffmpeg
+
+            imageio_ffmpeg.get_ffmpeg_exe()
+        except (ImportError, RuntimeError):
+            raise NoEncoder("an .mp4 needs ffmpeg: pip install imageio-ffmpeg, or save a .gif") from None
+        self.path, self.fps, self.writer = path, fps, None
+
+    def add(self, rgba: np.ndarray) -> None:
+        if self.writer is None:
+            import imageio_ffmpeg
+
+            h, w = rgba.shape[:2]
+            # yuv420p needs even sides: ffmpeg pads to a multiple of 2, not of its default 16
+            self.writer = imageio_ffmpeg.write_frames(str(self.path), (w, h), pix_fmt_in="rgba", fps=self.fps,
+                                                      macro_block_size=2, ffmpeg_log_level="error")
+            self.writer.send(None)
+        self.writer.send(np.ascontiguousarray(rgba))
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+def frame_sink(path: Path, fps: int):
+    """The writer for `path`'s suffix (.gif or .mp4)."""
+    return GifFrames(path, fps) if Path(path).suffix.lower() == ".gif" else Mp4Frames(path, fps)
+
+
+def save_frames(fig, moving: list, show: Callable[[int], None], frames: Iterable[int], path: Path, fps: int = 15,
+                dpi: float = 80) -> int:
+    """Write one frame per element of `frames` into `path` (.gif or .mp4); the number written.
+
+    `show(k)` moves `moving` (the artists that change) to frame k; everything else in `fig` is drawn
+    once. Needs a canvas that blits (Agg: `matplotlib.use("Agg")` before pyplot is imported).
+    """
+    frames, path = list(frames), Path(path)
+    moving = sorted(moving, key=lambda a: a.get_zorder())  # the order a full draw would give them
+    part = path.with_name(f".{path.stem}.part{path.suffix}")  # the file appears only when it is whole
+    sink = frame_sink(part, fps)  # before anything is drawn: a missing encoder costs no time
+    fig.set_dpi(dpi)
+    for artist in moving:
+        artist.set_animated(True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
     try:
-        import imageio_ffmpeg
-
-        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-    except (ImportError, RuntimeError):
-        if shutil.which(matplotlib.rcParams["animation.ffmpeg_path"]) is None:
-            raise NoEncoder("an .mp4 needs ffmpeg: pip install imageio-ffmpeg (or install ffmpeg), or save a .gif") from None
-    return FFMpegWriter(fps=fps)
+        with SaveProgress(path, len(frames)) as progress:
+            for i, k in enumerate(frames):
+                show(k)
+                canvas.restore_region(background)
+                for artist in moving:
+                    artist.axes.draw_artist(artist)
+                sink.add(np.asarray(canvas.buffer_rgba()))
+                progress(i)
+        sink.close()
+        part.replace(path)
+    finally:
+        sink.close()
+        part.unlink(missing_ok=True)
+        for artist in moving:
+            artist.set_animated(False)
+    return len(frames)
 
 
 class SaveProgress:
-    """Progress of an animation being saved (matplotlib's `progress_callback`): a bar on a
-    terminal, else a line every 10% of the frames, then one when the file is complete."""
+    """Progress of an animation being saved: a bar on a terminal, else a line every 10% of the
+    frames, then one when the file is complete."""
 
     def __init__(self, path: Path, total: int):
         from tqdm import tqdm

@@ -20,32 +20,51 @@ from pathlib import Path
 
 import numpy as np
 
-from micropush.sim.channel import Channel
-
-TRAIL_S = 3.0  # s of trail behind each body
-
 
 class TraceSource:
-    """Per-step arrays of a recorded episode (trace.parquet of a run directory)."""
+    """Per-step arrays of a recorded episode (trace.parquet of a run directory or of a published
+    study, which holds several controllers and curves: `pick` chooses, e.g. {"controller": "mpc"}).
+
+    The run's sizes come from its `.hydra/config.yaml`, or else from the episode's row of the
+    `episodes.csv` beside the trace (a study's tidy results carry the config as dotted columns).
+    """
 
     live = False
 
-    def __init__(self, run_dir: Path, seed: int | None):
+    def __init__(self, run_dir: Path, seed: int | None, pick: dict[str, str] | None = None):
         import pandas as pd
         from omegaconf import OmegaConf
 
-        path = Path(run_dir) / "trace.parquet"
+        run_dir = Path(run_dir)
+        path = run_dir / "trace.parquet"
         if not path.exists():
             raise SystemExit(f"micropush.view: error: {path} does not exist (a run with eval.trace=true writes it)")
         tr = pd.read_parquet(path)
+        for key, value in (pick or {}).items():
+            if value not in set(tr[key]):
+                raise SystemExit(f"micropush.view: error: --{key} {value} is not in {path} "
+                                 f"({key}s: {', '.join(sorted(map(str, set(tr[key]))))})")
+            tr = tr[tr[key] == value]
+        for key in ("controller", "curve"):
+            if tr[key].nunique() > 1:
+                raise SystemExit(f"micropush.view: error: {path} holds several {key}s "
+                                 f"({', '.join(sorted(map(str, set(tr[key]))))}): choose one with --{key}")
         seeds = sorted(tr.seed.unique())
         seed = seeds[0] if seed is None else seed
         if seed not in seeds:
             raise SystemExit(f"micropush.view: error: --seed {seed} is not in {path} (seeds: {', '.join(map(str, seeds))})")
         self.df = tr[tr.seed == seed].reset_index(drop=True)
-        cfg_path = Path(run_dir) / ".hydra" / "config.yaml"
-        self.cfg = OmegaConf.load(cfg_path) if cfg_path.exists() else None
-        self.title = f"{Path(run_dir).name}, seed {seed}"
+        cfg_path, rows = run_dir / ".hydra" / "config.yaml", run_dir / "episodes.csv"
+        if cfg_path.exists():
+            self.cfg = OmegaConf.load(cfg_path)
+        elif rows.exists():
+            ep = pd.read_csv(rows)
+            first = self.df.iloc[0]
+            match = ep[(ep.seed == seed) & (ep.controller == first.controller) & (ep.curve == first.curve)]
+            self.cfg = match.iloc[0] if len(match) else None
+        else:
+            self.cfg = None
+        self.title = f"{run_dir.name}, seed {seed}"
         self.cols = {c: self.df[c].to_numpy() for c in self.df.columns}
 
     def __len__(self) -> int:
@@ -89,74 +108,26 @@ class LiveSource:
         return min(k, len(self) - 1)
 
 
-def _value(cfg, key: str, default: float) -> float:
-    from omegaconf import OmegaConf
-
-    v = OmegaConf.select(cfg, key) if cfg is not None else None
-    return float(v) if v is not None else default
-
-
 class Viewer:
+    """The scene (micropush.scene) above |CTE| and the centreline flow over time, with a cursor;
+    Play/Pause, Step and speed and time sliders when interactive."""
+
     def __init__(self, source, interactive: bool):
         import matplotlib.pyplot as plt
         from matplotlib.widgets import Button, Slider
 
-        self.src, self.k, self.playing, self.speed = source, 0, interactive, 1.0
-        cfg = source.cfg
-        self.a_r, self.a_c = _value(cfg, "simulator.robot_radius", 7.0), _value(cfg, "simulator.cell_radius", 10.0)
-        self.r_wp, self.e_max = _value(cfg, "task.reach_radius", 2.0), _value(cfg, "task.max_cte", 10.0)
-        half = _value(cfg, "simulator.half_extent", 200.0)
-        self.width, self.y0 = _value(cfg, "flow.half_width", 200.0), _value(cfg, "flow.centreline_y", 0.0)
-        axis = np.radians(_value(cfg, "flow.axis_deg", 0.0))
-        self.d = np.array((np.cos(axis), np.sin(axis)))
-        self.u_scale = max(_value(cfg, "flow.u_max", 10.8), abs(_value(cfg, "flow.speed", 5.0)), 1.0) * _value(cfg, "flow.scale", 1.0)
+        from micropush.scene import Geometry, Scene, reference
 
+        self.src, self.k, self.playing, self.speed = source, 0, interactive, 1.0
+        self.geo = Geometry.from_config(source.cfg)
         self.fig = plt.figure(figsize=(7.5, 9.0))
         self.ax = self.fig.add_axes((0.08, 0.36, 0.66, 0.6))  # the legend to its right, off the scene
         self.ax_cte = self.fig.add_axes((0.08, 0.22, 0.84, 0.1))
         self.ax_flow = self.fig.add_axes((0.08, 0.1, 0.84, 0.1), sharex=self.ax_cte)
-        ax = self.ax
-        ref = self.reference()
-        # framed on the curve (with room for the bodies and the failure band), not the whole workspace
-        margin = 2 * (self.a_r + self.a_c) + self.e_max
-        lo = np.maximum(ref.min(axis=0) - margin, -half)
-        hi = np.minimum(ref.max(axis=0) + margin, half)
-        centre, span = (lo + hi) / 2, float((hi - lo).max()) / 2
-        ax.set_xlim(centre[0] - span, centre[0] + span)
-        ax.set_ylim(centre[1] - span, centre[1] + span)
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=7)
-        ax.set_xlabel("x (px)", fontsize=7)
-        ax.set_ylabel("y (px)", fontsize=7)
-        gx, gy = np.meshgrid(np.linspace(centre[0] - 0.9 * span, centre[0] + 0.9 * span, 9),
-                             np.linspace(centre[1] - 0.9 * span, centre[1] + 0.9 * span, 9))
-        channel = Channel(self.width, self.y0, np.degrees(axis))
-        self.profile = np.vectorize(channel.profile)(gx, gy)
-        self.gx, self.gy = gx, gy
-        self.quiver = ax.quiver(gx, gy, np.zeros_like(gx), np.zeros_like(gy), color="0.75", scale=8 * self.u_scale,
-                                width=0.004, zorder=0)
-        ax.plot(ref[:, 0], ref[:, 1], "--", color="orange", lw=1, label="reference")
-        self.trail_c, = ax.plot([], [], color="green", lw=0.8, alpha=0.6, label=f"cell trail ({TRAIL_S:g} s)")
-        self.trail_r, = ax.plot([], [], color="blue", lw=0.8, alpha=0.6, label=f"robot trail ({TRAIL_S:g} s)")
-        self.cell = plt.Circle((0, 0), self.a_c, facecolor="green", alpha=0.5, edgecolor="green", lw=2,
-                               label="cell (red rim: contact)")
-        self.robot = plt.Circle((0, 0), self.a_r, facecolor="blue", alpha=0.5, label="robot")
-        self.reach = plt.Circle((0, 0), self.r_wp, fill=False, color="red", lw=1.5, zorder=5,
-                                label=f"reach ({self.r_wp:g} px)")
-        for patch in (self.cell, self.robot, self.reach):
-            ax.add_patch(patch)
-        self.goal, = ax.plot([], [], "r+", ms=8, label="active waypoint")
-        self.cmd = ax.quiver([0], [0], [0], [0], color="black", angles="xy", scale_units="xy", scale=1, width=0.005,
-                             label="command (0.5 s)")
-        self.res = ax.quiver([0], [0], [0], [0], color="magenta", angles="xy", scale_units="xy", scale=1, width=0.005,
-                             label="residual (0.5 s)")
-        # the status on a white box, above the flow arrows
-        self.text = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=8, family="monospace", zorder=10,
-                            bbox={"facecolor": "white", "alpha": 0.95, "edgecolor": "none", "pad": 2})
-        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-        ax.set_title(source.title, fontsize=9)
+        self.scene = Scene(self.ax, self.geo, reference(source.cols, source.cfg))
+        self.ax.set_title(source.title, fontsize=9)
         self.line_cte, = self.ax_cte.plot([], [], lw=0.8)
-        self.ax_cte.axhline(self.e_max, color="r", ls=":", lw=0.8, label=f"failure ({self.e_max:g} px)")
+        self.ax_cte.axhline(self.geo.max_cte, color="r", ls=":", lw=0.8, label=f"failure ({self.geo.max_cte:g} px)")
         self.ax_cte.legend(fontsize=6, loc="upper right")
         self.ax_cte.set_ylabel("|CTE| (px)", fontsize=7)
         self.line_flow, = self.ax_flow.plot([], [], lw=0.8, color="tab:purple")
@@ -179,24 +150,10 @@ class Viewer:
             self.widgets = [b_play, b_step, self.s_speed, self.s_time]
 
     def dt(self) -> float:
-        return _value(self.src.cfg, "simulator.dt", 1.0 / 60.0)
+        return self.geo.dt
 
     def duration(self) -> float:
-        return (_value(self.src.cfg, "task.max_steps", 3000) if self.src.live else len(self.src)) * self.dt()
-
-    def reference(self) -> np.ndarray:
-        from hydra.utils import instantiate
-
-        if self.src.cfg is not None and "curve" in self.src.cfg:
-            try:
-                w = np.asarray(instantiate(self.src.cfg.curve))
-                return np.vstack([w, w[:1]])
-            except Exception:  # noqa: BLE001 - an old run's config: fall back to the waypoints it visited
-                pass
-        c = self.src.cols
-        _, first = np.unique(c["waypoint"], return_index=True)
-        pts = np.stack([c["goal_x"][first], c["goal_y"][first]], axis=1)
-        return np.vstack([pts, pts[:1]])
+        return (int(self.src.cfg.task.max_steps) if self.src.live else len(self.src)) * self.dt()
 
     def seek(self, k: int, pause: bool = False) -> None:
         self.k = self.src.ensure(max(0, k))
@@ -206,8 +163,7 @@ class Viewer:
 
     def dynamic(self) -> list:
         """The artists that change every frame (blitted while playing)."""
-        return [self.trail_c, self.trail_r, self.cell, self.robot, self.reach, self.goal, self.cmd, self.res,
-                self.quiver, self.text, *self.cursor]
+        return [*self.scene.artists(), *self.cursor]
 
     def draw_series(self) -> None:
         """The |CTE| and flow lines: the whole episode for a recording, the steps so far live."""
@@ -216,30 +172,14 @@ class Viewer:
         self.line_flow.set_data(c["t"], c["flow_speed"])
         span = max(self.duration(), float(c["t"][-1]) if len(c["t"]) else 1.0)
         self.ax_cte.set_xlim(0, span)
-        self.ax_cte.set_ylim(0, max(self.e_max * 1.1, float(np.abs(c["cte"]).max()) * 1.1))
-        fmax = max(1.0, float(np.abs(c["flow_speed"]).max()) * 1.1, self.u_scale)
+        self.ax_cte.set_ylim(0, max(self.geo.max_cte * 1.1, float(np.abs(c["cte"]).max()) * 1.1))
+        fmax = max(1.0, float(np.abs(c["flow_speed"]).max()) * 1.1, self.geo.flow_peak)
         self.ax_flow.set_ylim(-fmax, fmax)
         self._series_len = len(c["t"])
 
     def draw(self) -> None:
         c, k = self.src.cols, self.k
-        lo = max(0, k - int(TRAIL_S / self.dt()))
-        self.trail_c.set_data(c["cell_x"][lo:k + 1], c["cell_y"][lo:k + 1])
-        self.trail_r.set_data(c["robot_x"][lo:k + 1], c["robot_y"][lo:k + 1])
-        self.cell.center = (c["cell_x"][k], c["cell_y"][k])
-        self.cell.set_edgecolor("red" if c["contact"][k] else "green")
-        self.robot.center = (c["robot_x"][k], c["robot_y"][k])
-        self.reach.center = (c["goal_x"][k], c["goal_y"][k])
-        self.goal.set_data([c["goal_x"][k]], [c["goal_y"][k]])
-        u = np.array((c["u_x"][k], c["u_y"][k]))
-        du = u - np.array((c["u_nom_x"][k], c["u_nom_y"][k]))
-        for arrow, v in ((self.cmd, u), (self.res, du)):
-            arrow.set_offsets([[c["robot_x"][k], c["robot_y"][k]]])
-            arrow.set_UVC([0.5 * v[0]], [0.5 * v[1]])
-        speed = c["flow_speed"][k]
-        self.quiver.set_UVC(speed * self.profile * self.d[0], speed * self.profile * self.d[1])
-        self.text.set_text(f"t = {c['t'][k]:6.2f} s  step {int(c['step'][k]):4d}  waypoint {int(c['waypoint'][k]):3d}\n"
-                           f"phase {c['phase'][k]:8s} flow {speed:+6.2f} px/s  |CTE| {abs(c['cte'][k]):5.2f} px")
+        self.scene.show(c, k)
         if getattr(self, "_series_len", -1) != len(c["t"]) and (not self.src.live or k % 30 == 0 or self.src.episode.done):
             self.draw_series()
         for line in self.cursor:
@@ -286,27 +226,20 @@ def benchmark(viewer: Viewer, source) -> None:
 
 def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> None:
     """A still (.png, at time `at` s or the end) or the whole episode (.gif, .mp4; a frame every `every` steps)."""
+    end = source.ensure(10**9)
     if path.suffix.lower() == ".png":
-        end = source.ensure(10**9)
         viewer.seek(end if at is None else int(round(at / viewer.dt())))
         viewer.fig.savefig(path, dpi=100)
         return
-    from matplotlib.animation import FuncAnimation
+    from micropush.animation import save_frames
 
-    from micropush.animation import GifStream, SaveProgress, ffmpeg_writer
+    viewer.seek(0)  # the |CTE| and flow series are whole: drawn once, under the moving artists
 
-    frames = list(range(0, source.ensure(10**9) + 1, every))
-
-    def frame(k):
+    def show(k: int) -> None:
         viewer.k = k
         viewer.draw()
-        return []
 
-    # a GIF is written frame by frame (memory flat in the episode's length); an MP4 through ffmpeg
-    writer = GifStream(fps=15) if path.suffix.lower() == ".gif" else ffmpeg_writer(15)
-    anim = FuncAnimation(viewer.fig, frame, frames=frames, blit=False)
-    with SaveProgress(path, len(frames)) as progress:
-        anim.save(path, writer=writer, dpi=80, progress_callback=progress)
+    save_frames(viewer.fig, viewer.dynamic(), show, range(0, end + 1, every), path, fps=15, dpi=80)
 
 
 def _full_redraw_s(viewer, n: int = 10) -> float:
@@ -332,6 +265,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("target", nargs="*", help="a run directory (holds trace.parquet), or Hydra overrides key=value")
     p.add_argument("--seed", type=int, default=None, help="the episode seed (default: the run's first; live: 0)")
     p.add_argument("--save", type=Path, default=None, help="PATH.png (a still at --time) or PATH.gif / PATH.mp4")
+    p.add_argument("--controller", default=None, help="the controller, where the trace holds several (a study's)")
+    p.add_argument("--curve", default=None, help="the curve, where the trace holds several (a study's)")
     p.add_argument("--time", type=float, default=None, help="the still's time (s; default: the end)")
     p.add_argument("--every", type=int, default=4, help="control steps per frame of a saved animation")
     p.add_argument("--benchmark", action="store_true", help="time drawing every frame of the episode, print frames/s")
@@ -350,7 +285,8 @@ def main(argv: list[str] | None = None) -> None:
     else:
         if len(args.target) != 1:
             p.error(f"one run directory, not {args.target}")
-        source = TraceSource(Path(args.target[0]), args.seed)
+        pick = {k: v for k, v in (("controller", args.controller), ("curve", args.curve)) if v is not None}
+        source = TraceSource(Path(args.target[0]), args.seed, pick)
     import matplotlib
 
     headless = args.save is not None or args.benchmark
@@ -358,7 +294,12 @@ def main(argv: list[str] | None = None) -> None:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    viewer = Viewer(source, interactive=not headless)
+    from micropush.scene import SceneError
+
+    try:
+        viewer = Viewer(source, interactive=not headless)
+    except SceneError as e:
+        raise SystemExit(f"micropush.view: error: {e}") from None
     if args.benchmark:
         benchmark(viewer, source)
         return

@@ -1,5 +1,6 @@
 """The analysis reads run files only: tables with CIs and missing cells, and every figure."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -122,8 +123,9 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
     for f in ("quantitative.png", "quantitative.pdf", "rollouts.pdf"):
         assert (figs / f).read_bytes() == (again / f).read_bytes(), f
     job = next(d for d in sweep.iterdir() if (d / "trace.parquet").exists())
-    p = subprocess.run([sys.executable, "-m", "analysis.video", str(job), "--every", "20", "--out", str(tmp_path / "ep.gif")],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    p = subprocess.run([sys.executable, "-m", "micropush.view", str(job), "--every", "20", "--save",  # make video
+                        str(tmp_path / "ep.gif")], capture_output=True, text=True, cwd=ROOT, timeout=300,
+                       env={**os.environ, "MPLBACKEND": "Agg"})
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "ep.gif").stat().st_size > 10_000
     assert f"saving {tmp_path / 'ep.gif'}: done" in p.stderr  # the save shows its progress

@@ -89,3 +89,72 @@ def test_bad_viewer_arguments_get_one_line(args, named):
     p = subprocess.run([sys.executable, "-m", "micropush.view", *args], capture_output=True, text=True, cwd=ROOT, timeout=120)
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert p.returncode == 2 and len(lines) == 1 and named in lines[0], p.stderr
+
+
+def _scene_of(overrides):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from micropush.config import compose_config
+    from micropush.scene import Geometry, Scene
+
+    cfg = compose_config(overrides)
+    fig, ax = plt.subplots()
+    ref = np.array([[-30.0, -30.0], [30.0, 30.0], [-30.0, -30.0]])
+    return fig, Scene(ax, Geometry.from_config(cfg), ref), cfg
+
+
+def test_the_scene_is_drawn_to_the_runs_own_sizes():
+    import pandas as pd
+
+    from micropush.scene import Geometry, SceneError
+
+    fig, scene, cfg = _scene_of(["simulator.robot_radius=5", "simulator.cell_radius=12", "task.reach_radius=3",
+                                 "flow.u_max=20", "flow.scale=1.5"])
+    assert (scene.robot.radius, scene.cell.radius, scene.reach.radius) == (5.0, 12.0, 3.0)
+    assert scene.geo.flow_peak == 30.0 and scene.geo.max_cte == float(cfg.task.max_cte)
+    # a study's tidy row (dotted column names) gives the same geometry as the run's config
+    row = pd.Series({"simulator.robot_radius": 5.0, "simulator.cell_radius": 12.0, "task.reach_radius": 3.0,
+                     "task.max_cte": float(cfg.task.max_cte), "simulator.half_extent": float(cfg.simulator.half_extent),
+                     "flow.half_width": 200.0, "flow.centreline_y": 0.0, "flow.axis_deg": 0.0, "flow.u_max": 20.0,
+                     "flow.u_min": -10.8, "flow.scale": 1.5, "simulator.dt": float(cfg.simulator.dt)})
+    assert Geometry.from_config(row) == scene.geo
+    with pytest.raises(SceneError, match="simulator.robot_radius is missing"):
+        Geometry.from_config(row.drop("simulator.robot_radius"))
+
+
+def test_a_saved_frame_is_the_still_of_its_step_and_an_interrupted_save_leaves_no_file(run_dir, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from PIL import Image
+
+    from micropush import view
+    from micropush.animation import save_frames
+
+    source = view.TraceSource(run_dir, 0)
+    viewer = view.Viewer(source, interactive=False)
+    gif = tmp_path / "ep.gif"
+    view.save(viewer, source, gif, None, 50)
+    frames = Image.open(gif)
+    frames.seek(2)  # step 100, drawn by blitting the moving artists over the still figure
+    blitted = np.asarray(frames.convert("RGB"), dtype=float)
+    viewer.seek(100)
+    viewer.fig.set_dpi(80)
+    viewer.fig.canvas.draw()
+    still = np.asarray(viewer.fig.canvas.buffer_rgba())[..., :3].astype(float)
+    assert blitted.shape == still.shape
+    # the same picture, up to the GIF's 255-colour palette and antialiasing: a body left out of the
+    # frame, or drawn in another order, changes about a thousand pixels by more than 80 levels
+    assert (np.abs(blitted - still).max(axis=2) > 80).sum() < 200
+
+    def broken(k):
+        if k >= 50:
+            raise RuntimeError("interrupted")
+
+    out = tmp_path / "broken.gif"
+    with pytest.raises(RuntimeError):
+        save_frames(viewer.fig, viewer.dynamic(), broken, range(0, 150, 50), out)
+    assert list(tmp_path.glob("*broken*")) == []  # neither the file nor its partial copy
