@@ -67,12 +67,12 @@ def test_a_failed_job_is_named_by_whatever_its_sweep_varied(tmp_path):
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "hydra.yaml").write_text("hydra:\n  runtime:\n    choices:\n      controller: resrl\n      curve: square\n")
     (job / ".hydra" / "overrides.yaml").write_text("- +contender=stress_a030_s1\n- flow.scale=2.0\n")
-    (job / "error.txt").write_text("micropush: error: controller.policy='resrl_clover_a030_stress_s1' is not allowed\n")
+    (job / "error.txt").write_text("micropush: error: controller.policy='stress_a030_s1' is not allowed\n")
     failed = failed_jobs([tmp_path / "sweep"])
     assert failed.to_dict("records") == [{
         "job": "7_resrl_square", "controller": "resrl", "curve": "square",
         "overrides": "+contender=stress_a030_s1 flow.scale=2.0",
-        "reason": "micropush: error: controller.policy='resrl_clover_a030_stress_s1' is not allowed"}]
+        "reason": "micropush: error: controller.policy='stress_a030_s1' is not allowed"}]
     # published, then read back as the same record
     failed.to_csv(tmp_path / "failed.csv", index=False)
     assert failed_jobs([tmp_path]).iloc[0].overrides == "+contender=stress_a030_s1 flow.scale=2.0"

@@ -14,9 +14,8 @@ from omegaconf import OmegaConf
 from micropush.build import build_controller, build_task
 from micropush.config import compose_config
 from micropush.control.policy_file import SHIPPED, read_sidecar, resolve_policy
-from micropush.learn.ship import NAME
 from micropush.run import CONF_DIR
-from micropush.schema import ConfigError, validate
+from micropush.schema import ConfigError, ContenderSchema, VariantSchema, trained_run_name, validate
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -237,14 +236,16 @@ CONTENDERS = options("contender")
 @pytest.mark.parametrize("contender", CONTENDERS)
 def test_every_contender_composes_as_its_controller_or_variant(contender):
     cfg = compose_config([f"+contender={contender}"])
+    validate(cfg)
+    assert OmegaConf.get_type(cfg.contender) is ContenderSchema and cfg.contender.name == contender
     target = cfg.controller._target_.rsplit(".", 1)[-1]
     if contender.startswith("stress_"):
-        variant = OmegaConf.load(Path(CONF_DIR) / "variant" / f"{contender.removeprefix('stress_')}.yaml")
-        assert target == "ResidualMPCController"
-        # every stress contender runs its training's shipped copy by name (make ship-stress-policy);
-        # where it is shipped, the copy is that variant's training
-        assert NAME.fullmatch(cfg.controller.policy) and cfg.controller.policy.startswith("resrl_clover_a")
-        assert contender != "stress_a030_s0" or cfg.controller.policy == "resrl_clover_a030_stress"
+        variant = compose_config([f"+variant={contender.removeprefix('stress_')}"])
+        assert target == "ResidualMPCController" and cfg.variant == variant.variant
+        # one name per trained run: the contender's is its policy's and its train.dir's, and the
+        # shipped copy (make ship-stress-policy) is that variant's training
+        assert cfg.controller.policy == contender == trained_run_name(cfg.variant.name)
+        assert cfg.train.dir == variant.train.dir == f"runs/train/{contender}"
         if (SHIPPED / cfg.controller.policy / "policy.pt").is_file():
             sidecar = read_sidecar(resolve_policy(cfg.controller.policy))
             assert sidecar["seed"] == variant.train.seed and sidecar["config"]["train"]["dir"] == variant.train.dir
@@ -255,15 +256,27 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
     else:
         expected = {"pid": "PIDController", "mpc": "MPCController", "mpc_measured": "MPCController",
                     "resrl_nominal": "ResidualMPCController"}[contender]
-        assert target == expected
+        assert target == expected and "variant" not in cfg
         assert contender != "mpc_measured" or cfg.controller.flow_model == "measured"
+
+
+@pytest.mark.parametrize("variant", options("variant"))
+def test_every_variant_declares_its_name_and_keeps_its_runs_one_name(variant):
+    cfg = compose_config([f"+variant={variant}", "mode=train"])
+    validate(cfg)
+    assert OmegaConf.get_type(cfg.variant) is VariantSchema and cfg.variant.name == variant and cfg.variant.about
+    assert cfg.train.dir == f"runs/train/{trained_run_name(variant)}"
+    for bad, named in ((["train.dir=runs/train/elsewhere"], "train.dir='runs/train/elsewhere' is not allowed"),
+                       (["+variant.alpha=0.3"], "variant.alpha is not allowed: variant has no such key")):
+        with pytest.raises(ConfigError, match=named):
+            validate(compose_config([f"+variant={variant}", *bad]))
 
 
 def test_every_variant_has_its_contender_and_the_stress_eval_sweeps_them_on_the_flow_axis():
     variants = sorted(p.stem for p in (Path(CONF_DIR) / "variant").glob("*.yaml"))
     assert {f"stress_{v}" for v in variants} <= set(CONTENDERS)
     names = [compose_config([f"+contender=stress_{v}"]).controller.policy for v in variants]
-    assert len(set(names)) == len(variants), names  # one shipped name per training
+    assert names == [trained_run_name(v) for v in variants]  # one shipped name per training
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=["experiment=stress_eval"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params

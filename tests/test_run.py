@@ -107,7 +107,7 @@ def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_shipped(tm
     plugin.mkdir(parents=True)
     (plugin / "stress_lost_s1.yaml").write_text(
         "# @package _global_\ndefaults:\n  - /variant: a030_s2\n  - override /controller: resrl\n"
-        "controller:\n  policy: resrl_clover_a030_stress_lost\n")
+        "controller:\n  policy: stress_lost_s1\n")
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "micropush.run", "experiment=stress_eval", "+contender=pid,stress_lost_s1",
            "stress=flow_scale_2", "curve=clover", "eval.episodes=1", "task.max_steps=50", f"hydra.sweep.dir={out}",
@@ -117,5 +117,5 @@ def test_stress_eval_multirun_keeps_the_baseline_when_a_policy_is_not_shipped(tm
     pid = pd.read_csv(out / "pid_flow_scale_2_clover" / "episodes.csv")
     assert list(pid.contender) == ["pid"] and list(pid["flow.scale"]) == [2.0]
     error = (out / "stress_lost_s1_flow_scale_2_clover" / "error.txt").read_text()
-    assert "controller.policy='resrl_clover_a030_stress_lost' is not allowed: no shipped policy" in error
+    assert "controller.policy='stress_lost_s1' is not allowed: no shipped policy" in error
     assert len(error.strip().splitlines()) == 1

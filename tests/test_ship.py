@@ -46,7 +46,7 @@ def test_the_shipped_nominal_policy_is_a_finished_one():
 def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, monkeypatch):
     """`ship --contender`: the pair (train.dir, name) comes from the real conf/contender file."""
     monkeypatch.chdir(tmp_path)  # the variant's train.dir, runs/train/stress_a030_s2, is relative
-    assert contender_target("stress_a030_s2") == (Path("runs/train/stress_a030_s2"), "resrl_clover_a030_stress_s2")
+    assert contender_target("stress_a030_s2") == (Path("runs/train/stress_a030_s2"), "stress_a030_s2")
     root = tmp_path / "policies"
     with pytest.raises(ShipError, match="holds no policy.pt"):
         ship_contender("stress_a030_s2", root=root)
@@ -54,15 +54,15 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
     policy = ResidualPolicy(16, 2, [8, 8])
     save_policy(policy, run / "policy.pt", {"steps": 500, "config": {"train": {"total_steps": 500}}})
     assert "shipped runs/train/stress_a030_s2/policy.pt (step 500)" in ship_contender("stress_a030_s2", root=root)
-    assert (root / "resrl_clover_a030_stress_s2" / "policy.json").is_file()
+    assert (root / "stress_a030_s2" / "policy.json").is_file()
     assert "is already the shipped copy" in ship_contender("stress_a030_s2", root=root)
     # a training resumed past the shipped copy, not finished: the default run keeps the copy
     save_policy(ResidualPolicy(16, 2, [8, 8]), run / "policy.pt", {"steps": 10, "config": {"train": {"total_steps": 500}}})
-    assert "kept the shipped resrl_clover_a030_stress_s2" in ship_contender("stress_a030_s2", root=root, keep_shipped=True)
+    assert "kept the shipped stress_a030_s2" in ship_contender("stress_a030_s2", root=root, keep_shipped=True)
     with pytest.raises(ShipError, match="step 10 of 500"):
         ship_contender("stress_a030_s2", root=root)
     obs = torch.randn(4, 16, dtype=torch.float64)
-    assert torch.equal(load_policy(root / "resrl_clover_a030_stress_s2" / "policy.pt")(obs), policy(obs))
+    assert torch.equal(load_policy(root / "stress_a030_s2" / "policy.pt")(obs), policy(obs))
     with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a015_s0"):
         contender_target("mpc")
 
@@ -76,8 +76,8 @@ def test_ship_contender_cli_keeps_shipped_copies_and_names_the_unfinished(tmp_pa
     p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "--contender"], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)  # train.dir is relative: nothing under tmp_path
     assert p.returncode == 0, p.stderr
-    assert "stress_a030_s0: kept the shipped resrl_clover_a030_stress (train_dir=" in p.stdout
-    assert "stress_a030_fast_s2: kept the shipped resrl_clover_a030_stress_fast_s2" in p.stdout
+    assert "stress_a030_s0: kept the shipped stress_a030_s0 (train_dir=" in p.stdout
+    assert "stress_a030_fast_s2: kept the shipped stress_a030_fast_s2" in p.stdout
     assert "not shipped" not in p.stderr
     assert not (tmp_path / "runs").exists()
     p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "runs/x", "y", "--contender"],

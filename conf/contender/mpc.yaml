@@ -1,4 +1,10 @@
 # @package _global_
 # The paper's nominal MPC (flow_model: none), the residual's base.
 defaults:
+  - /schema/contender/default@contender
   - override /controller: mpc
+  - _self_
+
+contender:
+  name: mpc
+  about: "the paper's nominal MPC (flow_model: none), the residual's base"

@@ -1,4 +1,10 @@
 # @package _global_
 # The PID baseline (model.md section 6), as in the main table.
 defaults:
+  - /schema/contender/default@contender
   - override /controller: pid
+  - _self_
+
+contender:
+  name: pid
+  about: "the PID baseline (model.md section 6), as in the main table"

@@ -1,8 +1,15 @@
 # @package _global_
-# The stress-trained ResRL-MPC of +variant=a030_fast_s1 (the cheaper protocol, train=fast), run from
-# its shipped copy (make ship-stress-policy).
+# Variant a030_fast_s1's trained run (experiment=stress_training), from its shipped copy (make
+# ship-stress-policy). A trained run has one name, stress_<variant>: its train.dir, this contender
+# and its shipped policy.
 defaults:
+  - /schema/contender/default@contender
   - /variant: a030_fast_s1
   - override /controller: resrl
+  - _self_
+
+contender:
+  name: stress_a030_fast_s1
+  about: "variant a030_fast_s1's trained run, from its shipped copy: alpha = 0.30, training seed 1, the cheaper protocol (train=fast)"
 controller:
-  policy: resrl_clover_a030_stress_fast_s1
+  policy: stress_${variant.name}   # the run's one name

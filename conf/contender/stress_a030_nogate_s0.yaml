@@ -1,9 +1,15 @@
 # @package _global_
-# The stress-trained ResRL-MPC of +variant=a030_nogate_s0 (experiment=stress_training), run from its shipped
-# copy: make ship-stress-policy copies the finished policy of its train.dir into the package
-# under this name (python -m micropush.learn.ship --contender reads the name here).
+# Variant a030_nogate_s0's trained run (experiment=stress_training), from its shipped copy (make
+# ship-stress-policy). A trained run has one name, stress_<variant>: its train.dir, this contender
+# and its shipped policy.
 defaults:
+  - /schema/contender/default@contender
   - /variant: a030_nogate_s0
   - override /controller: resrl
+  - _self_
+
+contender:
+  name: stress_a030_nogate_s0
+  about: "variant a030_nogate_s0's trained run, from its shipped copy: alpha = 0.30, no contact gate, training seed 0, the paper's protocol (train=sac)"
 controller:
-  policy: resrl_clover_a030_stress_nogate
+  policy: stress_${variant.name}   # the run's one name

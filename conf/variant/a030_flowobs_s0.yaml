@@ -1,9 +1,16 @@
 # @package _global_
 # beyond the paper: the policy also sees the measured centreline speed (17 inputs).
+defaults:
+  - /schema/variant/default@variant
+  - _self_
+
+variant:
+  name: a030_flowobs_s0                 # this file's name; its run is stress_a030_flowobs_s0
+  about: "alpha = 0.30, sees the measured centreline speed, training seed 0, the paper's protocol (train=sac)"
 controller:
   alpha: 0.3
   gate: true
   observe_flow: true
 train:
   seed: 0
-  dir: runs/train/stress_a030_flowobs_s0
+  dir: runs/train/stress_${variant.name}   # one name per trained run

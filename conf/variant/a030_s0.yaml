@@ -1,9 +1,16 @@
 # @package _global_
-# stress-trained ResRL-MPC, alpha = 0.30, training seed 0 (shipped as resrl_clover_a030_stress).
+# stress-trained ResRL-MPC, alpha = 0.30, training seed 0 (shipped as stress_a030_s0).
+defaults:
+  - /schema/variant/default@variant
+  - _self_
+
+variant:
+  name: a030_s0                 # this file's name; its run is stress_a030_s0
+  about: "alpha = 0.30, training seed 0, the paper's protocol (train=sac)"
 controller:
   alpha: 0.3
   gate: true
   observe_flow: false
 train:
   seed: 0
-  dir: runs/train/stress_a030_s0
+  dir: runs/train/stress_${variant.name}   # one name per trained run

@@ -1,7 +1,7 @@
 """Ship a finished training's policy into the package, where `controller.policy=<name>` finds it.
 
     python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
-    python -m micropush.learn.ship runs/train/stress_a030_s0 resrl_clover_a030_stress
+    python -m micropush.learn.ship runs/train/stress_a030_s0 stress_a030_s0
     python -m micropush.learn.ship --contender stress_a030_s2 stress_a030_nogate_s0
     python -m micropush.learn.ship --contender
 
@@ -10,10 +10,10 @@ writes policy.pt at every checkpoint, so a policy.pt alone does not mean the tra
 a policy whose sidecar's `steps` is below its `config.train.total_steps` is refused, as is a
 file that does not load as weights, each in one line.
 
-With --contender the pairs come from the stress-eval contenders (conf/contender/stress_*.yaml):
-the contender's `train.dir` is shipped under the name its `controller.policy` runs, so the name
-lives in one place. With no contender named, every stress contender is shipped; one whose
-training has no finished policy here keeps the copy already shipped.
+With --contender, a stress-trained run is shipped under its one name: variant V's run is named
+`stress_V`, which is its train.dir (runs/train/stress_V), its contender (conf/contender/stress_V.yaml)
+and the policy that contender runs. With no contender named, every stress contender is shipped; one
+whose training has no finished policy here keeps the copy already shipped.
 """
 
 from __future__ import annotations
@@ -76,11 +76,12 @@ def contender_policy(contender: str) -> tuple[Path, str]:
 
 
 def contender_target(contender: str) -> tuple[Path, str]:
-    """(train.dir, shipped name) of a stress contender whose controller.policy is a shipped name."""
+    """(train.dir, shipped name) of a stress contender: the name is the contender's own, the run's."""
     train_dir, name = contender_policy(contender)
-    if not NAME.fullmatch(name):
-        raise ShipError(f"contender={contender!r} runs controller.policy={name!r}, a path, not a shipped name: "
-                        "set its conf/contender file's controller.policy to a name to ship it")
+    if name != contender or train_dir.name != contender:
+        raise ShipError(f"contender={contender!r} runs controller.policy={name!r} from train.dir={str(train_dir)!r}: "
+                        f"a trained run has one name (set controller.policy: {contender} and train.dir: "
+                        f"runs/train/{contender})")
     return train_dir, name
 
 
