@@ -403,3 +403,35 @@ def test_the_gymnasium_environment_refuses_bad_names_and_non_finite_actions_in_o
     for bad in ([np.nan, 0.0], [0.0, np.inf]):
         with pytest.raises(ValueError, match="must be finite"):
             env.step_numpy(np.array(bad))
+
+
+def test_the_loop_calls_its_hooks_in_order_and_writes_only_what_they_write(tmp_path):
+    from micropush.learn.hooks import Checkpoint, Hook, default_hooks
+    from micropush.learn.sac import SACTrainer
+
+    calls = []
+
+    class Record(Hook):
+        def at_start(self, trainer):
+            calls.append(("start", trainer.step))
+
+        def after_step(self, trainer):
+            calls.append(("step", trainer.step))
+
+        def at_end(self, trainer):
+            calls.append(("end", trainer.step))
+
+    cfg = train_config(total_steps=6, learning_starts=2, batch_size=2, hidden=[16, 16], progress=False,
+                       resume=False, checkpoint_every=4)
+    trainer = SACTrainer(make_env(max_steps=100), cfg, tmp_path / "hooked", hooks=[Record()])
+    trainer.train()
+    assert calls == [("start", 0), *(("step", k) for k in range(1, 7)), ("end", 6)]
+    assert list((tmp_path / "hooked").iterdir()) == []  # no checkpoint, log or policy without their hooks
+    trainer = SACTrainer(make_env(max_steps=100), cfg, tmp_path / "checkpointed", hooks=[Checkpoint(4)])
+    trainer.train()
+    assert (tmp_path / "checkpointed" / "checkpoint" / "state.pt").is_file()
+    from micropush.control.policy_file import read_sidecar
+
+    # the checkpoint of step 4 exported its policy; with no Export hook the run's end adds none
+    assert read_sidecar(tmp_path / "checkpointed" / "policy.pt")["steps"] == 4
+    assert [type(h).__name__ for h in default_hooks(cfg, None)] == ["Checkpoint", "Export"]

@@ -10,9 +10,14 @@ The loop, top to bottom (cleanrl / TorchRL sota-implementations style):
         act (uniform before `learning_starts`, then the stochastic actor on normalised obs)
         step the environment; store the raw transition; update the normalisers
         after `learning_starts`, every `update_every` steps: `updates_per_step` gradient steps
-        every `validation.every` steps: the policy paired against the MPC alone
-            (micropush.learn.validation), a row in eval.csv, the policy kept in snapshots/
-        every `checkpoint_every` steps: a checkpoint
+        the hooks (micropush.learn.hooks), by default:
+            every `validation.every` steps: the policy paired against the MPC alone
+                (micropush.learn.validation), a row in eval.csv, the policy kept in snapshots/
+            every `checkpoint_every` steps: a checkpoint
+            at the end: the policy exported as policy.pt
+
+The parts are built by `make_agent`, `make_loss`, `make_optimisers` and `make_buffer` (TorchRL's
+sota-implementations style); `SACTrainer` holds them and the loop.
 
 Observations are stored raw and normalised with the running statistics when sampled; rewards are
 scaled by the running std of the discounted return (training only). At a checkpoint the
@@ -38,6 +43,7 @@ from micropush.control.policy_file import ResidualPolicy, save_policy
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import FusedSACLoss
+from micropush.learn.hooks import Hook, default_hooks
 from micropush.learn.networks import make_actor, make_qvalue, policy_from_actor
 from micropush.learn.normalize import ObservationNorm, RewardScale
 from micropush.learn.validation import Validation
@@ -48,8 +54,41 @@ from micropush.sweep_report import in_multirun
 REFERENCE = "validation_reference.csv"  # the MPC alone on the validation's episodes
 
 
+def make_agent(obs_dim: int, hidden: list[int]):
+    """The stochastic actor (tanh-normal, action in [-1, 1]^2) and the Q-network."""
+    return make_actor(obs_dim, 2, hidden), make_qvalue(obs_dim, 2, hidden)
+
+
+def make_loss(actor, qvalue, action_spec, cfg: TrainSchema):
+    """TorchRL's SACLoss (two Q-networks, auto entropy target), the fused evaluation of its losses
+    (None with train.loss=torchrl) and the target networks' soft update."""
+    if cfg.loss not in ("fused", "torchrl"):
+        raise ValueError(f"train.loss={cfg.loss!r}: allowed are 'fused' (default, the same losses on plain tensors) or 'torchrl'")
+    if cfg.precision != "fp32" and cfg.loss != "fused":
+        raise ValueError(f"train.precision={cfg.precision!r} is not allowed with train.loss={cfg.loss!r}: only the fused loss has it")
+    loss = SACLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", action_spec=action_spec, alpha_init=1.0,
+                   target_entropy="auto")
+    loss.make_value_estimator(gamma=cfg.gamma)
+    # SACLoss owns every parameter either way; the fused path only computes its losses faster
+    fused = FusedSACLoss(loss, cfg.gamma, cfg.precision) if cfg.loss == "fused" else None
+    return loss, fused, SoftUpdate(loss, tau=cfg.tau)
+
+
+def make_optimisers(loss: SACLoss, lr: float):
+    """Adam for the actor, the critics and the entropy temperature, in that order."""
+    # fused (single-kernel) Adam: the same update rule, a third of the foreach version's time here
+    return (torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=lr, fused=True),
+            torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=lr, fused=True),
+            torch.optim.Adam([loss.log_alpha], lr=lr, fused=True))
+
+
+def make_buffer(cfg: TrainSchema, generator: torch.Generator) -> ReplayBuffer:
+    """The replay buffer of raw transitions, sampled with the run's own generator."""
+    return ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size, generator=generator)
+
+
 class SACTrainer:
-    """Builds the networks, loss, optimisers and buffer; `train()` runs (or resumes) the loop.
+    """Holds the agent, loss, optimisers and buffer; `train()` runs (or resumes) the loop.
 
     Args:
         env: training environment (randomised resets).
@@ -58,11 +97,14 @@ class SACTrainer:
         meta: config and provenance recorded in the policy's sidecar.
         validation: the paired validation (None: no validation rows or snapshots).
         on_row: called with each new row of eval.csv (the training job mirrors it to its logger).
+        hooks: what the loop does besides learning (micropush.learn.hooks); None: validation,
+            checkpoint and export (`default_hooks`).
     """
 
     def __init__(self, env: ResidualPushEnv, cfg: TrainSchema, out_dir: Path, meta: dict | None = None,
-                 validation: Validation | None = None, on_row=None):
+                 validation: Validation | None = None, on_row=None, hooks: list[Hook] | None = None):
         self.env, self.cfg, self.validation, self.on_row = env, cfg, validation, on_row
+        self.hooks = default_hooks(cfg, validation) if hooks is None else hooks
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.meta = meta or {}
@@ -73,26 +115,11 @@ class SACTrainer:
         torch.manual_seed(int(seeds[2].generate_state(1)[0]))  # network init and policy sampling
         self.sample_gen = torch.Generator().manual_seed(int(seeds[2].generate_state(2)[1]))
 
-        dim = env.obs_dim
-        self.actor = make_actor(dim, 2, cfg.hidden)
-        self.qvalue = make_qvalue(dim, 2, cfg.hidden)
-        self.loss = SACLoss(self.actor, self.qvalue, num_qvalue_nets=2, loss_function="l2",
-                            action_spec=env.action_spec, alpha_init=1.0, target_entropy="auto")
-        self.loss.make_value_estimator(gamma=cfg.gamma)
-        if cfg.loss not in ("fused", "torchrl"):
-            raise ValueError(f"train.loss={cfg.loss!r}: allowed are 'fused' (default, the same losses on plain tensors) or 'torchrl'")
-        # SACLoss owns every parameter either way; the fused path only computes its losses faster
-        if cfg.precision != "fp32" and cfg.loss != "fused":
-            raise ValueError(f"train.precision={cfg.precision!r} is not allowed with train.loss={cfg.loss!r}: only the fused loss has it")
-        self.fused = FusedSACLoss(self.loss, cfg.gamma, cfg.precision) if cfg.loss == "fused" else None
-        self.target = SoftUpdate(self.loss, tau=cfg.tau)
-        # fused (single-kernel) Adam: the same update rule, a third of the foreach version's time here
-        self.opt_actor = torch.optim.Adam(self.loss.actor_network_params.flatten_keys().values(), lr=cfg.lr, fused=True)
-        self.opt_critic = torch.optim.Adam(self.loss.qvalue_network_params.flatten_keys().values(), lr=cfg.lr, fused=True)
-        self.opt_alpha = torch.optim.Adam([self.loss.log_alpha], lr=cfg.lr, fused=True)
-        self.buffer = ReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size,
-                                   generator=self.sample_gen)
-        self.obs_norm = ObservationNorm(dim)
+        self.actor, self.qvalue = make_agent(env.obs_dim, cfg.hidden)
+        self.loss, self.fused, self.target = make_loss(self.actor, self.qvalue, env.action_spec, cfg)
+        self.opt_actor, self.opt_critic, self.opt_alpha = make_optimisers(self.loss, cfg.lr)
+        self.buffer = make_buffer(cfg, self.sample_gen)
+        self.obs_norm = ObservationNorm(env.obs_dim)
         self.rew_scale = RewardScale(cfg.gamma)
         self.step = 0
         self.episodes = 0
@@ -103,12 +130,6 @@ class SACTrainer:
         self.segments: list[dict] = []
         self.log: list[dict] = []  # eval.csv: one summary row per validation
         self.val_rows: list[dict] = []  # validation.csv: its episodes
-        try:  # TensorBoard when installed; eval.csv always
-            from torch.utils.tensorboard import SummaryWriter
-
-            self.tb = SummaryWriter(str(self.out / "tensorboard"))
-        except ImportError:
-            self.tb = None
 
     # ------------------------------------------------------------------ persistence
     def save_checkpoint(self) -> None:
@@ -127,12 +148,6 @@ class SACTrainer:
         if self.log:
             write_atomic(pd.DataFrame(self.log), self.out / "eval.csv")
             write_atomic(pd.DataFrame(self.val_rows), self.out / "validation.csv")
-            if self.tb is not None:
-                row = self.log[-1]
-                for k, v in row.items():
-                    if k != "step" and isinstance(v, (int, float)):
-                        self.tb.add_scalar(k, v, row["step"])
-                self.tb.flush()
 
     def policy(self) -> ResidualPolicy:
         return policy_from_actor(self.actor, self.obs_norm.mean, self.obs_norm.var, self.cfg.hidden)
@@ -144,7 +159,7 @@ class SACTrainer:
         with torch.random.fork_rng(devices=[]):
             save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))
 
-    def validate(self, start_step: int, start_wall: float) -> dict:
+    def validate(self) -> dict:
         """The paired validation of the current policy: a row in eval.csv, its episodes in
         validation.csv, the policy in snapshots/step_<step>.pt (what the learning-curve study
         evaluates)."""
@@ -156,7 +171,7 @@ class SACTrainer:
         episodes = self.validation.episodes(policy)
         row = {"step": self.step, "episodes": self.episodes, "updates": self.updates,
                **self.validation.compare(episodes, self._reference), **self.last_losses,
-               "steps_per_s": (self.step - start_step) / (time.perf_counter() - start_wall)}
+               "steps_per_s": (self.step - self.start_step) / (time.perf_counter() - self.start_wall)}
         self.log.append(row)
         if self.on_row is not None:
             self.on_row(row)
@@ -199,62 +214,51 @@ class SACTrainer:
             return self.actor(td)["action"].numpy()
 
     def train(self, evaluate: bool = True) -> dict:
-        """Run (or resume) to `total_steps`; `evaluate=False` skips evaluation, checkpoints and the
-        export (for the throughput benchmark)."""
+        """Run (or resume) to `total_steps`; `evaluate=False` runs no hooks: no validation,
+        checkpoints or export (the throughput benchmark)."""
         cfg = self.cfg
+        hooks = self.hooks if evaluate else []
         resumed = cfg.resume and self.restore()
-        start_wall = last_save = time.perf_counter()
-        start_step = self.step
+        self.start_wall, self.start_step = time.perf_counter(), self.step
         if self.step < cfg.total_steps:  # a finished run rerun only exports: no new segment
             self.segments.append(provenance.segment(self.step, self.meta, cfg.loss, cfg.precision))
-        obs = self.env.reset()["observation"].numpy()
+        self.obs = self.env.reset()["observation"].numpy()
         # None: no bar where stderr is not a terminal (logs); none in a multirun, whose sweep reports
-        bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step",
-                   disable=None if cfg.progress and not in_multirun() else True)
+        self.bar = tqdm(total=cfg.total_steps, initial=self.step, desc="SAC", unit="step",
+                        disable=None if cfg.progress and not in_multirun() else True)
         if resumed:
-            bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
+            self.bar.write(f"resumed from step {self.step} ({len(self.log)} evaluation rows)")
         self.last_losses: dict = {}
+        for hook in hooks:
+            hook.at_start(self)
         while self.step < cfg.total_steps:
-            action = self.act(obs)
-            next_obs, r, term, trunc = self.env.step_numpy(action.astype(float))
-            self.obs_norm.update(obs)
-            self.rew_scale.observe(r, term or trunc)
-            self.buffer.add(TensorDict({
-                "observation": torch.from_numpy(obs), "action": torch.as_tensor(action),
-                "next": {"observation": torch.from_numpy(next_obs), "reward": torch.tensor([r], dtype=torch.float32),
-                         "terminated": torch.tensor([term])},
-            }, batch_size=[]))
-            self.step += 1
-            obs = next_obs
-            if term or trunc:
-                self.episodes += 1
-                obs = self.env.reset()["observation"].numpy()
+            self.collect()
             if self.step >= cfg.learning_starts and self.step % cfg.update_every == 0:
                 for _ in range(cfg.updates_per_step):
                     self.last_losses = self.update()
-            bar.update(1)
-            if not evaluate:
-                continue
-            if self.validation is not None and (self.step % cfg.validation.every == 0 or self.step == cfg.total_steps):
-                row = self.validate(start_step, start_wall)
-                bar.set_postfix(success_diff=f"{row['val_success_diff']:+.2f}", cte_diff=f"{row['val_cte_diff']:+.2f}")
-            if self.step % cfg.checkpoint_every == 0 or self.step == cfg.total_steps:
-                # cut the episode here (a time-limit truncation), so that a resumed run, which starts
-                # with a fresh episode, replays this run exactly; the reset comes after the save.
-                # The cut ends the episode for the return scaler too.
-                self.episodes += 1
-                self.rew_scale.end_episode()
-                now = time.perf_counter()
-                self.wall_s += now - last_save
-                last_save = now
-                self.save_checkpoint()
-                if self.step < cfg.total_steps:
-                    # the policy of the last checkpoint, for evaluation while the training goes on
-                    # (its sidecar's steps < total_steps); the end of the run replaces it
-                    self.export(self.out / "policy.pt", self.log[-1] if self.log else {})
-                    obs = self.env.reset()["observation"].numpy()
-        bar.close()
-        final = self.log[-1] if self.log else {}
-        if evaluate:
-            self.export(self.out / "policy.pt", final)
-        return final
+            self.bar.update(1)
+            for hook in hooks:
+                hook.after_step(self)
+        self.bar.close()
+        for hook in hooks:
+            hook.at_end(self)
+        return self.log[-1] if self.log else {}
+
+    def collect(self) -> None:
+        """One environment step from `self.obs`: store the raw transition, update the normalisers,
+        start a new episode where this one ended."""
+        obs = self.obs
+        action = self.act(obs)
+        next_obs, r, term, trunc = self.env.step_numpy(action.astype(float))
+        self.obs_norm.update(obs)
+        self.rew_scale.observe(r, term or trunc)
+        self.buffer.add(TensorDict({
+            "observation": torch.from_numpy(obs), "action": torch.as_tensor(action),
+            "next": {"observation": torch.from_numpy(next_obs), "reward": torch.tensor([r], dtype=torch.float32),
+                     "terminated": torch.tensor([term])},
+        }, batch_size=[]))
+        self.step += 1
+        self.obs = next_obs
+        if term or trunc:
+            self.episodes += 1
+            self.obs = self.env.reset()["observation"].numpy()
