@@ -27,9 +27,9 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import validation_curves  # noqa: E402
+from analysis.render import write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
 from analysis.stress import steps_label  # noqa: E402
-from analysis.tables import write  # noqa: E402
 
 ALPHAS = (0.05, 0.15, 0.30)
 TASKS = ("clover",)

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
 
-from analysis.figures import save  # noqa: E402
+from analysis.render import save  # noqa: E402
 from micropush.config import CONF_DIR, compose_config  # noqa: E402
 
 

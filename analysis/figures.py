@@ -25,24 +25,12 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
+from analysis.render import WRITTEN, band, facets, save  # noqa: E402
 from micropush.scene import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
 from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
 ORDER = ["pid", "mpc", "mpc_measured", "resrl"]
 CURVES = ["circle", "clover", "square"]
-
-
-WRITTEN: list[str] = []
-
-
-def save(fig, out: Path, name: str) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    WRITTEN.append(name)
-    for ext in ("png", "pdf"):
-        # no creation date in the PDF: the same runs give byte-identical figures
-        fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight",
-                    metadata={"CreationDate": None} if ext == "pdf" else None)
-    plt.close(fig)
 
 
 def traces(roots) -> pd.DataFrame:
@@ -55,7 +43,7 @@ def quantitative(ep: pd.DataFrame, out: Path) -> None:
     panels = [("success", "success rate", ep), ("completion_time_s", "completion time (s)", ep[ep.success == 1]),
               ("cte_mean", "CTE (px)", ep[ep.success == 1]), ("progress", "progress ratio", ep)]
     curves = [c for c in CURVES if c in set(ep.curve)]
-    fig, axes = plt.subplots(len(curves), 4, figsize=(14, 3 * len(curves)), squeeze=False)
+    fig, axes = facets(len(curves), 4, (3.5, 3))
     for i, curve in enumerate(curves):
         for j, (col, label, data) in enumerate(panels):
             ax = axes[i, j]
@@ -74,7 +62,7 @@ def rollouts(tr: pd.DataFrame, e_max: float, out: Path, seed: int = 0) -> None:
     curves = [c for c in CURVES if c in set(tr.curve)]
     if not curves:
         return
-    fig, axes = plt.subplots(4, len(curves), figsize=(4.5 * len(curves), 12), squeeze=False)
+    fig, axes = facets(4, len(curves), (4.5, 3))
     for j, curve in enumerate(curves):
         sub = tr[tr.curve == curve]
         ref = reference(sub)
@@ -143,8 +131,8 @@ def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note:
     for label, log in logs.items():
         for ax, (m, _) in zip(axes, metrics):
             x = log.step / 1000
-            ax.plot(x, log[f"val_{m}_diff"], lw=1.2, marker="o", ms=2.5, color=colours[label], label=label)
-            ax.fill_between(x, log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], color=colours[label], alpha=0.12, lw=0)
+            band(ax, x, log[f"val_{m}_diff"], log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], colours[label], label,
+                 ms=2.5, alpha=0.12)
     for ax, (_, title) in zip(axes, metrics):
         ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label="MPC alone")
         ax.set_title(title, fontsize=9)

@@ -27,9 +27,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.collect import collect
+from analysis.render import write
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_stat, stratified_bootstrap
 from analysis.stress import cells, method_of
-from analysis.tables import write
 
 PHASES = ("approach", "around", "push")
 AT_BOUND = 0.99  # |action| on an axis from which the residual counts as at its bound alpha * v_max

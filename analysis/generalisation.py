@@ -20,8 +20,8 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.figures import save  # noqa: E402
-from analysis.tables import comparison, failed_jobs, fmt, legend, write  # noqa: E402
+from analysis.render import save, write  # noqa: E402
+from analysis.tables import comparison, failed_jobs, fmt, legend  # noqa: E402
 
 CURVES = ["ellipse", "lemniscate", "rose", "rounded_polygon", "circle_small", "circle_large"]
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]

@@ -25,10 +25,9 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.figures import save  # noqa: E402
+from analysis.render import band, save, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
 from analysis.stress import BASE, method_of  # noqa: E402
-from analysis.tables import write  # noqa: E402
 
 SCALES = (1.5, 2.0)
 
@@ -90,8 +89,7 @@ def figure(t: pd.DataFrame, base_level: float, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(5.6, 3.4))
     colours = dict(zip(sorted(t.method.unique()), sns.color_palette("tab10")))
     for method, rows in t.groupby("method"):
-        ax.plot(rows.steps / 1000, rows.gain, marker="o", ms=3, color=colours[method], label=method)
-        ax.fill_between(rows.steps / 1000, rows.gain_lo, rows.gain_hi, color=colours[method], alpha=0.15, lw=0)
+        band(ax, rows.steps / 1000, rows.gain, rows.gain_lo, rows.gain_hi, colours[method], method, lw=None)
     ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label=f"MPC alone (success {base_level:.2f})")
     ax.set_xlabel("training steps (thousands)")
     ax.set_ylabel("success - MPC (paired)")

@@ -18,15 +18,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.figures import save  # noqa: E402
+from analysis.render import band, facets, save, write  # noqa: E402
 from analysis.stats import N_BOOT, bootstrap_ci, keyed_rng, paired_bootstrap_ci  # noqa: E402
-from analysis.tables import write  # noqa: E402
 
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
 # each axis in the figure's order, its label, and the level the paper's conditions correspond to
@@ -96,7 +94,7 @@ def figure(t: pd.DataFrame, out: Path) -> None:
     # a grid readable at page width: COLS stress axes per band, each band a success row over a time row
     cols = min(COLS, len(axes_present))
     bands = -(-len(axes_present) // cols)
-    fig, grid = plt.subplots(2 * bands, cols, figsize=(2.9 * cols, 2.45 * 2 * bands), squeeze=False, sharey="row")
+    fig, grid = facets(2 * bands, cols, (2.9, 2.45), sharey="row")
     for ax in grid.flat[2 * bands * cols:]:
         ax.axis("off")
     for j in range(len(axes_present), bands * cols):  # the last band's empty places
@@ -118,8 +116,7 @@ def figure(t: pd.DataFrame, out: Path) -> None:
                 if c.empty:
                     continue
                 x = np.arange(len(c)) if axis == "turning_flow" else c.level.to_numpy(dtype=float)
-                ax.plot(x, c[col], marker="o", ms=3, lw=1.2, color=palette[ctl], label=ctl)
-                ax.fill_between(x, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[ctl], alpha=0.15, lw=0)
+                band(ax, x, c[col], c[f"{col}_lo"], c[f"{col}_hi"], palette[ctl], ctl)
             if axis == "turning_flow":
                 ax.set_xticks([0], ["turning"])
                 ax.set_xlim(-0.5, 0.5)

@@ -30,7 +30,8 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.figures import save, validation_curves  # noqa: E402
+from analysis.figures import validation_curves  # noqa: E402
+from analysis.render import band, facets, save, write  # noqa: E402
 from analysis.stats import (  # noqa: E402
     N_BOOT,
     cube,
@@ -41,7 +42,6 @@ from analysis.stats import (  # noqa: E402
     recovered_share,
     stratified_bootstrap,
 )
-from analysis.tables import write  # noqa: E402
 
 # method (a contender without its training-seed suffix) -> label, in the table's order
 METHODS = {
@@ -169,7 +169,7 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
 def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
     methods = [m for m in METHODS if m in set(t.method)]
     palette = dict(zip(METHODS, sns.color_palette("tab10", n_colors=len(METHODS))))
-    fig, grid = plt.subplots(2, len(GROUPS), figsize=(5.2 * len(GROUPS), 6.4), squeeze=False, sharex=True)
+    fig, grid = facets(2, len(GROUPS), (5.2, 3.2), sharex=True)
     per_run = (df.assign(method=df.contender.map(method_of))
                .groupby(["method", "contender", "flow.scale", "curve"], as_index=False)[["success", "cte_mean"]].mean())
     for j, (group, tasks) in enumerate(GROUPS.items()):
@@ -179,8 +179,7 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
                 c = t[(t.method == m) & (t.curves == group)].sort_values("flow_scale")
                 partial = next((steps for steps in c.steps if " of " in steps), None)
                 label = METHODS[m] + (f" [policies at {partial}]" if partial else "")
-                ax.plot(c.flow_scale, c[col], marker="o", ms=3, lw=1.4, color=palette[m], label=label)
-                ax.fill_between(c.flow_scale, c[f"{col}_lo"], c[f"{col}_hi"], color=palette[m], alpha=0.12, lw=0)
+                band(ax, c.flow_scale, c[col], c[f"{col}_lo"], c[f"{col}_hi"], palette[m], label, lw=1.4, alpha=0.12)
                 runs = per_run[(per_run.method == m) & per_run.curve.isin(tasks)]
                 if runs.contender.nunique() > 1:  # the training seeds, one thin line each
                     for _, r in runs.groupby("contender"):

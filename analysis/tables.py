@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.collect import collect
+from analysis.render import write
 from analysis.stats import N_BOOT, bootstrap_ci, cell_rng, p_mean_better
 
 METRICS = {"success": "success", "time_succ": "completion_time_s", "cte_succ": "cte_mean", "progress": "progress"}
@@ -117,19 +118,6 @@ def legend(method: str | None = None) -> str:
                  f"paired seeds, that {method}'s mean success is higher (mean CTE lower, every episode counted) than "
                  "the row's; ties count one half, so 0.50 when both succeed on every seed.")
     return text
-
-
-def _latex_escape(text: str) -> str:
-    return "".join({"%": r"\%", "_": r"\_", "&": r"\&", "#": r"\#", "$": r"\$"}.get(ch, ch) for ch in text)
-
-
-def write(table: pd.DataFrame, stem: Path, note: str = "") -> None:
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    stem.with_suffix(".md").write_text(table.to_markdown(index=False) + "\n" + (f"\n{note}\n" if note else ""))
-    # booktabs rules; cells, headers and caption escaped so that the file compiles (_ and % abound)
-    style = table.style.hide(axis="index").format(escape="latex").format_index(escape="latex", axis=1)
-    latex = style.to_latex(hrules=True, caption=_latex_escape(note) if note else None)
-    stem.with_suffix(".tex").write_text(latex)
 
 
 def main() -> None:

@@ -1,0 +1,54 @@
+"""Rendering, once for every study: a table as Markdown and LaTeX, a figure as PNG and PDF, and
+the figures' shared pieces (a grid of panels, a line with its interval band).
+
+Both writers give the same bytes for the same input (no dates in the PDF), so `make tables
+figures` on a fresh clone redraws the committed files exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+WRITTEN: list[str] = []  # the figures saved by this process, by name
+
+
+def _latex_escape(text: str) -> str:
+    return "".join({"%": r"\%", "_": r"\_", "&": r"\&", "#": r"\#", "$": r"\$"}.get(ch, ch) for ch in text)
+
+
+def write(table: pd.DataFrame, stem: Path, note: str = "") -> None:
+    """`table` as stem.md (with `note` under it) and stem.tex (booktabs, `note` as its caption)."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    stem.with_suffix(".md").write_text(table.to_markdown(index=False) + "\n" + (f"\n{note}\n" if note else ""))
+    # booktabs rules; cells, headers and caption escaped so that the file compiles (_ and % abound)
+    style = table.style.hide(axis="index").format(escape="latex").format_index(escape="latex", axis=1)
+    latex = style.to_latex(hrules=True, caption=_latex_escape(note) if note else None)
+    stem.with_suffix(".tex").write_text(latex)
+
+
+def save(fig, out: Path, name: str) -> None:
+    """`fig` as out/name.png (150 dpi) and out/name.pdf, cropped to what is drawn; closes it."""
+    out.mkdir(parents=True, exist_ok=True)
+    WRITTEN.append(name)
+    for ext in ("png", "pdf"):
+        # no creation date in the PDF: the same runs give byte-identical figures
+        fig.savefig(out / f"{name}.{ext}", dpi=150, bbox_inches="tight",
+                    metadata={"CreationDate": None} if ext == "pdf" else None)
+    plt.close(fig)
+
+
+def facets(rows: int, cols: int, panel: tuple[float, float], **kw):
+    """A figure of rows x cols panels, each `panel` (width, height) inches; the grid is 2-D always."""
+    return plt.subplots(rows, cols, figsize=(panel[0] * cols, panel[1] * rows), squeeze=False, **kw)
+
+
+def band(ax, x, y, lo, hi, color, label=None, lw: float = 1.2, ms: float = 3, alpha: float = 0.15) -> None:
+    """A mean line with markers over its interval [lo, hi], shaded in the line's colour."""
+    ax.plot(x, y, marker="o", ms=ms, lw=lw, color=color, label=label)
+    ax.fill_between(x, lo, hi, color=color, alpha=alpha, lw=0)
