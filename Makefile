@@ -77,7 +77,7 @@ ship-stress-policy: $(STAMP) ## copy each finished stress training into the pack
 RESULTS := analysis/results
 # The studies (analysis/studies.py declares each once): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
-STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve
+STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -97,6 +97,7 @@ robustness: ## the robustness study: 4 controllers x clover, square x 21 stress 
 generalisation: ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds; refreshes analysis/results
 stress-eval: ## every contender of conf/contender on the flow axis x clover, square, circle x 20 seeds; CONTENDERS=stress_a030_s2 reruns only those; keeps the rows of contenders it could not rerun
 gating: ## where the residual acts: the MPC, the gated stress-trained residual (2 seeds) and its no-gate ablation x 4 flows x 3 curves x 20 seeds, traced
+mpc-tuning: ## the MPC's own parameters tuned under the stress training's randomisation (Optuna, 100 trials of 50 validation episodes); best in runs/mpc_tuning/optimization_results.yaml, shipped as conf/controller/mpc_stress.yaml
 learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds)
 
 alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
@@ -109,13 +110,6 @@ stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (
 	@# the finished ones go into the package, where their contenders (make stress-eval) run them;
 	@# one still unfinished is named in one line and keeps its shipped copy if it has one
 	-$(BIN)/python -m micropush.learn.ship --contender
-
-# an MPC tuned under stress is compared on the stress study's rows, computed with OpenBLAS's Haswell
-# kernels: pinned here too (x86 only, unless OPENBLAS_CORETYPE is set)
-BLAS_PIN := $(if $(filter x86_64,$(shell uname -m)),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-Haswell})
-mpc-tuning: $(STAMP) ## the MPC's own parameters tuned under the stress training's randomisation (Optuna, 100 trials of 50 validation episodes); best in runs/mpc_tuning/optimization_results.yaml
-	$(BLAS_PIN) $(BIN)/python -m micropush.run experiment=mpc_tuning
-	$(BIN)/python -m analysis.publish mpc_tuning runs/mpc_tuning --trace-seeds '' --format parquet
 
 tables: $(STAMP) ## every study's tables (Markdown + LaTeX) from analysis/results into tables/ (python -m analysis all tables)
 	$(BIN)/python -m analysis all tables

@@ -98,6 +98,12 @@ def _tables_of(draw):
     return lambda results, out: draw(results, out, None)
 
 
+def _mpc_tuning(results: Path, out: Path) -> None:
+    from analysis import mpc_tuning
+
+    mpc_tuning.draw([results / "mpc_tuning"], out)
+
+
 def _figures_of(draw):
     return lambda results, out: draw(results, None, out)
 
@@ -124,5 +130,8 @@ STUDIES = {s.name: s for s in (
     Study("learning_curve", "each training's validation snapshots on the stress test cells",
           _tables_of(_learning), _figures_of(_learning), sweep="runs/learning_curve",
           publish=("--trace-seeds", "", "--format", "parquet"), blas_pin=True, needs=("stress_eval",)),
+    Study("mpc_tuning", "the nominal MPC's own parameters tuned under the stress randomisation (Optuna trials)",
+          _mpc_tuning, None, sweep="runs/mpc_tuning", publish=("--trace-seeds", "", "--format", "parquet"),
+          blas_pin=True),
     Study("curves", "the reference curves of conf/curve (no experiment)", None, _curves),
 )}

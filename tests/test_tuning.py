@@ -32,3 +32,16 @@ def test_an_optuna_sweep_scores_each_trial_by_its_episodes_and_names_the_best(tm
     # the trials ran under the stress training's randomisation, on validation seeds
     assert list(best.seed) == [1000, 1001] and best["task.randomize"].all()
     assert best["task.plant_ranges.flow_scale"].iloc[0] == "[1.0, 2.5]"
+
+
+def test_the_tuning_table_ranks_trials_by_the_objective(tmp_path):
+    from analysis.mpc_tuning import PARAMS, trials
+
+    rows = []
+    for i, (success, cte) in enumerate(((1, 2.0), (0, 1.0), (1, 1.0), (1, 3.0))):
+        trial = i // 2  # two trials of two episodes: (1, 0) and (1, 1)
+        rows.append({"success": success, "cte_mean": cte, **{f"controller.{p}": float(trial) for p in PARAMS}})
+    t = trials(pd.DataFrame(rows))
+    assert list(t.aim_distance) == [1.0, 0.0] and list(t.n) == [2, 2]
+    assert t.score.tolist() == pytest.approx([1.0 - 0.01 * 2.0, 0.5 - 0.01 * 1.5])
+    assert t.success_lo[0] == t.success_hi[0] == 1.0 and t.success_lo[1] < 0.5 < t.success_hi[1]

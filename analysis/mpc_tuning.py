@@ -1,0 +1,56 @@
+"""The MPC tuned under stress: the table of its Optuna trials, from their episode rows.
+
+    python -m analysis mpc_tuning tables [--out DIR]   (from analysis/results)
+
+Each trial of `experiment=mpc_tuning` evaluates the nominal MPC with one set of its own parameters
+on the validation seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~
+U[1, 2.5] and the training resets at every episode). Its score is the objective Optuna maximised
+(micropush.jobs.eval.objective: the success rate, ties broken by the mean |CTE| at 0.01 per px).
+The table lists the best trials by score with their success [95% percentile-bootstrap CI over
+the seeds] and parameters; conf/controller/mpc_stress.yaml ships the best, which the stress study
+then runs as the contender `mpc_stress` on the test seeds.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.collect import collect
+from analysis.render import write
+from analysis.stats import bootstrap_ci, keyed_rng
+from micropush.jobs.eval import objective
+
+PARAMS = ("aim_distance", "weight_robot", "weight_smooth", "v_ref", "return_gain", "gate_deg", "orbit_angle_deg")
+SHOWN = 10  # trials in the table
+
+
+def trials(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per trial (its parameter set), best score first."""
+    keys = [f"controller.{p}" for p in PARAMS]
+    rows = []
+    for values, g in df.groupby(keys, sort=False):
+        success, lo, hi = bootstrap_ci(g.success.to_numpy(), keyed_rng("mpc_tuning", *values))
+        rows.append({"score": objective(g), "success": success, "success_lo": lo, "success_hi": hi,
+                     "cte": float(g.cte_mean.mean()), "n": len(g), **dict(zip(PARAMS, values))})
+    return pd.DataFrame(rows).sort_values("score", ascending=False, kind="stable").reset_index(drop=True)
+
+
+def draw(roots, tables: Path | None) -> pd.DataFrame:
+    """The table into `tables` (None: not written); returns it."""
+    t = trials(collect(*roots))
+    shown = t.head(SHOWN).copy()
+    shown.insert(0, "rank", range(1, len(shown) + 1))
+    shown["success"] = [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in zip(shown.success, shown.success_lo,
+                                                                               shown.success_hi)]
+    shown = shown.drop(columns=["success_lo", "success_hi"])
+    for col in ("score", "cte", *PARAMS):
+        shown[col] = [f"{v:.4g}" if col == "weight_smooth" else f"{v:.3f}" for v in shown[col]]
+    note = (f"The {SHOWN} best of {len(t)} Optuna trials (TPE, seed 0) of the nominal MPC's parameters on validation "
+            "seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode). "
+            "score: success - 0.01 x mean |CTE| (px), what the sweep maximised; success: mean [95% percentile-bootstrap "
+            "CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/mpc_stress.yaml.")
+    if tables is not None:
+        write(shown, tables / "mpc_tuning", note)
+    return shown
