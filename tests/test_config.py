@@ -26,7 +26,32 @@ def options(group):
 
 CURVE_FILE = ROOT / "tests" / "data" / "kidney.csv"
 GROUP_NAMES = ("simulator", "flow", "curve", "task", "controller", "eval", "train")  # stress: its own test
-COMBOS = list(itertools.product(*(options(g) for g in GROUP_NAMES)))
+
+
+def covering(groups) -> list[tuple]:
+    """Every pair of options of the two groups with the most options (curve x controller), the
+    other groups' options cycling through them: every option of every group, in few combinations."""
+    opts = [options(g) for g in groups]
+    i, j = sorted(range(len(groups)), key=lambda k: len(opts[k]))[-2:]
+    combos = []
+    for k, (a, b) in enumerate(itertools.product(opts[i], opts[j])):
+        combo = [o[k % len(o)] for o in opts]
+        combo[i], combo[j] = a, b
+        combos.append(tuple(combo))
+    return combos
+
+
+FAST = covering(GROUP_NAMES)
+# the whole product runs with make test-slow (each combination costs about half a second)
+COMBOS = FAST + [pytest.param(*c, marks=pytest.mark.slow)
+                 for c in itertools.product(*(options(g) for g in GROUP_NAMES)) if c not in set(FAST)]
+
+
+def test_the_default_combinations_cover_every_option_and_pair_curve_with_controller():
+    for g, column in zip(GROUP_NAMES, zip(*FAST)):
+        assert set(column) == set(options(g)), g
+    c, k = GROUP_NAMES.index("curve"), GROUP_NAMES.index("controller")
+    assert {(x[c], x[k]) for x in FAST} == set(itertools.product(options("curve"), options("controller")))
 
 
 @pytest.fixture(scope="module")
