@@ -1,0 +1,159 @@
+"""Structured schemas of the config groups: types, allowed ranges and one-line errors.
+
+Each group option's YAML lists its schema first in its defaults, so Hydra composes it in struct
+mode (an unknown key is an error) with the schema's types. Values live in the YAML files, which
+document them with units; the schema states what is allowed. `validate` checks every node whose
+type is one of these dataclasses and raises `ConfigError` with one line naming key, value and the
+allowed range.
+
+    fields.py    a field with its allowed range, and the one-line error
+    plant.py     simulator, flow, curve, task (and the plant draws at a reset)
+    control.py   PID, MPC with its nominal model, ResRL-MPC
+    training.py  SAC, its validation, the reward, the logger
+    studies.py   stress, variant, contender, eval
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from omegaconf import DictConfig, OmegaConf
+
+from micropush.schema.control import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    MPCSchema,
+    NominalModelSchema,
+    PIDSchema,
+    ResRLSchema,
+)
+from micropush.schema.fields import ConfigError, _check_value
+from micropush.schema.plant import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    ChannelSchema,
+    CircleSchema,
+    CloverSchema,
+    ConstantFlowSchema,
+    EllipseSchema,
+    FileCurveSchema,
+    LemniscateSchema,
+    NoFlowSchema,
+    PlantRangesSchema,
+    PoiseuilleFlowSchema,
+    RoseSchema,
+    RoundedPolygonSchema,
+    SimulatorSchema,
+    SquareSchema,
+    TaskSchema,
+    TurningPoiseuilleFlowSchema,
+)
+from micropush.schema.studies import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    STRESS_AXES,
+    ContenderSchema,
+    EvalSchema,
+    StressSchema,
+    VariantSchema,
+    check_trained_run,
+    trained_run_name,
+)
+from micropush.schema.training import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    VALIDATION_CURVES,
+    CSVLoggerSchema,
+    MLflowLoggerSchema,
+    NoLoggerSchema,
+    RewardSchema,
+    TensorboardLoggerSchema,
+    TrainSchema,
+    ValidationCellSchema,
+    ValidationSchema,
+)
+
+
+def check_across(cfg: DictConfig) -> None:
+    """Bounds that join two groups."""
+    check_trained_run(cfg)
+    if "simulator" in cfg and "task" in cfg and cfg.simulator.latency_steps >= cfg.task.max_steps:
+        raise ConfigError(f"simulator.latency_steps={cfg.simulator.latency_steps} is not allowed: must be < "
+                          f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
+
+
+def validate(cfg: DictConfig, prefix: str = "") -> None:
+    """Check every schema-typed node of `cfg` (recursively); raise ConfigError on the first bad value."""
+    if not prefix:
+        check_across(cfg)
+    for name in cfg:
+        node = cfg._get_node(name)
+        key = f"{prefix}{name}"
+        if not isinstance(node, DictConfig):
+            continue
+        schema = OmegaConf.get_type(node)
+        if dataclasses.is_dataclass(schema):
+            names = [f.name for f in dataclasses.fields(schema)]
+            for extra in (k for k in node if k not in names):  # a +key=value under a schema
+                raise ConfigError(f"{key}.{extra} is not allowed: {key} has no such key (its keys: "
+                                  f"{', '.join(n for n in names if not n.startswith('_'))})")
+            for f in dataclasses.fields(schema):
+                if f.name.startswith("_") or OmegaConf.is_interpolation(node, f.name):
+                    continue  # an interpolated value is checked where it is defined
+                _check_value(f"{key}.{f.name}", node[f.name], f.metadata)
+            check = getattr(schema, "cross_check", None)
+            if check is not None:
+                check(node, key)
+        validate(node, prefix=f"{key}.")
+
+
+def register() -> None:
+    """Put the schemas in Hydra's ConfigStore as `schema/<group>/<name>`; each YAML option lists its own."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for group, name, node in (
+        ("simulator", "default", SimulatorSchema),
+        ("flow", "none", NoFlowSchema),
+        ("flow", "constant", ConstantFlowSchema),
+        ("flow", "poiseuille", PoiseuilleFlowSchema),
+        ("flow", "poiseuille_turning", TurningPoiseuilleFlowSchema),
+        ("curve", "circle", CircleSchema),
+        ("curve", "clover", CloverSchema),
+        ("curve", "square", SquareSchema),
+        ("curve", "ellipse", EllipseSchema),
+        ("curve", "lemniscate", LemniscateSchema),
+        ("curve", "rose", RoseSchema),
+        ("curve", "rounded_polygon", RoundedPolygonSchema),
+        ("curve", "file", FileCurveSchema),
+        ("task", "default", TaskSchema),
+        ("controller", "pid", PIDSchema),
+        ("controller", "mpc", MPCSchema),
+        ("controller", "resrl", ResRLSchema),
+        ("train", "default", TrainSchema),
+        ("reward", "paper", RewardSchema),
+        ("eval", "default", EvalSchema),
+        ("stress", "default", StressSchema),
+        ("variant", "default", VariantSchema),
+        ("contender", "default", ContenderSchema),
+        ("logger", "none", NoLoggerSchema),
+        ("logger", "csv", CSVLoggerSchema),
+        ("logger", "tensorboard", TensorboardLoggerSchema),
+        ("logger", "mlflow", MLflowLoggerSchema),
+    ):
+        cs.store(group=f"schema/{group}", name=name, node=node)
+    if not OmegaConf.has_resolver("curve_label"):
+        OmegaConf.register_new_resolver("curve_label", curve_label)
+    if not OmegaConf.has_resolver("snapshot_label"):
+        OmegaConf.register_new_resolver("snapshot_label", snapshot_label)
+
+
+def snapshot_label(path: str) -> str:
+    """A run directory's name for a training snapshot (runs/train/<training>/snapshots/step_N.pt):
+    `<training>-step_N`, unique across sweeps that evaluate different snapshots."""
+    from pathlib import Path
+
+    p = Path(str(path))
+    return f"{p.parent.parent.name}-{p.stem}"
+
+
+def curve_label(choice: str, path: str | None = None) -> str:
+    """A run directory's name for its curve: the group option, and a file curve's file stem
+    (`file-my_curve`), so that a sweep over curve files gives each its own directory."""
+    from pathlib import Path
+
+    if choice == "file" and path:
+        return f"file-{Path(str(path)).stem}"
+    return str(choice)
