@@ -48,6 +48,7 @@ METHODS = {
     "pid": "PID",
     "mpc": "MPC",
     "mpc_measured": "flow-aware MPC",
+    "mpc_stress": "MPC tuned under stress",
     "resrl_nominal": "ResRL-MPC, nominal training (a=0.15, shipped)",
     "stress_a030": "ResRL-MPC, stress training (a=0.30)",
     "stress_a015": "ResRL-MPC, stress training (a=0.15)",
@@ -60,9 +61,10 @@ TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: squ
 BASE = "mpc"
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
 MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
+TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters tuned under the same stress
 # read against MAIN too: the ablations and the cheaper training protocol of the same residual
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast")
-CLASSICAL = ("pid", "mpc", "mpc_measured")  # no training protocol
+CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress")  # no training protocol
 
 
 def method_of(contender: str) -> str:
@@ -131,6 +133,14 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         if cubes[1] is not None:
             t.loc[i, ["d_main", "d_main_lo", "d_main_hi"]] = stratified_bootstrap(
                 mean_diff, cubes, keyed_rng("ablation", r.method, float(r.flow_scale), r.curves))
+    # does a residual still gain over an MPC tuned for the conditions it was trained under?
+    for i, r in t[~t.method.isin((BASE, TUNED))].iterrows() if TUNED in set(df.method) else ():
+        tasks = GROUPS[r.curves]
+        at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
+        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, TUNED)]
+        if cubes[1] is not None:
+            t.loc[i, ["d_tuned", "d_tuned_lo", "d_tuned_hi"]] = stratified_bootstrap(
+                mean_diff, cubes, keyed_rng("tuned", r.method, float(r.flow_scale), r.curves))
     return t
 
 
@@ -142,13 +152,16 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
         return ["-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]"
                 for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
 
-    return pd.DataFrame({
+    columns = {
         "method": t.method.map(METHODS), "runs": t.runs, "protocol": t.protocol, "policy steps": t.steps,
         "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
         "success": ci("success"), "success - MPC": ci("d_success", sign=True),
         "P(better than MPC)": ci("p_improve"), "share of flow-aware gain": ci("recovered", sign=True),
-        "success - stress a=0.30": ci("d_main", sign=True), "CTE (px)": ci("cte", 3),
-    })
+        "success - stress a=0.30": ci("d_main", sign=True),
+    }
+    if "d_tuned" in t:  # where the stress-tuned MPC has rows
+        columns["success - tuned MPC"] = ci("d_tuned", sign=True)
+    return pd.DataFrame({**columns, "CTE (px)": ci("cte", 3)})
 
 
 LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the paper's flow) and curves (clover: the "
@@ -168,7 +181,9 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
 
 def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
     methods = [m for m in METHODS if m in set(t.method)]
-    palette = dict(zip(METHODS, sns.color_palette("tab10", n_colors=len(METHODS))))
+    # the stress-tuned MPC takes the last colour, so that the others keep theirs
+    order = [m for m in METHODS if m != TUNED] + [TUNED]
+    palette = dict(zip(order, sns.color_palette("tab10", n_colors=len(order))))
     fig, grid = facets(2, len(GROUPS), (5.2, 3.2), sharex=True)
     per_run = (df.assign(method=df.contender.map(method_of))
                .groupby(["method", "contender", "flow.scale", "curve"], as_index=False)[["success", "cte_mean"]].mean())
@@ -242,7 +257,10 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
     df = collect(*roots)
     t = table(df)
     if tables is not None:
-        write(shown(t), tables / "stress", LEGEND)
+        tuned = (" success - tuned MPC: the paired success difference from the nominal MPC with its own parameters "
+                 "tuned under the stress training's randomisation (experiment=mpc_tuning, conf/controller/mpc_stress.yaml)."
+                 if "d_tuned" in t else "")
+        write(shown(t), tables / "stress", LEGEND + tuned)
     if figures is not None:
         figure(t, df, figures)
         if training is not None:
