@@ -162,3 +162,21 @@ def test_stratified_bootstrap_is_the_2_5_and_97_5_percentiles_of_its_resamples()
     t = np.arange(2)[None, :, None, None]
     values = data[runs[..., None], t, seeds[:, :, None, :]].mean(axis=(1, 2, 3))
     assert point == pytest.approx(data.mean()) and (lo, hi) == tuple(np.percentile(values, [2.5, 97.5]))
+
+
+def test_every_method_is_read_against_the_stress_tuned_mpc_where_it_has_rows():
+    from analysis.stress import shown
+
+    rows = []
+    for contender, p in (("mpc", 0.25), ("mpc_stress", 0.5), ("stress_a030_s0", 1.0)):
+        for curve in ("clover", "square", "circle"):
+            for seed in range(4):
+                rows.append({"contender": contender, "flow.scale": 2.0, "curve": curve, "seed": seed,
+                             "success": float(seed < 4 * p), "cte_mean": 1.0})
+    df = pd.DataFrame(rows)
+    got = table(df).set_index(["method", "curves"])
+    assert got.loc[("stress_a030", "clover"), "d_tuned"] == 0.5
+    assert got.loc[("mpc_stress", "clover"), "d_success"] == 0.25  # what the tuning gained, its "success - MPC"
+    assert pd.isna(got.loc[("mpc_stress", "clover"), "d_tuned"]) and pd.isna(got.loc[("mpc", "clover"), "d_tuned"])
+    assert "success - tuned MPC" in shown(table(df))
+    assert "success - tuned MPC" not in shown(table(df[df.contender != "mpc_stress"]))
