@@ -279,7 +279,7 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
         for key in ("alpha", "gate", "observe_flow"):
             assert cfg.controller[key] == variant.controller[key], key
     else:
-        expected = {"pid": "PIDController", "mpc": "MPCController", "mpc_measured": "MPCController",
+        expected = {"pid": "PIDController", "mpc": "MPCController", "mpc_measured": "MPCController", "mpc_stress": "MPCController",
                     "resrl_nominal": "ResidualMPCController"}[contender]
         assert target == expected and "variant" not in cfg
         assert contender != "mpc_measured" or cfg.controller.flow_model == "measured"

@@ -45,3 +45,15 @@ def test_the_tuning_table_ranks_trials_by_the_objective(tmp_path):
     assert list(t.aim_distance) == [1.0, 0.0] and list(t.n) == [2, 2]
     assert t.score.tolist() == pytest.approx([1.0 - 0.01 * 2.0, 0.5 - 0.01 * 1.5])
     assert t.success_lo[0] == t.success_hi[0] == 1.0 and t.success_lo[1] < 0.5 < t.success_hi[1]
+
+
+def test_the_shipped_stress_tuned_mpc_is_the_best_committed_trial():
+    from analysis.collect import collect
+    from analysis.mpc_tuning import PARAMS, trials
+    from micropush.config import compose_config
+
+    best = trials(collect(ROOT / "analysis" / "results" / "mpc_tuning")).iloc[0]
+    shipped = compose_config(["controller=mpc_stress"]).controller
+    for p in PARAMS:
+        assert shipped[p] == best[p], p  # exactly the trial's values, not rounded
+    assert best.n == 50 and shipped.horizon == compose_config(["controller=mpc"]).controller.horizon
