@@ -100,11 +100,11 @@ MUTANTS = (
            "confidence_level=0.95", "confidence_level=0.90",
            ("tests/test_resrl.py",)),
     # statistics
-    Mutant("table bootstrap percentiles 5/95", "analysis/tables.py",
+    Mutant("table bootstrap percentiles 5/95", "analysis/stats.py",
            "return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))",
            "return float(v.mean()), float(np.percentile(means, 5)), float(np.percentile(means, 95))",
            ("tests/test_analysis.py", "-k", "not redraw and not small_multirun")),
-    Mutant("stratified bootstrap percentiles 5/95", "analysis/stress.py",
+    Mutant("stratified bootstrap percentiles 5/95", "analysis/stats.py",
            "lo, hi = np.nanpercentile(values, [2.5, 97.5])", "lo, hi = np.nanpercentile(values, [5, 95])",
            ("tests/test_stress_analysis.py",)),
 )
