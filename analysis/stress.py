@@ -124,24 +124,24 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, BASE, REF)]
         t.loc[i, ["recovered", "recovered_lo", "recovered_hi"]] = stratified_bootstrap(
             recovered_share, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
-    # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's,
-    # paired on the seeds, both methods' training seeds resampled
-    for i, r in t[t.method.isin(ABLATIONS)].iterrows():
-        tasks = GROUPS[r.curves]
-        at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
-        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, MAIN)]
-        if cubes[1] is not None:
-            t.loc[i, ["d_main", "d_main_lo", "d_main_hi"]] = stratified_bootstrap(
-                mean_diff, cubes, keyed_rng("ablation", r.method, float(r.flow_scale), r.curves))
+    # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's
+    paired_against(t, df, t.method.isin(ABLATIONS), MAIN, "d_main", "ablation")
     # does a residual still gain over an MPC tuned for the conditions it was trained under?
-    for i, r in t[~t.method.isin((BASE, TUNED))].iterrows() if TUNED in set(df.method) else ():
+    if TUNED in set(df.method):
+        paired_against(t, df, ~t.method.isin((BASE, TUNED)), TUNED, "d_tuned", "tuned")
+    return t
+
+
+def paired_against(t: pd.DataFrame, df: pd.DataFrame, which: pd.Series, ref: str, col: str, key: str) -> None:
+    """For the rows `which` of `t`: the method's success minus `ref`'s, paired on the seeds, both
+    methods' training seeds resampled, into t[col], t[col_lo], t[col_hi] (where `ref` has the cell)."""
+    for i, r in t[which].iterrows():
         tasks = GROUPS[r.curves]
         at = df[(df["flow.scale"] == r.flow_scale) & df.curve.isin(tasks)]
-        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, TUNED)]
+        cubes = [cube(at[at.method == m], "success", tasks) for m in (r.method, ref)]
         if cubes[1] is not None:
-            t.loc[i, ["d_tuned", "d_tuned_lo", "d_tuned_hi"]] = stratified_bootstrap(
-                mean_diff, cubes, keyed_rng("tuned", r.method, float(r.flow_scale), r.curves))
-    return t
+            t.loc[i, [col, f"{col}_lo", f"{col}_hi"]] = stratified_bootstrap(
+                mean_diff, cubes, keyed_rng(key, r.method, float(r.flow_scale), r.curves))
 
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
