@@ -80,6 +80,27 @@ def frame_sink(path: Path, fps: int):
     return GifFrames(path, fps) if Path(path).suffix.lower() == ".gif" else Mp4Frames(path, fps)
 
 
+class Blit:
+    """The figure's still parts drawn once; each `draw()` puts them back and draws only the moving
+    artists over them, in the order (zorder) a full draw would give them. `close()` ends it."""
+
+    def __init__(self, fig, moving: list):
+        self.fig, self.moving = fig, sorted(moving, key=lambda a: a.get_zorder())
+        for artist in self.moving:
+            artist.set_animated(True)
+        fig.canvas.draw()
+        self.background = fig.canvas.copy_from_bbox(fig.bbox)
+
+    def draw(self) -> None:
+        self.fig.canvas.restore_region(self.background)
+        for artist in self.moving:
+            artist.axes.draw_artist(artist)
+
+    def close(self) -> None:
+        for artist in self.moving:
+            artist.set_animated(False)
+
+
 def save_frames(fig, moving: list, show: Callable[[int], None], frames: Iterable[int], path: Path, fps: int = 15,
                 dpi: float = 80) -> int:
     """Write one frame per element of `frames` into `path` (.gif or .mp4); the number written.
@@ -88,31 +109,23 @@ def save_frames(fig, moving: list, show: Callable[[int], None], frames: Iterable
     once. Needs a canvas that blits (Agg: `matplotlib.use("Agg")` before pyplot is imported).
     """
     frames, path = list(frames), Path(path)
-    moving = sorted(moving, key=lambda a: a.get_zorder())  # the order a full draw would give them
     part = path.with_name(f".{path.stem}.part{path.suffix}")  # the file appears only when it is whole
     sink = frame_sink(part, fps)  # before anything is drawn: a missing encoder costs no time
     fig.set_dpi(dpi)
-    for artist in moving:
-        artist.set_animated(True)
-    canvas = fig.canvas
-    canvas.draw()
-    background = canvas.copy_from_bbox(fig.bbox)
+    blit = Blit(fig, moving)
     try:
         with SaveProgress(path, len(frames)) as progress:
             for i, k in enumerate(frames):
                 show(k)
-                canvas.restore_region(background)
-                for artist in moving:
-                    artist.axes.draw_artist(artist)
-                sink.add(np.asarray(canvas.buffer_rgba()))
+                blit.draw()
+                sink.add(np.asarray(fig.canvas.buffer_rgba()))
                 progress(i)
-        sink.close()
+        sink.close()  # complete before it takes the file's name
         part.replace(path)
     finally:
         sink.close()
         part.unlink(missing_ok=True)
-        for artist in moving:
-            artist.set_animated(False)
+        blit.close()
     return len(frames)
 
 

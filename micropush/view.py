@@ -205,21 +205,18 @@ def benchmark(viewer: Viewer, source) -> None:
     """Print the frame rate of playing: the static figure once, then per frame only the moving
     artists (blitting), on every control step of the episode; and a full redraw's for comparison."""
     n = source.ensure(10**9) + 1
+    from micropush.animation import Blit
+
     viewer.draw()
-    canvas = viewer.fig.canvas
-    for a in viewer.dynamic():
-        a.set_animated(True)
-    canvas.draw()
-    background = canvas.copy_from_bbox(viewer.fig.bbox)
+    blit = Blit(viewer.fig, viewer.dynamic())
     t0 = time.perf_counter()
     for k in range(n):
         viewer.k = k
         viewer.draw()
-        canvas.restore_region(background)
-        for a in viewer.dynamic():
-            a.axes.draw_artist(a)
-        canvas.blit(viewer.fig.bbox)
+        blit.draw()
+        viewer.fig.canvas.blit(viewer.fig.bbox)
     dt = time.perf_counter() - t0
+    blit.close()
     print(f"played {n} frames (every control step of a {n}-step episode) in {dt:.1f} s: {n / dt:.1f} frames/s "
           f"(a full redraw per frame: {1.0 / _full_redraw_s(viewer):.1f} frames/s)")
 
@@ -243,8 +240,6 @@ def save(viewer: Viewer, source, path: Path, at: float | None, every: int) -> No
 
 
 def _full_redraw_s(viewer, n: int = 10) -> float:
-    for a in viewer.dynamic():
-        a.set_animated(False)
     t0 = time.perf_counter()
     for _ in range(n):
         viewer.fig.canvas.draw()
