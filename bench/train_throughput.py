@@ -5,7 +5,8 @@ Both run the paper's update ratio (one environment step, then 2 gradient steps o
 inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each of
 ours (the default float32 fused loss, its opt-in bfloat16 variant, TorchRL's SACLoss) and SB3's,
 the ratios, and where our loop's time goes; then the cheaper protocol (train=fast: 1 update every
-4 environment steps) beside the paper's (train=sac), both measured in the same run.
+4 environment steps) beside the paper's (train=sac), both measured in the same run, and the
+cheaper protocol with LayerNorm critics (train.critic_layernorm=true).
 
 It also times the bare-update floor: one SAC update written in plain PyTorch (cleanrl style: two
 `nn.Linear` critics, their targets, the actor, fused Adam, Polyak targets) on random batches of the
@@ -41,9 +42,11 @@ def make_env(seed: int = 0) -> ResidualPushEnv:
     return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
 
 
-def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac") -> tuple[float, dict]:
-    """Env steps/s of our loop under the `train=<preset>` protocol, and (for the paper's) where a step goes."""
-    cfg = train_config(preset, total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision)
+def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **values) -> tuple[float, dict]:
+    """Env steps/s of our loop under the `train=<preset>` protocol (`values` replacing its fields),
+    and (for the paper's) where a step goes."""
+    cfg = train_config(preset, total_steps=WARMUP, learning_starts=WARMUP, progress=False, loss=loss, precision=precision,
+                       **values)
     with TemporaryDirectory() as d:
         trainer = SACTrainer(make_env(), cfg, Path(d))
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
@@ -170,6 +173,9 @@ def main() -> None:
     print(f"  train=sac (the paper's: 2 updates every step)  {paper:6.1f} env steps/s   a training {steps / paper / 3600:.2f} h")
     print(f"  train=fast (1 update every 4 steps)          {fast:6.1f} env steps/s   a training {steps / fast / 3600:.2f} h "
           f"({paper / fast:.2f} of the paper protocol's time)", flush=True)
+    normed = ours(4 * args.steps, "fused", "fp32", preset="fast", critic_layernorm=True)[0]
+    print(f"  train=fast train.critic_layernorm=true       {normed:6.1f} env steps/s   a training {steps / normed / 3600:.2f} h "
+          f"({fast / normed:.2f} of train=fast's time)", flush=True)
     floor = bare_update_ms()
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")

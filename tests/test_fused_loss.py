@@ -13,9 +13,9 @@ from micropush.learn.networks import make_actor, make_qvalue
 KEYS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
 
 
-def make_loss(log_alpha: float) -> SACLoss:
+def make_loss(log_alpha: float, layernorm: bool = False) -> SACLoss:
     torch.manual_seed(0)
-    loss = SACLoss(make_actor(16, 2, [64, 64]), make_qvalue(16, 2, [64, 64]), num_qvalue_nets=2,
+    loss = SACLoss(make_actor(16, 2, [64, 64]), make_qvalue(16, 2, [64, 64], layernorm), num_qvalue_nets=2,
                    loss_function="l2", action_spec=Bounded(-1.0, 1.0, (2,)), alpha_init=1.0, target_entropy="auto")
     loss.make_value_estimator(gamma=0.99)
     SoftUpdate(loss, tau=0.005)  # as in training (SACLoss warns about targets without an updater)
@@ -45,9 +45,17 @@ def losses_and_grads(loss: SACLoss, out: dict):
     return {k: float(out[k].detach()) for k in KEYS}, [p.grad.clone() for p in params]
 
 
-@pytest.mark.parametrize("log_alpha", [0.0, -2.0])
-def test_fused_losses_and_gradients_equal_sacloss(log_alpha):
-    loss = make_loss(log_alpha)
+@pytest.mark.parametrize("log_alpha,layernorm", [(0.0, False), (-2.0, False), (-2.0, True)])
+def test_fused_losses_and_gradients_equal_sacloss(log_alpha, layernorm):
+    loss = make_loss(log_alpha, layernorm)
+    if layernorm:  # the norms' own parameters are apart from their initial 1 and 0, so they count
+        q = loss.qvalue_network_params.flatten_keys()
+        norms = [k.removesuffix(".weight") for k, v in q.items() if k.endswith(".weight") and v.dim() == 2]
+        assert len(norms) == 2  # one LayerNorm per hidden layer, stacked over the two critics
+        with torch.no_grad():
+            for k in norms:
+                q[f"{k}.weight"].add_(0.2 * torch.randn_like(q[f"{k}.weight"]))
+                q[f"{k}.bias"].add_(0.2 * torch.randn_like(q[f"{k}.bias"]))
     obs, action, reward, next_obs, terminated = batch()
     td = TensorDict({"observation": obs, "action": action,
                      "next": {"observation": next_obs, "reward": reward, "done": terminated,

@@ -209,6 +209,19 @@ def test_training_actions_explore_and_the_exported_policy_does_not(tmp_path):
     assert torch.allclose(trainer.policy()(x), torch.tanh(loc), atol=1e-6)
 
 
+def test_base_warmup_stores_the_mpcs_own_transitions_before_learning_starts(tmp_path):
+    from micropush.learn.sac import SACTrainer
+
+    stored = {}
+    for warmup in ("uniform", "base"):
+        cfg = train_config(total_steps=30, learning_starts=30, hidden=[16, 16], progress=False, warmup=warmup)
+        trainer = SACTrainer(make_env(), cfg, tmp_path / warmup, hooks=[])
+        trainer.train()
+        stored[warmup] = trainer.buffer[:30]["action"].numpy()
+    assert not stored["base"].any()  # residual 0: the MPC alone, DAWN's value anchor
+    assert stored["uniform"].std(axis=0).min() > 0.2  # the paper's uniform exploration
+
+
 def test_updates_train_the_actor_that_is_exported(tmp_path):
     from tensordict import TensorDict
 

@@ -4,7 +4,8 @@ defaults:
   - _self_
 
 total_steps: 500000       # environment steps
-learning_starts: 5000     # uniform random actions before this step
+learning_starts: 5000     # no updates before this step; its actions are ...
+warmup: uniform           # ... uniform random residuals (the paper), or base: the MPC alone, residual 0 (DAWN's data-anchored warm-up, arXiv 2602.10539)
 batch_size: 256
 buffer_size: 100000
 gamma: 0.99
@@ -13,6 +14,7 @@ lr: 3.0e-4                # Adam, actor, critics and entropy coefficient
 updates_per_step: 2       # gradient steps ...
 update_every: 1           # ... every this many environment steps
 hidden: [256, 256]        # MLP of actor and both critics
+critic_layernorm: false   # true: a LayerNorm before each hidden ReLU of the critics (DAWN's critic normalisation)
 validation:               # the policy paired against the MPC alone on fixed conditions (micropush.learn.validation)
   every: 25000            # env steps; each validation also keeps the policy in dir/snapshots/
   seed: 1000              # the episodes' seeds start here (never the test seeds 0-19) ...

@@ -68,6 +68,9 @@ class FusedSACLoss:
         self.actor_linears = [m for m in actor_seq[0].modules() if isinstance(m, torch.nn.Linear)]
         q = loss.qvalue_network_params.flatten_keys()
         self.q_keys = sorted({k.rsplit(".", 1)[0] for k in q.keys()}, key=lambda k: int(k.rsplit(".", 1)[1]))
+        # the critics' layers in order: a Linear's stacked weight is [2, out, in], a LayerNorm's [2, h]
+        self.q_norm = [q[f"{k}.weight"].dim() == 2 for k in self.q_keys]
+        self.q_eps = next((m.eps for m in loss.qvalue_network.modules() if isinstance(m, torch.nn.LayerNorm)), None)
         self.target_entropy = float(loss.target_entropy)
 
     # ------------------------------------------------------------------ pieces
@@ -95,12 +98,27 @@ class FusedSACLoss:
         return torch.tanh(u), tanh_normal_log_prob(u, loc, scale)
 
     def _critic_layers(self, params) -> list[tuple[Tensor, Tensor]]:
-        return self._layers([(params[f"{k}.weight"], params[f"{k}.bias"]) for k in self.q_keys])
+        """(weight, bias) of the critics' layers, LayerNorms included; the hidden-to-hidden products
+        in the low precision, the LayerNorms in float32."""
+        pairs = [(params[f"{k}.weight"], params[f"{k}.bias"]) for k in self.q_keys]
+        if not any(self.q_norm):
+            return self._layers(pairs)
+        linear = [i for i, norm in enumerate(self.q_norm) if not norm]
+        cast = dict(zip(linear, self._layers([pairs[i] for i in linear])))
+        return [cast.get(i, pair) for i, pair in enumerate(pairs)]
 
     def _critics(self, layers: list[tuple[Tensor, Tensor]], obs: Tensor, action: Tensor) -> Tensor:
         """Both critics' Q(s, a): [2, B]."""
         x = torch.cat([obs, action], dim=-1).expand(2, -1, -1)
-        return self._mlp(layers, x, lambda x, w, b: torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))).squeeze(-1)
+        if not any(self.q_norm):
+            return self._mlp(layers, x, lambda x, w, b: torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))).squeeze(-1)
+        # TorchRL's MLP with a norm: Linear, LayerNorm, ReLU per hidden layer, then the output Linear
+        for i, ((w, b), norm) in enumerate(zip(layers, self.q_norm)):
+            if norm:
+                x = torch.relu(torch.nn.functional.layer_norm(x.float(), x.shape[-1:], eps=self.q_eps) * w.unsqueeze(1) + b.unsqueeze(1))
+            else:
+                x = torch.baddbmm(b.unsqueeze(1), x.to(w.dtype), w.transpose(1, 2))
+        return x.float().squeeze(-1)
 
     # ------------------------------------------------------------------ the losses
     def __call__(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor, terminated: Tensor) -> dict[str, Tensor]:

@@ -23,8 +23,11 @@ def make_actor(obs_dim: int, act_dim: int, hidden: Sequence[int]) -> Probabilist
                               distribution_kwargs={"low": -1.0, "high": 1.0}, return_log_prob=False)
 
 
-def make_qvalue(obs_dim: int, act_dim: int, hidden: Sequence[int]) -> ValueOperator:
-    net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU)
+def make_qvalue(obs_dim: int, act_dim: int, hidden: Sequence[int], layernorm: bool = False) -> ValueOperator:
+    """Q(s, a): ReLU MLP; `layernorm` puts a LayerNorm between each hidden layer's product and its
+    ReLU (DAWN's critic normalisation, arXiv 2602.10539)."""
+    norm = {"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": h} for h in hidden]} if layernorm else {}
+    net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU, **norm)
     return ValueOperator(net, in_keys=["observation", "action"])
 
 

@@ -7,7 +7,8 @@ The losses are TorchRL's `SACLoss`; by default (`loss="fused"`) they are evaluat
 The loop, top to bottom (cleanrl / TorchRL sota-implementations style):
 
     for each env step:
-        act (uniform before `learning_starts`, then the stochastic actor on normalised obs)
+        act (before `learning_starts` uniform, or residual 0 with warmup=base; then the
+            stochastic actor on normalised obs)
         step the environment; store the raw transition; update the normalisers
         after `learning_starts`, every `update_every` steps: `updates_per_step` gradient steps
         the hooks (micropush.learn.hooks), by default:
@@ -54,9 +55,9 @@ from micropush.sweep_report import in_multirun
 REFERENCE = "validation_reference.csv"  # the MPC alone on the validation's episodes
 
 
-def make_agent(obs_dim: int, hidden: list[int]):
+def make_agent(obs_dim: int, hidden: list[int], critic_layernorm: bool = False):
     """The stochastic actor (tanh-normal, action in [-1, 1]^2) and the Q-network."""
-    return make_actor(obs_dim, 2, hidden), make_qvalue(obs_dim, 2, hidden)
+    return make_actor(obs_dim, 2, hidden), make_qvalue(obs_dim, 2, hidden, critic_layernorm)
 
 
 def make_loss(actor, qvalue, action_spec, cfg: TrainSchema):
@@ -115,7 +116,7 @@ class SACTrainer:
         torch.manual_seed(int(seeds[2].generate_state(1)[0]))  # network init and policy sampling
         self.sample_gen = torch.Generator().manual_seed(int(seeds[2].generate_state(2)[1]))
 
-        self.actor, self.qvalue = make_agent(env.obs_dim, cfg.hidden)
+        self.actor, self.qvalue = make_agent(env.obs_dim, cfg.hidden, cfg.critic_layernorm)
         self.loss, self.fused, self.target = make_loss(self.actor, self.qvalue, env.action_spec, cfg)
         self.opt_actor, self.opt_critic, self.opt_alpha = make_optimisers(self.loss, cfg.lr)
         self.buffer = make_buffer(cfg, self.sample_gen)
@@ -207,6 +208,8 @@ class SACTrainer:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.step < self.cfg.learning_starts:
+            if self.cfg.warmup == "base":  # the MPC's own transitions: the critic's value anchor
+                return np.zeros(2, dtype=np.float32)
             return self.rng.uniform(-1.0, 1.0, size=2).astype(np.float32)
         # the actor's default is its deterministic mode: collection must sample from the policy
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):

@@ -46,6 +46,7 @@ class ValidationSchema:
 class TrainSchema:
     total_steps: int = _v(ge=1, le=1_000_000_000)
     learning_starts: int = _v(ge=0)
+    warmup: str = _v(choices=["uniform", "base"])
     batch_size: int = _v(ge=1, le=65536)
     buffer_size: int = _v(ge=1, le=100_000_000)
     gamma: float = _v(ge=0, le=1)
@@ -54,6 +55,7 @@ class TrainSchema:
     updates_per_step: int = _v(ge=0, le=1000)
     update_every: int = _v(ge=1, unit="env steps")
     hidden: List[int] = _v(ge=1, le=8192)
+    critic_layernorm: bool = MISSING
     validation: ValidationSchema = MISSING
     checkpoint_every: int = _v(ge=1)
     reward_norm: bool = MISSING
