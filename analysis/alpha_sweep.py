@@ -137,7 +137,8 @@ def training_figure(root: Path, out: Path) -> None:
     validation_curves(logs, out, "alpha_training",
                       f"paired against the MPC alone on the same {len(cells)} episodes: "
                       f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"
-                      f"{cells.seed.max()}; bands: 95% bootstrap intervals")
+                      f"{cells.seed.max()}; bands: 95% bootstrap intervals; a colour per alpha and protocol, a line "
+                      "style per training seed", group=lambda label: label.rsplit("_seed", 1)[0])
 
 
 def draw(roots, base_root: Path, training: Path | None, tables: Path | None, figures: Path | None) -> pd.DataFrame:

@@ -121,25 +121,38 @@ def poiseuille(ep: pd.DataFrame, out: Path) -> None:
     save(fig, out, "poiseuille")
 
 
-def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note: str) -> None:
+SEED_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))  # line style and marker of a group's n-th training
+
+
+def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note: str, group=None) -> None:
     """The paired validation of trainings (eval.csv rows with val_* columns, micropush.learn.validation):
     success, CTE and completion-time differences from the MPC alone, with their 95% intervals; the
-    MPC alone is zero. `logs`: label -> log."""
+    MPC alone is zero. `logs`: label -> log; `group(label)`: what trainings share a colour (their
+    training seeds, told apart by line style and marker); None: a colour each."""
+    group = group or (lambda label: label)
     metrics = (("success", "success - MPC"), ("cte", "mean |CTE| - MPC (px)"), ("time", "completion time - MPC (s)"))
     fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.4))
-    colours = dict(zip(logs, sns.color_palette("tab10", n_colors=max(len(logs), 1))))
+    groups = list(dict.fromkeys(group(label) for label in logs))
+    colours = dict(zip(groups, sns.color_palette("tab10", n_colors=max(len(groups), 1))))
+    seen: dict[str, int] = {}
     for label, log in logs.items():
+        g = group(label)
+        ls, marker = SEED_STYLES[seen.setdefault(g, 0) % len(SEED_STYLES)]
+        seen[g] += 1
         for ax, (m, _) in zip(axes, metrics):
             x = log.step / 1000
-            band(ax, x, log[f"val_{m}_diff"], log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], colours[label], label,
-                 ms=2.5, alpha=0.12)
+            band(ax, x, log[f"val_{m}_diff"], log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], colours[g], label,
+                 ms=2.5, alpha=0.08, ls=ls, marker=marker)
     for ax, (_, title) in zip(axes, metrics):
         ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label="MPC alone")
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("training steps (thousands)")
-    axes[0].legend(fontsize=7)
+    handles, labels = axes[0].get_legend_handles_labels()
+    rows = -(-len(labels) // 6)  # the legend below the panels, six entries a row
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, 0.035))
     fig.text(0.5, 0.005, note, ha="center", fontsize=7)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.tight_layout(rect=(0, 0.04 + 0.045 * rows, 1, 1))
     save(fig, out, name)
 
 

@@ -48,7 +48,8 @@ def facets(rows: int, cols: int, panel: tuple[float, float], **kw):
     return plt.subplots(rows, cols, figsize=(panel[0] * cols, panel[1] * rows), squeeze=False, **kw)
 
 
-def band(ax, x, y, lo, hi, color, label=None, lw: float = 1.2, ms: float = 3, alpha: float = 0.15) -> None:
+def band(ax, x, y, lo, hi, color, label=None, lw: float = 1.2, ms: float = 3, alpha: float = 0.15, ls: str = "-",
+         marker: str = "o") -> None:
     """A mean line with markers over its interval [lo, hi], shaded in the line's colour."""
-    ax.plot(x, y, marker="o", ms=ms, lw=lw, color=color, label=label)
+    ax.plot(x, y, marker=marker, ms=ms, lw=lw, ls=ls, color=color, label=label)
     ax.fill_between(x, lo, hi, color=color, alpha=alpha, lw=0)

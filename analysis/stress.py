@@ -55,6 +55,9 @@ METHODS = {
     "stress_a030_nogate": "no contact gate (a=0.30)",
     "stress_a030_flowobs": "sees the flow (a=0.30)",
     "stress_a030_fast": "ResRL-MPC, stress training (a=0.30), train=fast",
+    "stress_a015_fast": "ResRL-MPC, stress training (a=0.15), train=fast",
+    "stress_a030_nogate_fast": "no contact gate (a=0.30), train=fast",
+    "stress_a030_flowobs_fast": "sees the flow (a=0.30), train=fast",
 }
 GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
@@ -63,7 +66,8 @@ REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that
 MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
 TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters tuned under the same stress
 # read against MAIN too: the ablations and the cheaper training protocol of the same residual
-ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast")
+ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
+             "stress_a030_nogate_fast", "stress_a030_flowobs_fast")
 CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress")  # no training protocol
 
 
@@ -181,9 +185,10 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
 
 def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
     methods = [m for m in METHODS if m in set(t.method)]
-    # the stress-tuned MPC takes the last colour, so that the others keep theirs
-    order = [m for m in METHODS if m != TUNED] + [TUNED]
-    palette = dict(zip(order, sns.color_palette("tab10", n_colors=len(order))))
+    # tab10's ten colours, then Dark2's, so that no two methods share one; the stress-tuned MPC is
+    # black, so that adding it kept the others' colours
+    palette = dict(zip([m for m in METHODS if m != TUNED], sns.color_palette("tab10") + sns.color_palette("Dark2")))
+    palette[TUNED] = (0.1, 0.1, 0.1)
     fig, grid = facets(2, len(GROUPS), (5.2, 3.2), sharex=True)
     per_run = (df.assign(method=df.contender.map(method_of))
                .groupby(["method", "contender", "flow.scale", "curve"], as_index=False)[["success", "cte_mean"]].mean())
@@ -223,7 +228,8 @@ def training_figure(root: Path, out: Path) -> None:
         validation_curves(paired, out, "stress_validation",
                           f"paired against the MPC alone on the same {len(cells)} episodes: "
                           f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"
-                          f"{cells.seed.max()}; bands: 95% bootstrap intervals")
+                          f"{cells.seed.max()}; bands: 95% bootstrap intervals; a colour per method, a line style per "
+                          "training seed", group=method_of)
     logs = [(name, log) for name, log in logs if "eval_success" in log]
     if not logs:
         return
