@@ -63,7 +63,7 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
         ship_contender("stress_a030_s2", root=root)
     obs = torch.randn(4, 16, dtype=torch.float64)
     assert torch.equal(load_policy(root / "stress_a030_s2" / "policy.pt")(obs), policy(obs))
-    with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a015_s0"):
+    with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a\S+, .*stress_a015_s0, "):
         contender_target("mpc")
 
 
