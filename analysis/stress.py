@@ -69,6 +69,12 @@ TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters 
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
              "stress_a030_nogate_fast", "stress_a030_flowobs_fast")
 CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress")  # no training protocol
+# the two figures: the baselines against the alpha = 0.30 residual under both protocols, and the
+# ablations against that residual and the two MPCs (one panel of 14 methods cannot be read)
+FIGURES = {
+    "stress": (*CLASSICAL, "resrl_nominal", MAIN, "stress_a030_fast"),
+    "stress_ablations": (BASE, TUNED, MAIN, *(m for m in ABLATIONS if m != "stress_a030_fast")),
+}
 
 
 def method_of(contender: str) -> str:
@@ -183,8 +189,9 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           "checkpoint of an unfinished training).")
 
 
-def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
-    methods = [m for m in METHODS if m in set(t.method)]
+def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
+    """Figure `name` of FIGURES: success and mean CTE against the flow scale, its methods only."""
+    methods = [m for m in FIGURES[name] if m in set(t.method)]
     # tab10's ten colours, then Dark2's, so that no two methods share one; the stress-tuned MPC is
     # black, so that adding it kept the others' colours
     palette = dict(zip([m for m in METHODS if m != TUNED], sns.color_palette("tab10") + sns.color_palette("Dark2")))
@@ -213,10 +220,14 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path) -> None:
                 ax.set_xlabel("flow scale (x the paper's bounds and noise)")
             if j == 0:
                 ax.set_ylabel(ylabel)
-    grid[0, 0].legend(fontsize=6.5, loc="lower left")
+    # the legend below the panels, where it hides no line; three entries a row
+    handles, labels = grid[0, 0].get_legend_handles_labels()
+    rows = -(-len(labels) // 3)
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, 0.025))
     fig.text(0.5, 0.005, "bands: 95% stratified-bootstrap intervals; dashed: each training seed", ha="center", fontsize=7)
-    fig.tight_layout(rect=(0, 0.02, 1, 1))
-    save(fig, out, "stress")
+    fig.tight_layout(rect=(0, 0.03 + 0.03 * rows, 1, 1))
+    save(fig, out, name)
 
 
 def training_figure(root: Path, out: Path) -> None:
@@ -268,7 +279,8 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
                  if "d_tuned" in t else "")
         write(shown(t), tables / "stress", LEGEND + tuned)
     if figures is not None:
-        figure(t, df, figures)
+        for name in FIGURES:
+            figure(t, df, figures, name)
         if training is not None:
             training_figure(training, figures)
     return shown(t)
