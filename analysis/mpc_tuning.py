@@ -8,7 +8,9 @@ U[1, 2.5] and the training resets at every episode). Its score is the objective 
 (micropush.jobs.eval.objective: the success rate, ties broken by the mean |CTE| at 0.01 per px).
 The table lists the best trials by score with their success [95% percentile-bootstrap CI over
 the seeds] and parameters; conf/controller/mpc_stress.yaml ships the best, which the stress study
-then runs as the contender `mpc_stress` on the test seeds.
+then runs as the contender `mpc_stress` on the test seeds. Below the trials, from
+`experiment=mpc_reference` on the same 50 episodes: the MPC with its paper-flow parameters (what
+the tuning changes) and with the shipped ones (which repeat rank 1's episodes).
 """
 
 from __future__ import annotations
@@ -37,11 +39,20 @@ def trials(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).sort_values("score", ascending=False, kind="stable").reset_index(drop=True)
 
 
-def draw(roots, tables: Path | None) -> pd.DataFrame:
-    """The table into `tables` (None: not written); returns it."""
+REFERENCES = {"mpc": "paper-flow MPC (mpc.yaml)", "mpc_stress": "shipped (mpc_stress.yaml)"}
+
+
+def draw(roots, tables: Path | None, references=()) -> pd.DataFrame:
+    """The table into `tables` (None: not written), the trials of `roots` and then the controllers
+    of REFERENCES found in `references`; returns it."""
     t = trials(collect(*roots))
     shown = t.head(SHOWN).copy()
-    shown.insert(0, "rank", range(1, len(shown) + 1))
+    shown.insert(0, "rank", [str(r) for r in range(1, len(shown) + 1)])
+    if references:
+        ref = collect(*references)
+        rows = [trials(ref[ref.controller == name]).assign(rank=label) for name, label in REFERENCES.items()
+                if (ref.controller == name).any()]
+        shown = pd.concat([shown, *rows], ignore_index=True)
     shown["success"] = [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in zip(shown.success, shown.success_lo,
                                                                                shown.success_hi)]
     shown = shown.drop(columns=["success_lo", "success_hi"])
@@ -50,7 +61,9 @@ def draw(roots, tables: Path | None) -> pd.DataFrame:
     note = (f"The {SHOWN} best of {len(t)} Optuna trials (TPE, seed 0) of the nominal MPC's parameters on validation "
             "seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode). "
             "score: success - 0.01 x mean |CTE| (px), what the sweep maximised; success: mean [95% percentile-bootstrap "
-            "CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/mpc_stress.yaml.")
+            "CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/mpc_stress.yaml. "
+            "The last rows: the MPC with its paper-flow parameters and with the shipped tuning on the same episodes "
+            "(experiment=mpc_reference).")
     if tables is not None:
         write(shown, tables / "mpc_tuning", note)
     return shown

@@ -101,7 +101,7 @@ def _tables_of(draw):
 def _mpc_tuning(results: Path, out: Path) -> None:
     from analysis import mpc_tuning
 
-    mpc_tuning.draw([results / "mpc_tuning"], out)
+    mpc_tuning.draw([results / "mpc_tuning"], out, [results / "mpc_reference"])
 
 
 def _figures_of(draw):
@@ -132,6 +132,8 @@ STUDIES = {s.name: s for s in (
           publish=("--trace-seeds", "", "--format", "parquet"), blas_pin=True, needs=("stress_eval",)),
     Study("mpc_tuning", "the nominal MPC's own parameters tuned under the stress randomisation (Optuna trials)",
           _mpc_tuning, None, sweep="runs/mpc_tuning", publish=("--trace-seeds", "", "--format", "parquet"),
-          blas_pin=True),
+          blas_pin=True, needs=("mpc_reference",)),
+    Study("mpc_reference", "the MPC's paper-flow and stress-tuned parameters on the tuning's validation episodes",
+          None, None, sweep="runs/mpc_reference", publish=("--trace-seeds", ""), blas_pin=True),
     Study("curves", "the reference curves of conf/curve (no experiment)", None, _curves),
 )}

@@ -57,3 +57,25 @@ def test_the_shipped_stress_tuned_mpc_is_the_best_committed_trial():
     for p in PARAMS:
         assert shipped[p] == best[p], p  # exactly the trial's values, not rounded
     assert best.n == 50 and shipped.horizon == compose_config(["controller=mpc"]).controller.horizon
+
+
+def test_the_reference_rows_rerun_the_tunings_episodes_and_the_shipped_mpc_repeats_its_best():
+    """experiment=mpc_reference runs the tuning's 50 validation episodes again: with the shipped
+    parameters each episode is the best trial's, seed by seed; with the paper-flow ones they differ."""
+    from analysis.collect import collect
+    from analysis.mpc_tuning import PARAMS
+
+    tuning = collect(ROOT / "analysis" / "results" / "mpc_tuning")
+    ref = collect(ROOT / "analysis" / "results" / "mpc_reference")
+    shipped = ref[ref.controller == "mpc_stress"].set_index("seed").sort_index()
+    best = tuning
+    for p in PARAMS:
+        best = best[best[f"controller.{p}"] == shipped[f"controller.{p}"].iloc[0]]
+    best = best.set_index("seed").sort_index()
+    assert list(shipped.index) == list(range(1000, 1050)) == list(best.index)
+    for col in ("success", "cte_mean", "steps"):
+        assert (shipped[col] == best[col]).all(), col
+    paper = ref[ref.controller == "mpc"].set_index("seed").sort_index()
+    assert list(paper.index) == list(shipped.index) and (paper["controller.aim_distance"] == 5.0).all()
+    assert not (paper.cte_mean == shipped.cte_mean).all()
+    assert shipped["task.randomize"].all() and (shipped["task.plant_ranges.flow_scale"] == "[1.0, 2.5]").all()

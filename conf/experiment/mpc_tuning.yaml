@@ -9,16 +9,11 @@
 defaults:
   - override /controller: mpc
   - override /curve: clover
+  - override /task: stress_validation
   - override /hydra/sweeper: optuna
   - override /hydra/sweeper/sampler: tpe
 
 mode: eval
-task:
-  randomize: true             # the training resets ...
-  plant_ranges:               # ... and the stress training's plant draws (experiment=stress_training)
-    flow_scale: [1.0, 2.5]
-    latency_steps: [0, 0]
-    gain_factor: [1.0, 1.0]
 eval:
   episodes: 50
   seed: 1000
