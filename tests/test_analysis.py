@@ -175,7 +175,8 @@ def test_every_study_is_declared_once_with_its_experiment_and_make_target():
             continue
         experiment = OmegaConf.load(ROOT / "conf" / "experiment" / f"{name}.yaml")
         assert experiment.hydra.sweep.dir == study.sweep, name  # where it runs is where it publishes from
-        assert study.tables or study.figures, name
+        # its rows are drawn: by its own tables or figures, or by a study that needs them
+        assert study.tables or study.figures or any(name in s.needs for s in STUDIES.values()), name
         assert all(n in STUDIES for n in study.needs), name
 
 
