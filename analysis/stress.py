@@ -192,8 +192,9 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
 def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
     """Figure `name` of FIGURES: success and mean CTE against the flow scale, its methods only."""
     methods = [m for m in FIGURES[name] if m in set(t.method)]
-    # tab10's ten colours, then Dark2's with its orange last (tab10's orange is the MPC's), so that
-    # no two methods share one; the stress-tuned MPC is black, so that adding it kept the others'
+    # tab10's ten colours, then Dark2's, so that no two methods share one: Dark2's green and gold
+    # first, its slate and magenta (near tab10's purple and pink) next, its orange (near the MPC's)
+    # last. The stress-tuned MPC is black, so that adding it kept the others' colours.
     dark2 = [sns.color_palette("Dark2")[i] for i in (0, 4, 5, 2, 3, 6, 7, 1)]
     palette = dict(zip([m for m in METHODS if m != TUNED], sns.color_palette("tab10") + dark2))
     palette[TUNED] = (0.1, 0.1, 0.1)

@@ -1,5 +1,6 @@
 # @package _global_
-# beyond the paper: the policy also sees the measured centreline speed (17 inputs), alpha = 0.30, training seed 1, with the cheaper protocol (train=fast).
+# beyond the paper: the policy also sees the measured centreline speed (17 inputs); alpha = 0.30,
+# training seed 1, with the cheaper protocol (train=fast).
 defaults:
   - /schema/variant/default@variant
   - override /train: fast
