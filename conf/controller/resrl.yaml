@@ -1,7 +1,7 @@
 # ResRL-MPC [paper]: the nominal MPC plus a contact-gated residual, |du| <= alpha v_max per axis.
 defaults:
   - /schema/controller/resrl@_here_
-  - mpc@mpc                 # the nominal backend: conf/controller/mpc.yaml, under controller.mpc
+  - nominal: mpc           # the nominal MPC it corrects: conf/controller/nominal/ (mpc, mpc_stress), under controller.mpc
   - _self_
 
 _target_: micropush.control.resrl.ResidualMPCController

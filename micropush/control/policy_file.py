@@ -176,10 +176,14 @@ def update_sidecar(policy_path: str | os.PathLike, **fields) -> dict:
 
 
 def policy_settings(policy_path: str | os.PathLike) -> dict:
-    """The residual settings a policy was trained with (gate, observe_flow), from its sidecar;
-    a setting the sidecar does not record is absent (policies before it: gated, 16 inputs)."""
+    """The residual settings a policy was trained with (gate, observe_flow: bools; nominal: the
+    name of the MPC it corrects), from its sidecar; a setting the sidecar does not record is absent
+    (policies before it: gated, 16 inputs, on the paper-flow MPC)."""
     ctl = (read_sidecar(policy_path) or {}).get("config", {}).get("controller", {})
-    return {k: bool(ctl[k]) for k in ("gate", "observe_flow") if k in ctl}
+    settings = {k: bool(ctl[k]) for k in ("gate", "observe_flow") if k in ctl}
+    if ctl.get("nominal") is not None:
+        settings["nominal"] = str(ctl["nominal"])
+    return settings
 
 
 def trained_alpha(policy_path: str | os.PathLike) -> float | None:

@@ -39,16 +39,20 @@ class ResidualMPCController(Controller):
         observe_flow: the policy also sees the measured centreline speed (a 17-d observation).
         unrecorded_policy: accept a policy file without its sidecar (whose alpha, gate and
             inputs are then the ones given here).
+        nominal: the name of the nominal MPC (conf/controller/nominal/<name>); a policy trained
+            on another one is refused, since its residual corrects that MPC's commands.
     """
 
     def __init__(self, mpc: MPCController | Callable[..., MPCController], alpha: float = 0.15,
                  policy: str | ResidualPolicy = "resrl_clover_a015", model: NominalModel | None = None,
-                 gate: bool = True, observe_flow: bool = False, unrecorded_policy: bool = False):
+                 gate: bool = True, observe_flow: bool = False, unrecorded_policy: bool = False,
+                 nominal: str = "mpc"):
         super().__init__()
         self.mpc = mpc if isinstance(mpc, MPCController) else mpc(model=model if model is not None else NominalModel())
         self.model = self.mpc.model
         self.alpha, self.v_max = float(alpha), float(self.model.v_max)
         self.gate, self.observe_flow = bool(gate), bool(observe_flow)
+        self.nominal = str(nominal)
         self.policy: ResidualPolicy | None = None
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
@@ -71,6 +75,10 @@ class ResidualMPCController(Controller):
                 raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
             settings = policy_settings(path)
+            trained_on = settings.get("nominal", "mpc")
+            if trained_on != self.nominal:
+                raise ValueError(f"controller/nominal={self.nominal} is not allowed with controller.policy={policy!r}: it was "
+                                 f"trained on controller/nominal={trained_on} (pass controller/nominal={trained_on})")
             for key, value in (("gate", self.gate), ("observe_flow", self.observe_flow)):
                 if key in settings and settings[key] != value:
                     raise ValueError(f"controller.{key}={value} is not allowed with controller.policy={policy!r}: it was "

@@ -84,6 +84,7 @@ def trainer_state(trainer) -> dict:
         "rng": trainer.rng.bit_generator.state, "env_rng": trainer.env.episode_stream_state,
         "torch_rng": torch.get_rng_state(), "sample_gen": trainer.sample_gen.get_state(),
         "log": trainer.log, "val_rows": trainer.val_rows, "wall_s": trainer.wall_s, "wall_from_step": trainer.wall_from_step,
+        "cpu_s": trainer.cpu_s, "cpu_from_step": trainer.cpu_from_step,
         "segments": trainer.segments,
     }
 
@@ -110,4 +111,6 @@ def restore_trainer(trainer, state: dict) -> None:
     # checkpoints from before these records: the wall time and code of those steps are unknown
     trainer.wall_s = state.get("wall_s", 0.0)
     trainer.wall_from_step = state.get("wall_from_step", trainer.step)
+    trainer.cpu_s = state.get("cpu_s", 0.0)
+    trainer.cpu_from_step = state.get("cpu_from_step", trainer.step)
     trainer.segments = state.get("segments", [{"from_step": 0, "commit": "unrecorded", "loss": "unrecorded"}])

@@ -39,6 +39,7 @@ def export_checkpoint(run_dir: Path, out: Path | None = None) -> tuple[Path, dic
                "source": str(run_dir / "checkpoint"), "finished": False, "steps": state["step"],
                "updates": state["updates"], "episodes": state["episodes"], "segments": state.get("segments"),
                "wall_s": state.get("wall_s"), "wall_from_step": state.get("wall_from_step"),
+               "cpu_s": state.get("cpu_s"), "cpu_from_step": state.get("cpu_from_step"),
                "last_eval": state["log"][-1] if state["log"] else None}
     save_policy(policy, out, sidecar)
     return out, sidecar

@@ -46,7 +46,9 @@ class Checkpoint(Hook):
         self.every = every
 
     def at_start(self, trainer) -> None:
-        self.last_save = time.perf_counter()  # the wall time counts from this segment's start
+        # the wall and CPU time count from this segment's start; CPU time is the process's own
+        # (trainings share cores, so wall time alone does not show what one cost)
+        self.last_save, self.last_cpu = time.perf_counter(), time.process_time()
 
     def after_step(self, trainer) -> None:
         if trainer.step % self.every != 0 and trainer.step != trainer.cfg.total_steps:
@@ -56,9 +58,10 @@ class Checkpoint(Hook):
         # episode for the return scaler too.
         trainer.episodes += 1
         trainer.rew_scale.end_episode()
-        now = time.perf_counter()
+        now, cpu = time.perf_counter(), time.process_time()
         trainer.wall_s += now - self.last_save
-        self.last_save = now
+        trainer.cpu_s += cpu - self.last_cpu
+        self.last_save, self.last_cpu = now, cpu
         trainer.save_checkpoint()
         if trainer.step < trainer.cfg.total_steps:
             trainer.export(trainer.out / "policy.pt", trainer.log[-1] if trainer.log else {})

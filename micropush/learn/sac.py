@@ -127,6 +127,8 @@ class SACTrainer:
         self.updates = 0
         self.wall_s = 0.0  # training wall time up to the last checkpoint, over all resumed segments (s) ...
         self.wall_from_step = 0  # ... counted from this step (later than 0 for runs begun before the record)
+        self.cpu_s = 0.0  # the process's CPU time over the same steps (s), counted from cpu_from_step
+        self.cpu_from_step = 0
         # one entry per start or resume: from which step, with which code and loss implementation
         self.segments: list[dict] = []
         self.log: list[dict] = []  # eval.csv: one summary row per validation
@@ -155,7 +157,8 @@ class SACTrainer:
 
     def export(self, path: Path, final_eval: dict) -> None:
         counters = {"steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
-                    "wall_s": self.wall_s, "wall_from_step": self.wall_from_step}
+                    "wall_s": self.wall_s, "wall_from_step": self.wall_from_step,
+                    "cpu_s": self.cpu_s, "cpu_from_step": self.cpu_from_step}
         # building the exported MLP draws torch's RNG: forked, so that exporting changes nothing
         with torch.random.fork_rng(devices=[]):
             save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))

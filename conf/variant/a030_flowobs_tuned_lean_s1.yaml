@@ -1,0 +1,20 @@
+# @package _global_
+# stress-trained ResRL-MPC on the MPC tuned under stress (controller/nominal=mpc_stress); the policy
+# also sees the measured centreline speed (17 inputs); alpha = 0.30, training seed 1, with the
+# cheapest protocol (train=lean).
+defaults:
+  - /schema/variant/default@variant
+  - override /controller/nominal: mpc_stress
+  - override /train: lean
+  - _self_
+
+variant:
+  name: a030_flowobs_tuned_lean_s1                 # this file's name; its run is stress_a030_flowobs_tuned_lean_s1
+  about: "alpha = 0.30, on the stress-tuned MPC, sees the measured centreline speed, training seed 1, the cheapest protocol (train=lean)"
+controller:
+  alpha: 0.3
+  gate: true
+  observe_flow: true
+train:
+  seed: 1
+  dir: runs/train/stress_${variant.name}   # one name per trained run
