@@ -16,7 +16,7 @@ STAGES = ("run", "publish", "tables", "figures")
 
 
 def fail(message: str) -> None:
-    print(f"analysis: error: {message}", file=sys.stderr)
+    print(f"micropush: error: {message}", file=sys.stderr)
     raise SystemExit(2)
 
 

@@ -4,12 +4,53 @@ into one tidy table."""
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import sys
 from pathlib import Path
 
 import pandas as pd
 
 from micropush.progress import read_status
+
+
+MANIFEST = "manifest.json"
+
+
+def refuse(message: str) -> None:
+    print(f"micropush: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def manifest(path: Path, study: str, rows: int) -> dict:
+    """What a published results file must be: its study, name, rows and bytes (sha256)."""
+    return {"study": study, "file": path.name, "rows": int(rows), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+
+
+def write_manifest(path: Path, study: str, rows: int) -> Path:
+    from micropush.results import atomic
+
+    text = json.dumps(manifest(path, study, rows), indent=2) + "\n"
+    return atomic(path.parent / MANIFEST, lambda tmp: Path(tmp).write_text(text))
+
+
+def read_published(f: Path) -> pd.DataFrame:
+    """A results file, checked against the manifest beside it where there is one (a published
+    study's): a short, corrupt, edited or foreign file is refused in one line naming it."""
+    try:
+        df = (pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)).reset_index(drop=True)
+    except Exception as e:  # noqa: BLE001 - any unreadable file gets the same one line
+        refuse(f"{f} cannot be read as a results file ({type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}); "
+               "restore it (git checkout) or republish its study")
+    listed = f.parent / MANIFEST
+    if listed.exists():
+        want = json.loads(listed.read_text())
+        got = manifest(f, want.get("study", ""), len(df))
+        if want.get("file") == f.name and (got["rows"], got["sha256"]) != (want.get("rows"), want.get("sha256")):
+            refuse(f"{f} is not the file its {MANIFEST} lists ({got['rows']} rows against {want.get('rows')}, or other "
+                   f"bytes): truncated, corrupt or replaced; restore it (git checkout) or republish study "
+                   f"{want.get('study')}")
+    return df
 
 
 def collect(*roots: str | Path) -> pd.DataFrame:
@@ -25,7 +66,7 @@ def collect(*roots: str | Path) -> pd.DataFrame:
                       "rerun its command with eval.resume=true to finish it)", file=sys.stderr)
                 continue
             # a parquet file may carry the index it was written with: rows align by position here
-            df = (pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)).reset_index(drop=True)
+            df = read_published(f)
             frames.append(pd.concat([pd.DataFrame({"run_dir": [str(f.parent)] * len(df)}), df], axis=1))
     if not frames:
         raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")

@@ -81,6 +81,9 @@ def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path
     for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
         (dest / stale).unlink(missing_ok=True)
     written = [write_atomic(episodes, dest / f"episodes.{fmt}")]
+    from analysis.collect import write_manifest
+
+    written.append(write_manifest(written[0], study, len(episodes)))
     written.append(write_atomic(failed_jobs(roots), dest / "failed.csv"))
     frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]
     if frames and trace_seeds:

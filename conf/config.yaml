@@ -19,13 +19,15 @@ mode: eval                # eval: roll out eval.episodes seeded episodes and wri
                           # train: SAC for controller=resrl (writes to train.dir, resumable)
 
 hydra:
+  # time to the microsecond and the process id: two runs started together never share a directory
   run:
-    dir: runs/${now:%Y-%m-%d_%H-%M-%S}_${hydra:runtime.choices.controller}_${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}}
+    dir: runs/${now:%Y-%m-%d_%H-%M-%S.%f}-${pid:}_${hydra:runtime.choices.controller}_${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}}
   sweep:
-    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S.%f}-${pid:}
     subdir: ${hydra.job.num}_${hydra:runtime.choices.controller}_${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}}
   job:
     chdir: false
+  output_subdir: null     # micropush.run writes .hydra/ itself once the run is accepted (micropush.rundir)
   callbacks:
     sweep_report:         # names the failed jobs of a multirun (each keeps an error.txt)
       _target_: micropush.sweep_report.SweepReport

@@ -30,21 +30,48 @@ def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: An
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 
+# a curve must be this many reach radii across (its larger half-size): smaller, and its laps are won
+# by standing still
+MIN_SIZE_IN_REACH = 4.0
+
+
 def check_in_workspace(waypoints, cfg: DictConfig, curve: DictConfig | None = None) -> None:
-    """The cell on any waypoint with the robot behind it must fit inside the walls (one-line error,
-    naming the file of a file curve)."""
+    """The task cannot be won trivially and fits the walls (one-line ValueError naming the key,
+    or the file of a file curve): the waypoints are finite; the reach radius is below the spacing
+    of consecutive waypoints and the curve is MIN_SIZE_IN_REACH reach radii across, at the smallest
+    scale of a randomised reset; the cell on any waypoint with the robot behind it fits inside the
+    walls, at the largest scale and centre offset of a randomised reset. Written so that a NaN
+    fails every test."""
     import numpy as np
 
     curve = cfg.curve if curve is None else curve
     name = f"curve.path={str(curve.path)!r}" if "path" in curve else "curve"
-
-    sim = cfg.simulator
-    room = sim.half_extent - sim.cell_radius - 2.0 * sim.robot_radius - cfg.task.spawn_gap
-    reach = float(np.abs(np.asarray(waypoints)).max())
-    if reach > room:
-        raise ValueError(f"{name} is not allowed: it reaches {reach:.1f} px from the centre, beyond the {room:.1f} px the "
-                         f"workspace leaves (half_extent {sim.half_extent:g} - cell radius - robot diameter - spawn gap); "
-                         "scale it down (curve.fit for a file)")
+    w = np.asarray(waypoints, dtype=float)
+    if w.ndim != 2 or w.shape[1] != 2 or len(w) < 3 or not np.isfinite(w).all():
+        raise ValueError(f"{name} is not allowed: its waypoints must be at least 3 finite (x, y) points")
+    task, sim = cfg.task, cfg.simulator
+    randomize = bool(task.randomize)
+    low, high = (float(task.scale_range[0]), float(task.scale_range[1])) if randomize else (1.0, 1.0)
+    closed = bool(curve.get("closed", True))
+    steps = np.diff(np.vstack([w, w[:1]]) if closed else w, axis=0)
+    spacing = float(np.hypot(steps[:, 0], steps[:, 1]).min()) * low
+    r = float(task.reach_radius)
+    if not r < spacing:
+        raise ValueError(f"task.reach_radius={r:g} is not allowed with this {name}: it must be below the spacing of "
+                         f"consecutive waypoints ({spacing:.3g} px{' at the smallest reset scale' if randomize else ''}), "
+                         "or one step reaches several")
+    size = float((w.max(axis=0) - w.min(axis=0)).max()) / 2 * low
+    if not size >= MIN_SIZE_IN_REACH * r:
+        raise ValueError(f"{name} is not allowed: it is {size:.3g} px across (half-size), less than "
+                         f"{MIN_SIZE_IN_REACH:g} reach radii (task.reach_radius={r:g}); a lap of it is won standing still")
+    room = sim.half_extent - sim.cell_radius - 2.0 * sim.robot_radius - task.spawn_gap
+    jitter = float(task.centre_jitter) * np.sqrt(2.0) if randomize else 0.0
+    reach = float(np.abs(w).max()) * high + jitter
+    if not reach <= room:
+        where = " at the largest reset scale and centre offset (task.scale_range, task.centre_jitter)" if randomize else ""
+        raise ValueError(f"{name} is not allowed: it reaches {reach:.1f} px from the centre{where}, beyond the "
+                         f"{room:.1f} px the workspace leaves (half_extent {sim.half_extent:g} - cell radius - robot "
+                         "diameter - spawn gap); scale it down (curve.fit for a file)")
 
 
 def nominal_model(cfg: DictConfig) -> NominalModel:

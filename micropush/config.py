@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -26,3 +27,17 @@ def train_config(preset: str = "sac", **values) -> TrainSchema:
     for k, v in values.items():
         node[k] = v
     return OmegaConf.to_object(node)
+
+
+def one_line(e: BaseException) -> str:
+    """Hydra's composition errors span several lines; keep the informative ones on one."""
+    missing = re.search(r"Could not find '([^']+)'", str(e))
+    options = getattr(e, "options", None)
+    if missing and options is not None:
+        group, _, option = missing.group(1).rpartition("/")
+        return f"{group}={option} is not allowed: no such option (allowed: {', '.join(options)})"
+    lines = [s.strip() for s in str(e).splitlines() if s.strip()]
+    if e.__cause__ is not None:
+        lines += [s.strip() for s in str(e.__cause__).splitlines() if s.strip()]
+    skip = ("full_key", "object_type", "reference_type", "To append", "Available options")
+    return " ".join(line for line in lines if not line.startswith(skip))

@@ -17,7 +17,7 @@ import numpy as np
 from micropush.control.base import Controller
 from micropush.seeding import episode_rngs
 from micropush.task.metrics import EpisodeMetrics
-from micropush.task.pushing import PushingTask, StepResult
+from micropush.task.pushing import INVALID, PushingTask, StepResult
 
 TRACE_COLUMNS = (
     "step", "t", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "goal_x", "goal_y",
@@ -84,6 +84,8 @@ class Episode:
         """The episode's row of episodes.csv (once it is done)."""
         row = {"seed": self.seed, **self.metrics.summary(self.result.outcome, self.task.tracker.advances),
                **self.controller.episode_stats()}
+        if self.result.outcome == INVALID:  # which quantity was not finite; `steps` says when
+            row["invalid"] = self.task.invalid
         for m in self.meters:
             row.update(m.summary())
         return row

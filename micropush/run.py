@@ -10,7 +10,6 @@ that fails leaves `error.txt` in its directory; in a multirun the other jobs go 
 
 from __future__ import annotations
 
-import re
 import shutil
 import sys
 import traceback
@@ -22,9 +21,9 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from micropush import tracking
+from micropush import rundir, tracking
 from micropush.build import Builder
-from micropush.config import CONF_DIR
+from micropush.config import CONF_DIR, one_line
 from micropush.results import summary_table
 from micropush.schema import ConfigError, register, validate
 from micropush.sweep_report import SweepReport
@@ -45,8 +44,10 @@ def main(cfg: DictConfig) -> float | None:
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
     (out_dir / "error.txt").unlink(missing_ok=True)  # a rerun job's earlier failure is not this run's
+    # Hydra's record of the run, written once the run is accepted (a refused one leaves none)
+    accepted = lambda: rundir.record(out_dir, cfg, hc, list(hc.overrides.task))  # noqa: E731
     try:
-        return run_job(cfg, out_dir, dict(hc.runtime.choices))  # a sweeper (optuna) reads the score
+        return run_job(cfg, out_dir, dict(hc.runtime.choices), accepted)  # a sweeper (optuna) reads the score
     except BaseException as e:
         from micropush.jobs.eval import Interrupted
 
@@ -65,7 +66,7 @@ def main(cfg: DictConfig) -> float | None:
                   file=sys.stderr)
 
 
-HYDRA_FILES = {".hydra", "run.log"}  # what Hydra writes into a run directory before the job (run.log: with job logging on)
+HYDRA_FILES = {".hydra", "run.log"}  # what a run writes before its first result (run.log: with job logging on)
 
 
 def discard(out_dir: Path) -> None:
@@ -84,12 +85,23 @@ def discard(out_dir: Path) -> None:
         parent = parent.parent
 
 
-def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
-    """Validate, then dispatch on `mode`; an evaluation returns its `jobs.objective`."""
+def run_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> float | None:
+    """Validate, then dispatch on `mode` with the run directory held (`micropush.rundir`); an
+    evaluation returns its `jobs.objective`. `accepted()` is called once the run is accepted
+    (it writes Hydra's record)."""
     try:
         validate(cfg)
-    except ConfigError as e:
+        rundir.check(out_dir)
+    except (ConfigError, rundir.RunDirError) as e:
         fail(str(e))
+    try:
+        with rundir.exclusive(out_dir):
+            return _dispatch(cfg, out_dir, choices, accepted or (lambda: None))
+    except rundir.RunDirError as e:
+        fail(str(e))
+
+
+def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float | None:
     if cfg.mode == "eval":
         from micropush.jobs.eval import evaluate, non_defaults, objective
 
@@ -104,9 +116,19 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
             raise
         from micropush.progress import ResumeError
 
-        logger = start_logger(cfg, out_dir, out_dir.name)
         try:
-            episodes = evaluate(cfg, out_dir, choices)
+            tracking.check(cfg)  # a logger that cannot be made is refused before anything is written
+        except tracking.TrackingError as e:
+            fail(str(e))
+        logger = None
+
+        def start() -> None:
+            nonlocal logger
+            accepted()
+            logger = start_logger(cfg, out_dir, out_dir.name)
+
+        try:
+            episodes = evaluate(cfg, out_dir, choices, accepted=start)
         except ResumeError as e:
             fail(str(e))
         # the summary row names every physics, flow or belief value that is not its group file's
@@ -123,7 +145,7 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict) -> float | None:
         from micropush.jobs.train import TrainJobError, train_job
 
         try:
-            train_job(cfg, out_dir, choices)
+            train_job(cfg, out_dir, choices, accepted=accepted)
         except TrainJobError as e:
             fail(str(e))
     else:
@@ -136,20 +158,6 @@ def start_logger(cfg: DictConfig, log_dir: Path, name: str):
         return tracking.make_logger(cfg, log_dir, name)
     except tracking.TrackingError as e:
         fail(str(e))
-
-
-def _one_line(e: BaseException) -> str:
-    """Hydra's composition errors span several lines; keep the informative ones on one."""
-    missing = re.search(r"Could not find '([^']+)'", str(e))
-    options = getattr(e, "options", None)
-    if missing and options is not None:
-        group, _, option = missing.group(1).rpartition("/")
-        return f"{group}={option} is not allowed: no such option (allowed: {', '.join(options)})"
-    lines = [s.strip() for s in str(e).splitlines() if s.strip()]
-    if e.__cause__ is not None:
-        lines += [s.strip() for s in str(e.__cause__).splitlines() if s.strip()]
-    skip = ("full_key", "object_type", "reference_type", "To append", "Available options")
-    return " ".join(line for line in lines if not line.startswith(skip))
 
 
 def precheck(args: list[str]) -> None:
@@ -168,7 +176,13 @@ def precheck(args: list[str]) -> None:
     try:
         parsed = OverridesParser.create().parse_overrides(plain)
     except Exception as e:  # noqa: BLE001 - any parse error becomes the one-line message
-        fail(_one_line(e))
+        fail(one_line(e))
+    keys = {o.get_key_element().lstrip("+~") for o in parsed}
+    if "experiment" in keys and "hydra.run.dir" in keys and "hydra.sweep.dir" not in keys:
+        # every experiment is a multirun: its jobs go under hydra.sweep.dir, never hydra.run.dir
+        run_dir = next(o.input_line for o in parsed if o.get_key_element().lstrip("+~") == "hydra.run.dir")
+        fail(f"{run_dir} is not allowed with an experiment: an experiment is a multirun, whose jobs go under "
+             "hydra.sweep.dir (pass hydra.sweep.dir=<dir>)")
     for o in parsed:
         if o.get_key_element().lstrip("+~") == "controller.nominal":
             # the name must say which MPC controller.mpc is: only its group option sets both
@@ -189,13 +203,13 @@ def precheck(args: list[str]) -> None:
             try:
                 cfg = compose(config_name="config", overrides=overrides)
             except Exception as e:  # noqa: BLE001
-                fail(_one_line(e))
+                fail(one_line(e))
             try:
                 validate(cfg)
             except ConfigError as e:
                 fail(str(e))
             except Exception as e:  # noqa: BLE001 - e.g. an interpolation or type error on access
-                fail(_one_line(e))
+                fail(one_line(e))
 
 
 def cli() -> None:

@@ -83,19 +83,23 @@ def progress_line(done: int, failed: int, total: int | None, elapsed_s: float) -
     return line
 
 
-def read_ledger(path: Path) -> tuple[int, int]:
-    """(jobs done, of which failed) from the records the jobs appended."""
+def ledger_records(path: Path) -> list[dict]:
+    """The records this sweep's jobs appended (one per ended job)."""
     if not path.exists():
-        return 0, 0
-    done = failed = 0
+        return []
+    records = []
     for line in path.read_text().splitlines():
         try:
-            record = json.loads(line)
+            records.append(json.loads(line))
         except json.JSONDecodeError:  # a line still being written
             continue
-        done += 1
-        failed += record.get("status") != "COMPLETED"
-    return done, failed
+    return records
+
+
+def read_ledger(path: Path) -> tuple[int, int]:
+    """(jobs done, of which failed) from the records the jobs appended."""
+    records = ledger_records(path)
+    return len(records), sum(r.get("status") != "COMPLETED" for r in records)
 
 
 def _report(watch: dict) -> None:
@@ -138,7 +142,7 @@ class SweepReport(Callback):
         status = getattr(job_return.status, "name", str(job_return.status))
         if (Path(config.hydra.runtime.output_dir) / "error.txt").exists():
             status = "FAILED"  # micropush.run keeps a sweep going past a failed job: its error.txt says so
-        record = {"num": config.hydra.job.num, "status": status}
+        record = {"num": config.hydra.job.num, "status": status, "dir": str(config.hydra.runtime.output_dir)}
         path = Path(config.hydra.sweep.dir) / LEDGER
         # one short write in append mode: records of jobs ending together do not interleave
         fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
@@ -154,10 +158,12 @@ class SweepReport(Callback):
             _watch["thread"].join()
             _report(_watch)  # the jobs that ended since the last poll
             _watch.clear()
+        # this sweep's jobs only: a sweep dir reused by an earlier sweep keeps that one's directories
+        records = ledger_records(root / LEDGER)
         (root / LEDGER).unlink(missing_ok=True)
-        errors = sorted(root.rglob("error.txt"))
+        errors = sorted(Path(r["dir"]) / "error.txt" for r in records if r.get("status") != "COMPLETED")
         SweepReport.failed = len(errors)
-        jobs = sum(1 for d in root.rglob(".hydra") if d.parent != root)
+        jobs = len(records)
         elapsed = time.perf_counter() - getattr(self, "start", time.perf_counter())
         print(f"micropush: sweep done: {jobs - len(errors)} of {jobs} jobs succeeded, {len(errors)} failed, "
               f"{elapsed / 60:.1f} min; results in {root}", file=sys.stderr)

@@ -30,6 +30,29 @@ class TrackingError(ValueError):
     """A logger that cannot be built: the message is one line."""
 
 
+def check(cfg: DictConfig) -> None:
+    """Refuse, in one line (TrackingError), a logger that cannot be made, before a run writes
+    anything: a name that leaves the run's log directory, or a class that cannot be imported."""
+    node = cfg.get("logger")
+    if node is None or node.get("_target_") is None:
+        return
+    name = node.get("exp_name")
+    if name is not None and (str(name) in ("", ".", "..") or "/" in str(name) or "\\" in str(name)):
+        raise TrackingError(f"logger.exp_name={name!r} is not allowed: a run's log is named, not placed; use a name "
+                            "without '/' or '..' (null: the run directory's name)")
+    from hydra.utils import get_class
+
+    try:
+        get_class(node._target_)
+    except Exception as e:  # noqa: BLE001 - a missing tracking library, or a misspelt class
+        cause = e
+        while cause.__cause__ is not None:
+            cause = cause.__cause__
+        raise TrackingError(f"logger._target_={node._target_!r} cannot be imported ({type(cause).__name__}: "
+                            f"{str(cause).splitlines()[0] if str(cause) else ''}); logger=tensorboard and logger=mlflow "
+                            f"need the tracking extra ({EXTRA}); logger=csv needs nothing") from None
+
+
 def make_logger(cfg: DictConfig, log_dir: Path, name: str):
     """The run's logger (None for logger=none). A `log_dir: null` is the run's own directory and an
     `exp_name: null` its name, so that runs of one sweep do not share a log."""

@@ -183,7 +183,7 @@ def test_every_study_is_declared_once_with_its_experiment_and_make_target():
 def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
     p = subprocess.run([sys.executable, "-m", "analysis", "nope", "tables"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and p.stderr.strip() == (
-        "analysis: error: study 'nope' is not allowed: one of main_table, alpha_sweep, robustness, generalisation, "
+        "micropush: error: study 'nope' is not allowed: one of main_table, alpha_sweep, robustness, generalisation, "
         "stress_eval, gating, learning_curve, mpc_tuning, mpc_reference, curves, all, list")
     p = subprocess.run([sys.executable, "-m", "analysis", "all", "run"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and "'all' draws tables or figures" in p.stderr

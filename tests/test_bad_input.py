@@ -46,6 +46,37 @@ BAD = [
     (["logger=nope"], "logger=nope"),
     (["+logger.foo=1"], "logger.foo"),
     (["logger._target_=no_such_tracker.Logger"], "no_such_tracker"),
+    # tasks that cannot be won trivially
+    (["controller=pid", "task.reach_radius=1e6"], "task.reach_radius=1e+06"),
+    (["controller=pid", "curve=circle", "curve.radius=1e-6"], "task.reach_radius=2"),
+    (["controller=pid", "task.randomize=true", "task.scale_range=[1000,1000]"], "task.scale_range"),
+    (["controller=pid", "curve=file", "curve.path=tiny.csv", "curve.fit=80"], "tiny.csv"),
+    # unknown top-level keys
+    (["+foo=1"], "foo is not allowed"),
+    (["+evall.episodes=5"], "evall is not allowed"),
+    # every input that allocates or loops is bounded
+    (["controller=mpc", "controller.horizon=100000"], "controller.horizon=100000"),
+    (["controller=mpc", "controller.path_points=1000000"], "controller.path_points=1000000"),
+    (["controller=mpc", "controller.solver_max_iter=1000000000"], "controller.solver_max_iter=1000000000"),
+    (["curve=rounded_polygon", "curve.sides=100000000"], "curve.sides=100000000"),
+    (["curve=rose", "curve.petals=10000000"], "curve.petals=10000000"),
+    (["mode=train", "train.randomize.latency_steps=[0,100000]"], "train.randomize.latency_steps"),
+    (["task=stress_validation", "task.plant_ranges.latency_steps=[0,5000]"], "task.plant_ranges.latency_steps"),
+    (["mode=train", "train.threads=100000"], "train.threads=100000"),
+    (["eval.seed=2147483000", "eval.episodes=1000"], "eval.seed=2147483000"),
+    # policy files whose contents are refused before they are used
+    (["controller.policy=nanweights/policy.pt"], "not finite"),
+    (["controller.policy=hugehidden/policy.pt"], "shape record"),
+    (["controller.policy=listsidecar/policy.pt"], "is not a policy sidecar"),
+    (["controller.policy=strgate/policy.pt"], "config.controller.gate='false'"),
+    # paths that would escape the run directory
+    (["hydra.run.dir="], "hydra.run.dir=''"),
+    (["hydra.run.dir=."], "hydra.run.dir='.'"),
+    (["logger.exp_name=../.."], "logger.exp_name='../..'"),
+    (["experiment=main_table", "hydra.run.dir=elsewhere"], "hydra.sweep.dir"),
+    # the nominal MPC of a residual comes with its group option, and must be the policy's
+    (["controller.nominal=mpc_stress"], "controller/nominal=<option>"),
+    (["controller/nominal=mpc_stress"], "trained on controller/nominal=mpc"),
 ]
 
 
@@ -70,6 +101,25 @@ def files(d: Path) -> None:
     blob["hidden"] = [128, 128]  # a shape record its weights do not have
     torch.save(blob, d / "misshapen" / "policy.pt")
     shutil.copy(shipped.with_suffix(".json"), d / "misshapen" / "policy.json")
+    (d / "tiny.csv").write_text("x,y\n0,0\n1e-300,0\n1e-300,1e-300\n")
+    import json
+
+    sidecar = json.loads(shipped.with_suffix(".json").read_text())
+    for name, edit in (("nanweights", "weights"), ("hugehidden", "hidden"), ("listsidecar", "list"), ("strgate", "gate")):
+        (d / name).mkdir()
+        blob = torch.load(shipped, weights_only=True)
+        side = json.loads(json.dumps(sidecar))
+        if edit == "weights":
+            first = next(k for k in blob["state_dict"] if k.endswith("weight"))
+            blob["state_dict"][first][0, 0] = float("nan")
+        elif edit == "hidden":
+            blob["hidden"] = [4096] * 8  # a record that would allocate over 100M weights
+        elif edit == "list":
+            side = [side]
+        else:
+            side["config"]["controller"]["gate"] = "false"
+        torch.save(blob, d / name / "policy.pt")
+        (d / name / "policy.json").write_text(json.dumps(side))
 
 
 def refuse(args: list[str], cwd: Path) -> subprocess.CompletedProcess:

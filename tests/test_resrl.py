@@ -339,7 +339,9 @@ def test_the_validation_pairs_the_policy_with_the_mpc_alone_on_the_same_episodes
     # a policy one px worse on the first seed and three on the second: the mean of the pairs, inside its interval
     worse = [dict(r, cte=r["cte"] + d) for r, d in zip(ref, (1.0, 3.0))]
     diff = val.compare(worse, ref)
-    assert diff["val_cte_diff"] == pytest.approx(2.0) and 1.0 <= diff["val_cte_diff_lo"] <= 2.0 <= diff["val_cte_diff_hi"] <= 3.0
+    # (within rounding: x + 3 - x need not be 3.0 exactly for every CTE x)
+    lo, hi = diff["val_cte_diff_lo"], diff["val_cte_diff_hi"]
+    assert diff["val_cte_diff"] == pytest.approx(2.0) and 1.0 - 1e-12 <= lo <= 2.0 <= hi <= 3.0 + 1e-12
 
 
 def test_the_bootstrap_interval_is_the_2_5_and_97_5_percentiles_of_resampled_means():

@@ -117,6 +117,7 @@ def load_policy(path: str | os.PathLike) -> ResidualPolicy:
                               f"({reason[:120]}); expected {expected}") from None
     if not isinstance(blob, dict) or any(k not in blob for k in FORMAT_KEYS):
         raise PolicyFileError(f"controller.policy={str(path)!r} is not a policy file: expected {expected}")
+    check_shape_record(path, blob)
     try:
         policy = ResidualPolicy(int(blob["obs_dim"]), 2, blob["hidden"])
         policy.load_state_dict(blob["state_dict"])
@@ -125,8 +126,35 @@ def load_policy(path: str | os.PathLike) -> ResidualPolicy:
         detail = " ".join(line.strip() for line in str(e).strip().splitlines() if line.strip())
         raise PolicyFileError(f"controller.policy={str(path)!r} does not match its own shape record "
                               f"(obs_dim={blob.get('obs_dim')}, hidden={blob.get('hidden')}): {detail[:300]}") from None
+    bad = [name for name, t in policy.state_dict().items() if t.is_floating_point() and not torch.isfinite(t).all()]
+    if bad:
+        raise PolicyFileError(f"controller.policy={str(path)!r} is not allowed: its {', '.join(bad[:3])} "
+                              "hold values that are not finite (NaN or inf)")
     policy.eval()
     return policy
+
+
+MAX_LAYERS, MAX_WIDTH, MAX_OBS = 8, 4096, 64
+
+
+def check_shape_record(path: Path, blob: dict) -> None:
+    """The file's shape record (obs_dim, hidden) bounded and agreeing with the size of its weights,
+    before anything of that shape is allocated (a record alone could ask for gigabytes)."""
+    hidden, obs = blob["hidden"], blob["obs_dim"]
+    ok = (isinstance(hidden, (list, tuple)) and 1 <= len(hidden) <= MAX_LAYERS
+          and all(isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= MAX_WIDTH for h in hidden)
+          and isinstance(obs, int) and not isinstance(obs, bool) and 1 <= obs <= MAX_OBS)
+    if not ok:
+        raise PolicyFileError(f"controller.policy={str(path)!r} is not allowed: its shape record (obs_dim={obs!r}, "
+                              f"hidden={hidden!r}) must be 1-{MAX_OBS} inputs and 1-{MAX_LAYERS} layers of 1-{MAX_WIDTH}")
+    sizes = [obs, *hidden, 4]  # the head: loc and scale of a 2-d action
+    implied = sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:]))
+    state = blob["state_dict"]
+    held = sum(t.numel() for k, t in state.items() if k.startswith("mlp.")) if isinstance(state, dict) else -1
+    if held != implied:
+        raise PolicyFileError(f"controller.policy={str(path)!r} does not match its own shape record (obs_dim={obs}, "
+                              f"hidden={list(hidden)}): size mismatch, the record implies {implied} weights and the "
+                              f"file holds {held}")
 
 
 def resolve_policy(policy: str) -> Path:
@@ -155,8 +183,20 @@ def sidecar_path(policy_path: str | os.PathLike) -> Path:
 
 
 def read_sidecar(policy_path: str | os.PathLike) -> dict | None:
+    """The sidecar of a policy file (None without one); one-line PolicyFileError naming it if it is
+    not a JSON object."""
     p = sidecar_path(policy_path)
-    return json.loads(p.read_text()) if p.exists() else None
+    if not p.exists():
+        return None
+    try:
+        sidecar = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise PolicyFileError(f"{str(p)!r} is not a policy sidecar: not JSON ({str(e)[:80]})") from None
+    config = sidecar.get("config", {}) if isinstance(sidecar, dict) else None
+    if not isinstance(config, dict) or not isinstance(config.get("controller", {}), dict):
+        raise PolicyFileError(f"{str(p)!r} is not a policy sidecar: expected a JSON object whose config.controller is "
+                              "an object")
+    return sidecar
 
 
 def write_sidecar(policy_path: str | os.PathLike, sidecar: dict) -> Path:
@@ -180,9 +220,13 @@ def policy_settings(policy_path: str | os.PathLike) -> dict:
     name of the MPC it corrects), from its sidecar; a setting the sidecar does not record is absent
     (policies before it: gated, 16 inputs, on the paper-flow MPC)."""
     ctl = (read_sidecar(policy_path) or {}).get("config", {}).get("controller", {})
-    settings = {k: bool(ctl[k]) for k in ("gate", "observe_flow") if k in ctl}
+    for key, kind in (("gate", bool), ("observe_flow", bool), ("nominal", str)):
+        if key in ctl and not isinstance(ctl[key], kind):  # "false" would read as True
+            raise PolicyFileError(f"{str(sidecar_path(policy_path))!r} is not allowed: its config.controller.{key}="
+                                  f"{ctl[key]!r} must be a JSON {'true or false' if kind is bool else 'string'}")
+    settings = {k: ctl[k] for k in ("gate", "observe_flow") if k in ctl}
     if ctl.get("nominal") is not None:
-        settings["nominal"] = str(ctl["nominal"])
+        settings["nominal"] = ctl["nominal"]
     return settings
 
 
@@ -190,6 +234,9 @@ def trained_alpha(policy_path: str | os.PathLike) -> float | None:
     """The alpha a policy was trained with, from its sidecar (None without one)."""
     sidecar = read_sidecar(policy_path) or {}
     alpha = sidecar.get("config", {}).get("controller", {}).get("alpha")
+    if alpha is not None and (isinstance(alpha, bool) or not isinstance(alpha, (int, float))):
+        raise PolicyFileError(f"{str(sidecar_path(policy_path))!r} is not allowed: its config.controller.alpha={alpha!r} "
+                              "must be a number")
     return None if alpha is None else float(alpha)
 
 

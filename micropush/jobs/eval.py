@@ -52,7 +52,7 @@ def _terminate(signum, frame):  # SIGTERM as Ctrl-C, so that one handler keeps w
     raise KeyboardInterrupt
 
 
-def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
+def evaluate(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> pd.DataFrame:
     """Roll out `eval.episodes` seeded episodes; write episodes.csv (and trace.parquet) atomically.
 
     Each finished episode is kept as it arrives (micropush.progress). A Ctrl-C or SIGTERM writes
@@ -63,10 +63,12 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict) -> pd.DataFrame:
     seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
     columns = config_columns(cfg, choices)
     progress = Progress(out_dir, config_key(columns), len(seeds))
-    if cfg.eval.resume and progress.finished():
+    if cfg.eval.resume and progress.finished(seeds):
         print(f"complete already (eval.resume=true): kept {out_dir / 'episodes.csv'}")
         return pd.read_csv(out_dir / "episodes.csv")
-    done = set(progress.start(cfg.eval.resume))
+    done = set(progress.start(cfg.eval.resume, seeds))
+    if accepted is not None:
+        accepted()
     todo = [s for s in seeds if s not in done]
     label = f"{choices.get('controller')} on {choices.get('curve')}"
     # in a multirun the sweep prints the progress (micropush.sweep_report): parallel bars would garble

@@ -6,6 +6,7 @@ policy's test-seed evaluation goes into its sidecar."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -15,6 +16,7 @@ from micropush import tracking
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.assemble import make_env, make_validation
+from micropush.learn.env import DivergedError
 from micropush.learn.fused_loss import native_bf16
 from micropush.learn.sac import SACTrainer
 from micropush.results import summary_table
@@ -24,19 +26,26 @@ class TrainJobError(ValueError):
     """A training that cannot start; the message is one line."""
 
 
-def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
+def train_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> None:
+    """The training of `cfg` into train.dir; `accepted()` is called once it is accepted."""
     if choices.get("controller") != "resrl":
         raise TrainJobError(f"mode=train needs controller=resrl, not controller={choices.get('controller')}")
     if cfg.train.precision == "bf16" and native_bf16() is None:
         # emulated bfloat16 was measured at 3.0 env steps/s against float32's 36 on such a CPU
         raise TrainJobError("train.precision=bf16 is not allowed on this CPU: it has no native bfloat16 (no "
                             "avx512_bf16 or amx_bf16 flag), where bf16 runs about 10x slower than fp32; use train.precision=fp32")
+    try:
+        tracking.check(cfg)
+    except tracking.TrackingError as e:
+        raise TrainJobError(str(e)) from None
     out = Path(cfg.train.dir)
     if (out / "checkpoint").exists() and not cfg.train.resume:
         raise TrainJobError(f"train.dir={str(out)!r} already holds a checkpoint: pass train.resume=true to continue it, "
                             "or set another train.dir")
     try:
         with checkpoint.exclusive(out):
+            if accepted is not None:
+                accepted()
             try:
                 logger = tracking.make_logger(cfg, out, out.name)
             except tracking.TrackingError as e:
@@ -47,6 +56,16 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict) -> None:
                 tracking.close(logger)
     except checkpoint.InUseError as e:
         raise TrainJobError(str(e)) from None
+    except DivergedError as e:
+        raise TrainJobError(str(e)) from None
+    except KeyboardInterrupt:
+        from micropush.jobs.eval import Interrupted
+
+        state = checkpoint.load(out / "checkpoint")
+        kept = f"its last checkpoint (step {state['step']})" if state else "no checkpoint yet"
+        print(f"micropush: interrupted: the training in {str(out)!r} keeps {kept}; to go on, rerun with train.resume=true",
+              file=sys.stderr)
+        raise Interrupted(130) from None
 
 
 def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None) -> None:

@@ -20,7 +20,11 @@ from micropush.control.residual import obs_dim
 from micropush.control.resrl import ResidualMPCController
 from micropush.learn.reward import RewardWeights, reward
 from micropush.seeding import episode_rngs
-from micropush.task.pushing import PushingTask
+from micropush.task.pushing import INVALID, PushingTask
+
+
+class DivergedError(ValueError):
+    """A training that produced a value that is not finite (a state, a loss); one line."""
 
 
 class ResidualPushEnv(EnvBase):
@@ -102,6 +106,10 @@ class ResidualPushEnv(EnvBase):
         u = self.controller.apply(self._u_mpc, action, contact)
         du = self.controller.residual
         res = self.task.step(u)
+        if res.outcome == INVALID:  # no reward can be judged from it: the plant or the command is broken
+            raise DivergedError(f"the training's episode (seed {self.episode_seed}) reached a {self.task.invalid} that is "
+                             f"not finite at step {self.task.sim.steps}: check the plant (simulator.*, flow.*, "
+                             "train.randomize) and the policy's actions")
         sim = self.task.sim
         d_now = res.distance
         r = reward(self.weights, self._d_prev, d_now, res.advances, res.cte, du, self._du_prev, res.outcome, self.v_max)

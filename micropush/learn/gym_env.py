@@ -48,9 +48,8 @@ def make(curve: str = "clover", flow: str = "poiseuille", alpha: float = 0.15, r
     """The residual-learning environment of `controller=resrl curve=<curve> flow=<flow>` with the
     config's plant, nominal MPC and training plant ranges (`train.randomize`): the training job's
     own builder (`micropush.learn.assemble.make_env`). A bad name or value raises a one-line ValueError."""
-    from micropush.config import compose_config
+    from micropush.config import compose_config, one_line
     from micropush.learn.assemble import make_env
-    from micropush.run import _one_line
     from micropush.schema import ConfigError, validate
 
     try:
@@ -59,7 +58,7 @@ def make(curve: str = "clover", flow: str = "poiseuille", alpha: float = 0.15, r
     except ConfigError:
         raise
     except Exception as e:  # noqa: BLE001 - Hydra's multi-line composition errors, as one line
-        raise ValueError(_one_line(e)) from None
+        raise ValueError(one_line(e)) from None
     return GymResidualPushEnv(make_env(cfg, randomize=randomize, seed=seed))
 
 

@@ -42,7 +42,7 @@ from tqdm import tqdm
 
 from micropush.control.policy_file import ResidualPolicy, save_policy
 from micropush.learn import checkpoint, provenance
-from micropush.learn.env import ResidualPushEnv
+from micropush.learn.env import DivergedError, ResidualPushEnv
 from micropush.learn.fused_loss import FusedSACLoss
 from micropush.learn.hooks import Hook, default_hooks
 from micropush.learn.networks import make_actor, make_qvalue, policy_from_actor
@@ -207,7 +207,13 @@ class SACTrainer:
             opt.step()
         self.target.step()
         self.updates += 1
-        return {k: float(v.detach()) for k, v in losses.items() if k.startswith("loss")} | {"alpha": float(losses["alpha"].detach())}
+        out = {k: float(v.detach()) for k, v in losses.items() if k.startswith("loss")} | {"alpha": float(losses["alpha"].detach())}
+        if not all(np.isfinite(v) for v in out.values()):
+            # every later update would learn from it: stop here, with what diverged
+            bad = ", ".join(f"{k}={v}" for k, v in out.items() if not np.isfinite(v))
+            raise DivergedError(f"the training diverged at update {self.updates} (step {self.step}): {bad}; "
+                                f"lower train.lr (now {self.cfg.lr:g}) or check train.*")
+        return out
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.step < self.cfg.learning_starts:

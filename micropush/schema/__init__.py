@@ -16,6 +16,7 @@ allowed range.
 from __future__ import annotations
 
 import dataclasses
+import os
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -65,10 +66,26 @@ from micropush.schema.training import (  # noqa: F401  (the schemas, importable 
     ValidationSchema,
 )
 
+# the composed config's top-level keys: the groups of conf/config.yaml's defaults list and `mode`
+TOP_LEVEL = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "reward", "logger", "stress",
+             "variant", "contender", "mode", "hydra")
+
 
 def check_across(cfg: DictConfig) -> None:
-    """Bounds that join two groups."""
+    """Top-level keys, then bounds that join two groups."""
+    for key in cfg:
+        if key not in TOP_LEVEL:  # a +key=value at the top: a typo (+evall.episodes) would be ignored
+            raise ConfigError(f"{key} is not allowed: there is no top-level key {key!r} (the config's keys: "
+                              f"{', '.join(k for k in TOP_LEVEL if k != 'hydra')})")
     check_trained_run(cfg)
+    if "eval" in cfg and cfg.eval.seed + cfg.eval.episodes > 2**31:
+        raise ConfigError(f"eval.seed={cfg.eval.seed} is not allowed with eval.episodes={cfg.eval.episodes}: the last "
+                          f"seed must be below 2^31 (eval.seed + eval.episodes <= {2**31})")
+    if "task" in cfg:
+        for key, ranges in (("task.plant_ranges", cfg.task.get("plant_ranges")), ("train.randomize", cfg.get("train", {}).get("randomize"))):
+            if ranges is not None and max(ranges.latency_steps) >= cfg.task.max_steps:
+                raise ConfigError(f"{key}.latency_steps={list(ranges.latency_steps)} is not allowed: must be < "
+                                  f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
     if "simulator" in cfg and "task" in cfg and cfg.simulator.latency_steps >= cfg.task.max_steps:
         raise ConfigError(f"simulator.latency_steps={cfg.simulator.latency_steps} is not allowed: must be < "
                           f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
@@ -138,6 +155,9 @@ def register() -> None:
         OmegaConf.register_new_resolver("curve_label", curve_label)
     if not OmegaConf.has_resolver("snapshot_label"):
         OmegaConf.register_new_resolver("snapshot_label", snapshot_label)
+    if not OmegaConf.has_resolver("pid"):
+        # cached, so that a sweep's jobs (which get the launching process's resolver cache) share it
+        OmegaConf.register_new_resolver("pid", lambda: os.getpid(), use_cache=True)
 
 
 def snapshot_label(path: str) -> str:

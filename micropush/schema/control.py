@@ -49,14 +49,14 @@ class MPCSchema:
     _target_: str = "micropush.control.mpc.MPCController"
     _partial_: bool = False   # true under controller=resrl: the residual controller builds it with its model
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
-    horizon: int = _v(ge=1)
+    horizon: int = _v(ge=1, le=100, unit="steps")  # the QP grows with it
     model_dt: float = _v(gt=0, unit="s")
     weight_cell: float = _v(ge=0)
     weight_robot: float = _v(ge=0)
     weight_effort: float = _v(gt=0)
     weight_smooth: float = _v(ge=0)
     v_ref: float = _v(ge=0, unit="px/s")
-    path_points: int = _v(ge=1)
+    path_points: int = _v(ge=1, le=100)
     aim_distance: float = _v(ge=0, unit="px")
     return_gain: float = _v(gt=0, unit="1/s")
     gate_deg: float = _v(gt=0, le=180, unit="deg")
@@ -66,7 +66,7 @@ class MPCSchema:
     contact_gap: float = _v(ge=0, unit="px")
     flow_model: str = _v(choices=("none", "measured"))
     fast_path: bool = MISSING
-    solver_max_iter: int = _v(ge=1)
+    solver_max_iter: int = _v(ge=1, le=100_000)
     solver_tol: float = _v(gt=0)
 
 

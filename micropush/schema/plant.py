@@ -130,7 +130,7 @@ class LemniscateSchema:
 class RoseSchema:
     _target_: str = "micropush.task.curves.rose"
     n_waypoints: int = _v(ge=3, le=100_000)
-    petals: int = _v(ge=2)
+    petals: int = _v(ge=2, le=100)
     radius: float = _v(gt=0, unit="px")
     inner: float = _v(gt=0, lt=1)
 
@@ -139,7 +139,7 @@ class RoseSchema:
 class RoundedPolygonSchema:
     _target_: str = "micropush.task.curves.rounded_polygon"
     n_waypoints: int = _v(ge=3, le=100_000)
-    sides: int = _v(ge=3)
+    sides: int = _v(ge=3, le=1000)
     radius: float = _v(gt=0, unit="px")
     corner_radius: float = _v(ge=0, unit="px")
 
@@ -162,7 +162,7 @@ class PlantRangesSchema:
     (latency: an integer in [low, high]); [1, 1] / [0, 0] leave the plant as configured."""
 
     flow_scale: List[float] = _v(ge=0)
-    latency_steps: List[int] = _v(ge=0, unit="steps")
+    latency_steps: List[int] = _v(ge=0, le=10000, unit="steps")  # and below task.max_steps (check_across)
     gain_factor: List[float] = _v(gt=0)
 
     @staticmethod

@@ -27,8 +27,8 @@ class ValidationCellSchema:
 class ValidationSchema:
     """train.validation: the policy paired against the MPC alone (micropush.learn.validation)."""
 
-    every: int = _v(ge=1, unit="env steps")
-    seed: int = _v(ge=20)  # the test seeds 0-19 are never validated on
+    every: int = _v(ge=1, le=1_000_000_000, unit="env steps")
+    seed: int = _v(ge=20, lt=2**31 - 1000)  # the test seeds 0-19 are never validated on
     episodes: int = _v(ge=2, le=1000)
     n_resamples: int = _v(ge=100, le=100000)
     cells: List[ValidationCellSchema] = MISSING
@@ -45,7 +45,7 @@ class ValidationSchema:
 @dataclass
 class TrainSchema:
     total_steps: int = _v(ge=1, le=1_000_000_000)
-    learning_starts: int = _v(ge=0)
+    learning_starts: int = _v(ge=0, le=1_000_000_000)
     warmup: str = _v(choices=["uniform", "base"])
     batch_size: int = _v(ge=1, le=65536)
     buffer_size: int = _v(ge=1, le=100_000_000)
@@ -53,16 +53,16 @@ class TrainSchema:
     tau: float = _v(gt=0, le=1)
     lr: float = _v(gt=0)
     updates_per_step: int = _v(ge=0, le=1000)
-    update_every: int = _v(ge=1, unit="env steps")
+    update_every: int = _v(ge=1, le=1_000_000, unit="env steps")
     hidden: List[int] = _v(ge=1, le=8192)
     critic_layernorm: bool = MISSING
     validation: ValidationSchema = MISSING
-    checkpoint_every: int = _v(ge=1)
+    checkpoint_every: int = _v(ge=1, le=1_000_000_000)
     reward_norm: bool = MISSING
     loss: str = _v(choices=["fused", "torchrl"])
     precision: str = _v(choices=["fp32", "bf16"])
-    threads: int = _v(ge=1)
-    seed: int = _v(ge=0)
+    threads: int = _v(ge=1, le=256)
+    seed: int = _v(ge=0, lt=2**31)
     resume: bool = MISSING
     progress: bool = MISSING
     final_eval: bool = MISSING

@@ -221,6 +221,20 @@ class Simulator:
         """True robot position (px) as a tuple."""
         return self.rx, self.ry
 
+    def non_finite(self) -> str:
+        """The first state quantity that is not finite (NaN or inf), as a name, or "" if all are:
+        positions, velocities, heading, the measurements and the flow speed."""
+        o, oc, vr, vc = self._or, self._oc, self._vr, self._vc
+        # one sum for the common case: a NaN or inf anywhere makes it non-finite
+        if math.isfinite(self.rx + self.ry + self.cx + self.cy + self.vrx + self.vry + self.heading + o[0] + o[1]
+                         + oc[0] + oc[1] + vr[0] + vr[1] + vc[0] + vc[1] + self.flow.speed):
+            return ""
+        named = (("robot position", (self.rx, self.ry)), ("cell position", (self.cx, self.cy)),
+                 ("robot velocity", (self.vrx, self.vry)), ("field heading", (self.heading,)),
+                 ("flow speed", (self.flow.speed,)), ("measured robot position", o), ("measured cell position", oc),
+                 ("measured robot velocity", vr), ("measured cell velocity", vc))
+        return next((name for name, values in named if not all(math.isfinite(v) for v in values)), "state")
+
     # ------------------------------------------------------------------ step
     def step(self, u: np.ndarray) -> np.ndarray:
         """Advance one control step under command u (px/s); returns the enveloped command applied

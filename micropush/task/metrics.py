@@ -20,6 +20,7 @@ class EpisodeMetrics:
         self.dt, self.target = float(dt), int(target)
         self.steps = 0
         self.abs_cte_sum = 0.0
+        self.cte_steps = 0
         self.abs_cte_max = 0.0
         self.du_sum = 0.0
         self.contact_steps = 0
@@ -28,10 +29,13 @@ class EpisodeMetrics:
     def add(self, u: np.ndarray, cte: float, contact: bool) -> None:
         self.steps += 1
         a = abs(cte)
-        self.abs_cte_sum += a
-        self.abs_cte_max = max(self.abs_cte_max, a)
+        if math.isfinite(a):  # an invalid episode's last step has no CTE; its outcome says so
+            self.cte_steps += 1
+            self.abs_cte_sum += a
+            self.abs_cte_max = max(self.abs_cte_max, a)
         if self._u_prev is not None:
-            self.du_sum += math.hypot(u[0] - self._u_prev[0], u[1] - self._u_prev[1])
+            du = math.hypot(u[0] - self._u_prev[0], u[1] - self._u_prev[1])
+            self.du_sum += du if math.isfinite(du) else 0.0
         self._u_prev = u
         self.contact_steps += bool(contact)
 
@@ -44,8 +48,8 @@ class EpisodeMetrics:
             "steps": self.steps,
             "time_s": self.steps * self.dt,
             "completion_time_s": self.steps * self.dt if success else math.nan,
-            "cte_mean": self.abs_cte_sum / n,
-            "cte_max": self.abs_cte_max,
+            "cte_mean": self.abs_cte_sum / self.cte_steps if self.cte_steps else math.nan,
+            "cte_max": self.abs_cte_max if self.cte_steps else math.nan,
             "progress": min(advances, self.target) / self.target,
             "command_variation": self.du_sum / max(self.steps - 1, 1),
             "contact_fraction": self.contact_steps / n,

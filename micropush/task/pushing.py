@@ -3,7 +3,8 @@
 One episode: the cell starts on waypoint i_s, the robot behind it along the local tangent with a
 small gap, waypoint i_s + 1 active. Each step the simulator advances under the command, the
 waypoint index advances on the true cell position, and the episode ends in success (A_k >= N),
-failure (|e_k| > e_max) or truncation (k >= K_max), kept distinct.
+failure (|e_k| > e_max) or truncation (k >= K_max), kept distinct. A command or a state that is
+not finite ends it as `invalid`, its own outcome: never a success, a failure in every table.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from micropush.sim.simulator import Observation, Simulator
 from micropush.task.waypoints import WaypointTracker
 
-SUCCESS, FAILURE, TRUNCATED = "success", "failure", "truncated"
+SUCCESS, FAILURE, TRUNCATED, INVALID = "success", "failure", "truncated", "invalid"
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,8 @@ class StepResult:
         advances: waypoint advances this step (Delta n).
         cte: signed cross-track error after the step (px).
         distance: cell distance to the active waypoint after the step (px).
-        outcome: "" while running, else "success", "failure" or "truncated".
+        outcome: "" while running, else "success", "failure", "truncated" or "invalid" (a
+            command or state that is not finite: the task's `invalid` names which).
     """
 
     advances: int
@@ -68,7 +70,7 @@ class StepResult:
 
     @property
     def terminated(self) -> bool:
-        return self.outcome in (SUCCESS, FAILURE)
+        return self.outcome in (SUCCESS, FAILURE, INVALID)
 
     @property
     def truncated(self) -> bool:
@@ -122,6 +124,7 @@ class PushingTask:
         self.tracker = WaypointTracker(self.base_waypoints, self.reach_radius, closed=self.closed)
         self.plant_ranges = {k: tuple(v) for k, v in plant_ranges.items()} if plant_ranges else None
         self.outcome = ""
+        self.invalid = ""  # what was not finite, in an invalid episode
 
     @property
     def waypoints(self) -> np.ndarray:
@@ -151,7 +154,7 @@ class PushingTask:
         c, s = math.cos(turn), math.sin(turn)
         back = np.array((c * t[0] - s * t[1], s * t[0] + c * t[1]))
         robot = cell - (self.sim.a_r + self.sim.a_c + self.spawn_gap) * back + jitter
-        self.outcome = ""
+        self.outcome, self.invalid = "", ""
         self.sim.reset(robot, cell, sim_rng, heading=math.atan2(back[1], back[0]))
         return self.observe()
 
@@ -172,7 +175,12 @@ class PushingTask:
         """Apply command u (px/s) for one step and judge the true state."""
         if self.outcome:
             raise RuntimeError(f"episode already ended ({self.outcome}); call reset()")
+        if not math.isfinite(float(u[0]) + float(u[1])):
+            return self._invalid("command")  # never sent: a NaN command would poison the plant
         self.sim.step(u)
+        bad = self.sim.non_finite()
+        if bad:
+            return self._invalid(bad)
         cell = self.sim.cell_xy
         advances = self.tracker.update(cell)
         cte = self.tracker.cross_track(cell)
@@ -183,3 +191,8 @@ class PushingTask:
         elif self.sim.steps >= self.max_steps:
             self.outcome = TRUNCATED
         return StepResult(advances, cte, self.tracker.distance(cell), self.outcome)
+
+    def _invalid(self, quantity: str) -> StepResult:
+        """End the episode on a quantity that is not finite: no progress is judged from it."""
+        self.outcome, self.invalid = INVALID, quantity
+        return StepResult(0, math.nan, math.nan, INVALID)

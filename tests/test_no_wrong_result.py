@@ -1,0 +1,171 @@
+"""No wrong result is recorded: a non-finite state is its own outcome, never a success; no run
+overwrites another's directory; a resume keeps only what is verifiably this run's; a refused run
+leaves its directory as it was; a diverged or interrupted training says so in one line."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from micropush.sim.flow import PoiseuilleFlow
+from micropush.sim.simulator import Simulator
+from micropush.task.curves import circle
+from micropush.task.pushing import FAILURE, INVALID, SUCCESS, PushingTask
+from micropush.task.waypoints import WaypointTracker
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+SHORT = ["controller=pid", "curve=circle", "task.max_steps=150", "eval.progress=false"]
+
+
+def cli(*args, cwd=ROOT, timeout=300):
+    return subprocess.run([sys.executable, "-m", "micropush.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=ENV)
+
+
+def one_line(p) -> str:
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, p.stderr[-2000:]
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- the finite-state guard
+def test_a_nan_position_reaches_no_waypoint():
+    tracker = WaypointTracker(circle(n_waypoints=20, radius=50.0), reach_radius=2.0)
+    assert tracker.update((math.nan, math.nan)) == 0 and not tracker.done
+    assert tracker.update(tracker.goal) == 1  # a finite position on the waypoint still reaches it
+
+
+def test_a_non_finite_flow_ends_the_episode_as_invalid_never_success():
+    flow = PoiseuilleFlow()
+    flow.scale = 1e308  # the flow's speed overflows: the bodies' positions become inf or NaN
+    task = PushingTask(Simulator(flow=flow), circle(n_waypoints=140, radius=90.0))
+    task.reset(np.random.default_rng(0))
+    result = task.step(np.zeros(2))
+    assert result.outcome == INVALID and result.terminated and task.invalid
+    assert result.outcome not in (SUCCESS, FAILURE)
+
+
+def test_a_non_finite_command_is_never_sent():
+    task = PushingTask(Simulator(), circle(n_waypoints=140, radius=90.0))
+    task.reset(np.random.default_rng(0))
+    before = task.sim.robot_xy
+    result = task.step(np.array([math.nan, 0.0]))
+    assert result.outcome == INVALID and task.invalid == "command" and task.sim.robot_xy == before
+
+
+def test_an_invalid_episode_is_a_row_with_its_quantity_and_counts_as_failure(tmp_path):
+    p = cli(*SHORT, "eval.episodes=1", "flow.scale=1e308", f"hydra.run.dir={tmp_path / 'run'}")
+    assert p.returncode == 0, p.stderr[-2000:]
+    row = pd.read_csv(tmp_path / "run" / "episodes.csv").iloc[0]
+    assert row.outcome == "invalid" and row.success == 0 and row.steps == 1 and isinstance(row.invalid, str)
+    from micropush.results import summary_table
+
+    assert summary_table(pd.read_csv(tmp_path / "run" / "episodes.csv"), ["controller"]).success.iloc[0] == 0
+
+
+# --------------------------------------------------------------------------- one run, one directory
+def test_two_runs_started_together_keep_both_results(tmp_path):
+    procs = [subprocess.Popen([sys.executable, "-m", "micropush.run", *SHORT, "eval.episodes=3"], cwd=tmp_path,
+                              env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    for proc in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err[-2000:]
+    files = sorted((tmp_path / "runs").glob("*/episodes.csv"))
+    assert len(files) == 2 and all(len(pd.read_csv(f)) == 3 for f in files)
+
+
+def test_a_second_run_into_a_directory_in_use_is_refused_and_the_first_keeps_its_rows(tmp_path):
+    out = tmp_path / "shared"
+    first = subprocess.Popen([sys.executable, "-m", "micropush.run", *SHORT, "eval.episodes=40",
+                              f"hydra.run.dir={out}"], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    deadline = time.time() + 120
+    while not (out / "status.json").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    second = cli(*SHORT, "eval.episodes=4", f"hydra.run.dir={out}")
+    _, err = first.communicate(timeout=600)
+    assert first.returncode == 0, err[-2000:]
+    assert second.returncode == 2 and "another run is using it" in one_line(second)
+    assert len(pd.read_csv(out / "episodes.csv")) == 40
+
+
+# --------------------------------------------------------------------------- resume that verifies
+def test_resume_refuses_a_truncated_result_and_leaves_the_directory_as_it_was(tmp_path):
+    out = tmp_path / "run"
+    args = [*SHORT, "eval.episodes=3", f"hydra.run.dir={out}"]
+    assert cli(*args).returncode == 0
+    csv = out / "episodes.csv"
+    csv.write_text("".join(csv.read_text().splitlines(keepends=True)[:2]))  # the header and one row
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    p = cli(*args, "eval.resume=true")
+    assert p.returncode == 2 and str(csv) in one_line(p)
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # .hydra/ included
+
+
+def test_resume_without_a_status_refuses_another_configs_store(tmp_path):
+    out = tmp_path / "run"
+    assert cli(*SHORT, "eval.episodes=2", f"hydra.run.dir={out}").returncode == 0
+    # a store left by another config, its status lost
+    (out / "status.json").unlink()
+    (out / ".progress").mkdir()
+    (out / ".progress" / "key").write_text("0123456789abcdef\n")
+    (out / ".progress" / "rows.jsonl").write_text(json.dumps({"seed": 0, "success": 1}) + "\n")
+    p = cli(*SHORT, "eval.episodes=2", "eval.resume=true", f"hydra.run.dir={out}")
+    assert p.returncode == 2 and ".progress" in one_line(p)
+
+
+def test_another_config_refused_on_resume_keeps_the_recorded_config(tmp_path):
+    out = tmp_path / "run"
+    assert cli(*SHORT, "eval.episodes=2", f"hydra.run.dir={out}").returncode == 0
+    record = (out / ".hydra" / "config.yaml").read_bytes()
+    p = cli(*SHORT, "eval.episodes=2", "controller.kp=3", "eval.resume=true", f"hydra.run.dir={out}")
+    assert p.returncode == 2 and "another config" in one_line(p)
+    assert (out / ".hydra" / "config.yaml").read_bytes() == record
+
+
+def test_a_resume_may_change_the_workers_and_progress_and_keeps_the_bytes(tmp_path):
+    out = tmp_path / "run"
+    assert cli(*SHORT, "eval.episodes=2", f"hydra.run.dir={out}").returncode == 0
+    before = (out / "episodes.csv").read_bytes()
+    p = cli(*SHORT, "eval.episodes=2", "eval.workers=2", "eval.progress=true", "eval.resume=true",
+            f"hydra.run.dir={out}")
+    assert p.returncode == 0 and "complete already" in p.stdout, p.stderr[-2000:]
+    assert (out / "episodes.csv").read_bytes() == before
+
+
+# --------------------------------------------------------------------------- training refusals
+TRAIN = ["mode=train", "controller=resrl", "controller.alpha=0.3", "train=smoke", "train.progress=false"]
+
+
+def test_a_diverged_training_is_one_line(tmp_path):
+    p = cli(*TRAIN, "train.lr=1e300", f"train.dir={tmp_path / 'train'}", f"hydra.run.dir={tmp_path / 'run'}")
+    assert p.returncode == 2 and "diverged" in one_line(p) and "train.lr" in one_line(p)
+
+
+def test_ctrl_c_during_a_training_is_one_line_and_exit_130(tmp_path):
+    train = tmp_path / "train"
+    proc = subprocess.Popen([sys.executable, "-m", "micropush.run", *TRAIN, "train.total_steps=100000",
+                             f"train.dir={train}", f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while not (train / "checkpoint").exists() and time.time() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    lines = [line for line in err.splitlines() if line.strip() and "torchrl" not in line]
+    assert proc.returncode == 130, err[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("micropush: interrupted: ") and "train.resume=true" in lines[0], err
+
+
+def test_the_shipped_residual_still_runs_on_its_nominal(tmp_path):
+    # the shipped alpha = 0.15 policy was trained on the paper-flow MPC: its default nominal
+    p = cli("curve=circle", "eval.episodes=1", "task.max_steps=30", "eval.progress=false", f"hydra.run.dir={tmp_path / 'r'}")
+    assert p.returncode == 0, p.stderr[-2000:]
