@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning mpc-reference test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference test-slurm tables figures video clean
 
 help: ## list the targets (what each costs, as measured: docs/costs.md)
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -77,7 +77,7 @@ ship-stress-policy: $(STAMP) ## copy each finished stress training into the pack
 RESULTS := analysis/results
 # The studies (analysis/studies.py declares each once): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
-STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning mpc-reference
+STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -87,7 +87,8 @@ SNAPSHOTS = $(shell for t in $(subst $(comma), ,$(TRAININGS)); do for s in $(sub
 	printf 'runs/train/%s/snapshots/step_%07d.pt\n' $$t $$s; done; done | paste -sd, -)
 ARGS_alpha-sweep = train=$(TRAIN) train.seed=$(SEEDS)
 ARGS_stress-eval = $(if $(CONTENDERS),+contender=$(CONTENDERS))
-ARGS_learning-curve = controller.policy=$(SNAPSHOTS)
+NOMINAL ?=
+ARGS_learning-curve = controller.policy=$(SNAPSHOTS) $(if $(NOMINAL),controller/nominal=$(NOMINAL))
 $(STUDIES): %: $(STAMP)
 	$(BIN)/python -m analysis $(subst -,_,$@) run $(ARGS_$@)
 
@@ -98,8 +99,9 @@ generalisation: ## the held-out curves: 4 controllers x 6 unseen curves x 20 see
 stress-eval: ## every contender of conf/contender on the flow axis x clover, square, circle x 20 seeds; CONTENDERS=stress_a030_s2 reruns only those; keeps the rows of contenders it could not rerun
 gating: ## where the residual acts: the MPC, the gated stress-trained residual (2 seeds) and its no-gate ablation x 4 flows x 3 curves x 20 seeds, traced
 mpc-tuning: ## the MPC's own parameters tuned under the stress training's randomisation (Optuna, 100 trials of 50 validation episodes); best in runs/mpc_tuning/optimization_results.yaml, shipped as conf/controller/mpc_stress.yaml
+pid-tuning: ## the PID's own parameters tuned as mpc-tuning tunes the MPC's (Optuna, 100 trials of 50 validation episodes); best in runs/pid_tuning/optimization_results.yaml, shipped as conf/controller/pid_stress.yaml
 mpc-reference: ## the MPC's paper-flow and stress-tuned parameters on mpc-tuning's 50 validation episodes (2 jobs): the reference rows of tables/mpc_tuning.md
-learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds)
+learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); NOMINAL=mpc_stress for residuals on the tuned MPC
 
 alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
 	$(BIN)/python -m micropush.run -m controller=resrl curve=clover eval.progress=false hydra.sweep.dir=runs/alpha_sweep_shipped

@@ -13,7 +13,6 @@ import pandas as pd
 
 from micropush.progress import read_status
 
-
 MANIFEST = "manifest.json"
 
 

@@ -27,9 +27,15 @@ import seaborn as sns  # noqa: E402
 from analysis.collect import collect  # noqa: E402
 from analysis.render import band, save, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
-from analysis.stress import BASE, method_of  # noqa: E402
+from analysis.stress import BASE, TUNED, method_of  # noqa: E402
 
 SCALES = (1.5, 2.0)
+
+
+def nominal_of(method: str) -> str:
+    """The MPC a method's residual corrects, whose rows its gain is read against: the stress-tuned
+    MPC for a residual trained on it (controller/nominal=mpc_stress), else the paper-flow MPC."""
+    return TUNED if "_tuned" in method else BASE
 
 
 def with_tasks(df: pd.DataFrame) -> pd.DataFrame:
@@ -45,16 +51,18 @@ def snapshots(df: pd.DataFrame) -> pd.DataFrame:
     return with_tasks(df.assign(contender=training, method=training.map(method_of), steps=df["policy.steps"].astype(int)))
 
 
-def table(snaps: pd.DataFrame, base: pd.DataFrame) -> pd.DataFrame:
+def table(snaps: pd.DataFrame, bases: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """`bases`: the rows of each nominal MPC (nominal_of) on the same cells and seeds."""
     tasks = tuple(sorted(snaps.curve.unique()))
-    base_success = cube(base, "success", tasks)
     out = []
     for (method, steps), rows in snaps.groupby(["method", "steps"], sort=True):
+        base_success = cube(bases[nominal_of(method)], "success", tasks)
         success = cube(rows, "success", tasks)
         if success is None or base_success is None:
             continue  # a snapshot with missing jobs: not a complete point
         rng = keyed_rng("learning_curve", method, int(steps))
-        row = {"method": method, "steps": int(steps), "runs": rows.contender.nunique(), "n": len(rows)}
+        row = {"method": method, "nominal": nominal_of(method), "steps": int(steps), "runs": rows.contender.nunique(),
+               "n": len(rows)}
         row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
         row["gain"], row["gain_lo"], row["gain_hi"] = stratified_bootstrap(mean_diff, [success, base_success], rng)
         out.append(row)
@@ -73,16 +81,23 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
         f = "{:+.2f}" if sign else "{:.2f}"
         return [f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
 
-    return pd.DataFrame({"method": t.method, "training steps": [f"{s // 1000}k" for s in t.steps], "runs": t.runs,
-                         "n": t.n, "success": ci("success"), "success - MPC": ci("gain", sign=True),
+    columns = {"method": t.method, "training steps": [f"{s // 1000}k" for s in t.steps], "runs": t.runs,
+               "n": t.n, "success": ci("success")}
+    if (t.nominal != BASE).any():  # a residual on the tuned MPC: its gain is over that MPC
+        columns["nominal MPC"] = t.nominal
+        columns["success - nominal MPC"] = ci("gain", sign=True)
+    else:
+        columns["success - MPC"] = ci("gain", sign=True)
+    return pd.DataFrame({**columns,
                          "final gain reached": ["from here" if r else "" for r in t.reached]})
 
 
 LEGEND = (f"Each training's validation snapshots on flow scale 1.5 and 2 x clover, square, circle x test seeds 0-19 "
           f"(n episodes per row), the runs (training seeds) pooled. Mean [95% interval, stratified bootstrap over runs "
           f"and seeds within each of the six curve x flow-scale tasks, {N_BOOT} resamples], the tasks weighted equally. "
-          "success - MPC: paired on the same seeds and cells. final gain reached: the first snapshot from which every "
-          "later snapshot's gain lies inside the final snapshot's interval.")
+          "success - MPC: paired on the same seeds and cells (where a residual corrects the stress-tuned MPC, "
+          "controller/nominal=mpc_stress, its gain is over that MPC: success - nominal MPC). final gain reached: the "
+          "first snapshot from which every later snapshot's gain lies inside the final snapshot's interval.")
 
 
 def figure(t: pd.DataFrame, base_level: float, out: Path) -> None:
@@ -104,10 +119,13 @@ def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> p
     `base_root`: the stress study's results, whose MPC rows are the baseline."""
     sns.set_theme(style="whitegrid", context="paper")
     snaps = snapshots(collect(*roots))
-    base = collect(base_root)
-    base = with_tasks(base[base.contender == BASE])
-    base = base[base.curve.isin(set(snaps.curve)) & base.seed.isin(set(snaps.seed))]
-    t = table(snaps, base)
+    rows = collect(base_root)
+    bases = {}
+    for nominal in (BASE, TUNED):
+        base = with_tasks(rows[rows.contender == nominal])
+        bases[nominal] = base[base.curve.isin(set(snaps.curve)) & base.seed.isin(set(snaps.seed))]
+    base = bases[BASE]
+    t = table(snaps, bases)
     if tables is not None:
         write(shown(t), tables / "learning_curve", LEGEND)
     if figures is not None:

@@ -1,6 +1,7 @@
-"""The MPC tuned under stress: the table of its Optuna trials, from their episode rows.
+"""The MPC and the PID tuned under stress: the tables of their Optuna trials, from their episode rows.
 
     python -m analysis mpc_tuning tables [--out DIR]   (from analysis/results)
+    python -m analysis pid_tuning tables [--out DIR]
 
 Each trial of `experiment=mpc_tuning` evaluates the nominal MPC with one set of its own parameters
 on the validation seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~
@@ -22,48 +23,53 @@ import pandas as pd
 from analysis.collect import collect
 from analysis.render import write
 from analysis.stats import bootstrap_ci, keyed_rng
-from micropush.jobs.eval import objective
+from micropush.task.metrics import objective
 
-PARAMS = ("aim_distance", "weight_robot", "weight_smooth", "v_ref", "return_gain", "gate_deg", "orbit_angle_deg")
+# the parameters each tuning searched (conf/experiment/<controller>_tuning.yaml)
+PARAMS = {"mpc": ("aim_distance", "weight_robot", "weight_smooth", "v_ref", "return_gain", "gate_deg", "orbit_angle_deg"),
+          "pid": ("v_push", "kp", "ki", "kd", "gate_deg", "orbit_angle_deg", "clearance")}
 SHOWN = 10  # trials in the table
 
 
-def trials(df: pd.DataFrame) -> pd.DataFrame:
+def trials(df: pd.DataFrame, controller: str = "mpc") -> pd.DataFrame:
     """One row per trial (its parameter set), best score first."""
-    keys = [f"controller.{p}" for p in PARAMS]
+    keys = [f"controller.{p}" for p in PARAMS[controller]]
     rows = []
     for values, g in df.groupby(keys, sort=False):
         success, lo, hi = bootstrap_ci(g.success.to_numpy(), keyed_rng("mpc_tuning", *values))
         rows.append({"score": objective(g), "success": success, "success_lo": lo, "success_hi": hi,
-                     "cte": float(g.cte_mean.mean()), "n": len(g), **dict(zip(PARAMS, values))})
+                     "cte": float(g.cte_mean.mean()), "n": len(g), **dict(zip(PARAMS[controller], values))})
     return pd.DataFrame(rows).sort_values("score", ascending=False, kind="stable").reset_index(drop=True)
 
 
-REFERENCES = {"mpc": "paper-flow MPC (mpc.yaml)", "mpc_stress": "shipped (mpc_stress.yaml)"}
+REFERENCES = {"mpc": {"mpc": "paper-flow MPC (mpc.yaml)", "mpc_stress": "shipped (mpc_stress.yaml)"},
+              "pid": {"pid": "paper-flow PID (pid.yaml)", "pid_stress": "shipped (pid_stress.yaml)"}}
+WHAT = {"mpc": "the nominal MPC's", "pid": "the PID's"}
 
 
-def draw(roots, tables: Path | None, references=()) -> pd.DataFrame:
-    """The table into `tables` (None: not written), the trials of `roots` and then the controllers
-    of REFERENCES found in `references`; returns it."""
-    t = trials(collect(*roots))
+def draw(roots, tables: Path | None, references=(), controller: str = "mpc") -> pd.DataFrame:
+    """The table of `controller`'s tuning into `tables` (None: not written), the trials of `roots`
+    and then the controllers of REFERENCES found in `references`; returns it."""
+    params = PARAMS[controller]
+    t = trials(collect(*roots), controller)
     shown = t.head(SHOWN).copy()
     shown.insert(0, "rank", [str(r) for r in range(1, len(shown) + 1)])
     if references:
         ref = collect(*references)
-        rows = [trials(ref[ref.controller == name]).assign(rank=label) for name, label in REFERENCES.items()
-                if (ref.controller == name).any()]
+        rows = [trials(ref[ref.controller == name], controller).assign(rank=label)
+                for name, label in REFERENCES[controller].items() if (ref.controller == name).any()]
         shown = pd.concat([shown, *rows], ignore_index=True)
     shown["success"] = [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in zip(shown.success, shown.success_lo,
                                                                                shown.success_hi)]
     shown = shown.drop(columns=["success_lo", "success_hi"])
-    for col in ("score", "cte", *PARAMS):
+    for col in ("score", "cte", *params):
         shown[col] = [f"{v:.4g}" if col == "weight_smooth" else f"{v:.3f}" for v in shown[col]]
-    note = (f"The {SHOWN} best of {len(t)} Optuna trials (TPE, seed 0) of the nominal MPC's parameters on validation "
+    note = (f"The {SHOWN} best of {len(t)} Optuna trials (TPE, seed 0) of {WHAT[controller]} parameters on validation "
             "seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode). "
             "score: success - 0.01 x mean |CTE| (px), what the sweep maximised; success: mean [95% percentile-bootstrap "
-            "CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/mpc_stress.yaml. "
-            "The last rows: the MPC with its paper-flow parameters and with the shipped tuning on the same episodes "
-            "(experiment=mpc_reference).")
+            f"CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/{controller}_stress.yaml. "
+            f"The last rows: the {controller.upper()} with its paper-flow parameters and with the shipped tuning on the same "
+            "episodes (experiment=mpc_reference).")
     if tables is not None:
-        write(shown, tables / "mpc_tuning", note)
+        write(shown, tables / f"{controller}_tuning", note)
     return shown

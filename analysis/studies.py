@@ -104,6 +104,12 @@ def _mpc_tuning(results: Path, out: Path) -> None:
     mpc_tuning.draw([results / "mpc_tuning"], out, [results / "mpc_reference"])
 
 
+def _pid_tuning(results: Path, out: Path) -> None:
+    from analysis import mpc_tuning
+
+    mpc_tuning.draw([results / "pid_tuning"], out, [results / "mpc_reference"], controller="pid")
+
+
 def _figures_of(draw):
     return lambda results, out: draw(results, None, out)
 
@@ -133,7 +139,10 @@ STUDIES = {s.name: s for s in (
     Study("mpc_tuning", "the nominal MPC's own parameters tuned under the stress randomisation (Optuna trials)",
           _mpc_tuning, None, sweep="runs/mpc_tuning", publish=("--trace-seeds", "", "--format", "parquet"),
           blas_pin=True, needs=("mpc_reference",)),
-    Study("mpc_reference", "the MPC's paper-flow and stress-tuned parameters on the tuning's validation episodes",
-          None, None, sweep="runs/mpc_reference", publish=("--trace-seeds", ""), blas_pin=True),
+    Study("pid_tuning", "the PID's own parameters tuned under the stress randomisation (Optuna trials, the MPC's budget)",
+          _pid_tuning, None, sweep="runs/pid_tuning", publish=("--trace-seeds", "", "--format", "parquet"),
+          blas_pin=True, needs=("mpc_reference",)),
+    Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
+          None, None, sweep="runs/mpc_reference", publish=("--trace-seeds", "", "--keep", "controller"), blas_pin=True),
     Study("curves", "the reference curves of conf/curve (no experiment)", None, _curves),
 )}

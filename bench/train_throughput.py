@@ -4,9 +4,11 @@ Both run the paper's update ratio (one environment step, then 2 gradient steps o
 [256, 256] actor and twin critics, buffer 1e5) on the clover training environment with the MPC
 inside, single-threaded, after a warm-up that fills the buffer. Prints env steps/s for each of
 ours (the default float32 fused loss, its opt-in bfloat16 variant, TorchRL's SACLoss) and SB3's,
-the ratios, and where our loop's time goes; then the cheaper protocol (train=fast: 1 update every
-4 environment steps) beside the paper's (train=sac), both measured in the same run, and the
-cheaper protocol with LayerNorm critics (train.critic_layernorm=true).
+the ratios, and where our loop's time goes; then the cheaper protocols (train=fast: 1 update every
+4 environment steps; train=lean: fast stopped at 2e5 steps) beside the paper's (train=sac), all
+measured in the same run (wall and CPU time, and the ratio of a whole training's CPU time), and
+the cheaper protocol with LayerNorm critics (train.critic_layernorm=true). `--protocols` prints
+only the protocols' table.
 
 It also times the bare-update floor: one SAC update written in plain PyTorch (cleanrl style: two
 `nn.Linear` critics, their targets, the actor, fused Adam, Polyak targets) on random batches of the
@@ -53,9 +55,9 @@ def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **
         env = trainer.env
         if preset != "sac":
             trainer.cfg.total_steps = trainer.step + steps
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             trainer.train(evaluate=False)
-            return steps / (time.perf_counter() - t0), {}
+            return steps / (time.perf_counter() - t0), {"cpu_rate": steps / (time.process_time() - c0)}
         parts = {"env step (MPC + sim)": 0.0, "2 SAC updates": 0.0}
         n = 100
         for _ in range(n):
@@ -68,11 +70,12 @@ def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **
             parts["2 SAC updates"] += time.perf_counter() - t1
         parts = {k: 1e3 * v / n for k, v in parts.items()}
         trainer.cfg.total_steps = trainer.step + steps
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         trainer.train(evaluate=False)  # the real loop: act, step, store, normalise, 2 updates
         rate = steps / (time.perf_counter() - t0)
+        cpu_rate = steps / (time.process_time() - c0)
     parts["loop total"] = 1e3 / rate
-    return rate, parts
+    return rate, {**parts, "cpu_rate": cpu_rate}
 
 
 def bare_update_ms(n: int = 300, hidden: int = 256, batch: int = 256, obs_dim: int = 16, act_dim: int = 2) -> float:
@@ -150,11 +153,35 @@ def sb3(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def protocols(steps: int) -> dict:
+    """The paper's protocol (train=sac) beside the cheaper ones (train=fast, train=lean), same loop
+    and loss, measured in this run: env steps/s of wall and of the process's CPU time, and what a
+    whole training of each costs (its total_steps at that rate; validation not included)."""
+    rows = {}
+    for preset, timed in (("sac", steps), ("fast", 4 * steps), ("lean", 4 * steps)):
+        wall, parts = ours(timed, "fused", "fp32", preset=preset)
+        rows[preset] = (wall, parts["cpu_rate"], train_config(preset).total_steps)
+    sac_cpu = rows["sac"][2] / rows["sac"][1]
+    print("Training protocols, 1 thread (validation not included; CPU: the process's own time):")
+    about = {"sac": "the paper's: 2 updates every step", "fast": "1 update every 4 steps",
+             "lean": "train=fast stopped at 2e5 steps"}
+    for preset, (wall, cpu, total) in rows.items():
+        whole = total / cpu
+        print(f"  train={preset:5s} ({about[preset]:34s}) {wall:6.1f} env steps/s wall, {cpu:6.1f} per CPU-second; "
+              f"{total:7d} steps: a training {whole / 3600:.2f} h of CPU ({whole:6.0f} s), {whole / sac_cpu:.3f} of train=sac's",
+              flush=True)
+    return rows
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
+    p.add_argument("--protocols", action="store_true", help="only the protocols' table (sac, fast, lean)")
     args = p.parse_args()
     torch.set_num_threads(1)
+    if args.protocols:
+        protocols(args.steps)
+        return
     flag = native_bf16()
     print(f"native bfloat16 on this CPU: {flag or 'none (no avx512_bf16 / amx_bf16): train.precision=bf16 is refused, not timed'}")
     variants = {"train.loss=fused (default)": ("fused", "fp32"), "train.loss=torchrl": ("torchrl", "fp32")}
@@ -163,19 +190,13 @@ def main() -> None:
     rates = {}
     for name, (loss, precision) in variants.items():
         rates[name], parts = ours(args.steps, loss, precision)
-        print(f"  where one step of ours ({name}) goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()),
-              flush=True)
-    # the cheaper protocol against the paper's, same loop and loss, measured in this run
+        print(f"  where one step of ours ({name}) goes (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items()
+                                                                          if k != "cpu_rate"), flush=True)
+    protocols(args.steps)
     fast = ours(4 * args.steps, "fused", "fp32", preset="fast")[0]
-    paper = rates["train.loss=fused (default)"]
-    steps = train_config().total_steps
-    print(f"Training protocols, {steps} env steps each, 1 thread (validation not included):")
-    print(f"  train=sac (the paper's: 2 updates every step)  {paper:6.1f} env steps/s   a training {steps / paper / 3600:.2f} h")
-    print(f"  train=fast (1 update every 4 steps)          {fast:6.1f} env steps/s   a training {steps / fast / 3600:.2f} h "
-          f"({paper / fast:.2f} of the paper protocol's time)", flush=True)
     normed = ours(4 * args.steps, "fused", "fp32", preset="fast", critic_layernorm=True)[0]
-    print(f"  train=fast train.critic_layernorm=true       {normed:6.1f} env steps/s   a training {steps / normed / 3600:.2f} h "
-          f"({fast / normed:.2f} of train=fast's time)", flush=True)
+    print(f"  train=fast train.critic_layernorm=true {normed:6.1f} env steps/s ({fast / normed:.2f} of train=fast's time)",
+          flush=True)
     floor = bare_update_ms()
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")

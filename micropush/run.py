@@ -184,6 +184,15 @@ def precheck(args: list[str]) -> None:
         fail(f"{run_dir} is not allowed with an experiment: an experiment is a multirun, whose jobs go under "
              "hydra.sweep.dir (pass hydra.sweep.dir=<dir>)")
     for o in parsed:
+        if o.get_key_element().lstrip("+~") == "hydra.launcher.n_jobs" and not o.is_sweep_override():
+            value = o.value()
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 256:
+                fail(f"hydra.launcher.n_jobs={value!r} is not allowed: must be an integer in 1-256 (jobs at a time)")
+        if o.get_key_element().lstrip("+~") in ("hydra.run.dir", "hydra.sweep.dir") and not o.is_sweep_override():
+            try:  # before Hydra makes it absolute: an empty one would be the working directory
+                rundir.check("" if o.value() is None else str(o.value()), key=o.get_key_element().lstrip("+~"))
+            except rundir.RunDirError as e:
+                fail(str(e))
         if o.get_key_element().lstrip("+~") == "controller.nominal":
             # the name must say which MPC controller.mpc is: only its group option sets both
             fail(f"{o.input_line} is not allowed: the nominal MPC is chosen with controller/nominal=<option> "

@@ -38,21 +38,21 @@ class TraceSource:
         run_dir = Path(run_dir)
         path = run_dir / "trace.parquet"
         if not path.exists():
-            raise SystemExit(f"micropush.view: error: {path} does not exist (a run with eval.trace=true writes it)")
+            fail(f"{path} does not exist (a run with eval.trace=true writes it)")
         tr = pd.read_parquet(path)
         for key, value in (pick or {}).items():
             if value not in set(tr[key]):
-                raise SystemExit(f"micropush.view: error: --{key} {value} is not in {path} "
+                fail(f"--{key} {value} is not in {path} "
                                  f"({key}s: {', '.join(sorted(map(str, set(tr[key]))))})")
             tr = tr[tr[key] == value]
         for key in ("controller", "curve"):
             if tr[key].nunique() > 1:
-                raise SystemExit(f"micropush.view: error: {path} holds several {key}s "
+                fail(f"{path} holds several {key}s "
                                  f"({', '.join(sorted(map(str, set(tr[key]))))}): choose one with --{key}")
         seeds = sorted(tr.seed.unique())
         seed = seeds[0] if seed is None else seed
         if seed not in seeds:
-            raise SystemExit(f"micropush.view: error: --seed {seed} is not in {path} (seeds: {', '.join(map(str, seeds))})")
+            fail(f"--seed {seed} is not in {path} (seeds: {', '.join(map(str, seeds))})")
         self.df = tr[tr.seed == seed].reset_index(drop=True)
         cfg_path, rows = run_dir / ".hydra" / "config.yaml", run_dir / "episodes.csv"
         if cfg_path.exists():
@@ -89,7 +89,7 @@ class LiveSource:
         try:
             validate(self.cfg)
         except ConfigError as e:
-            raise SystemExit(f"micropush.view: error: {e}") from None
+            fail(f"{e}")
         self.episode = Episode(build_task(self.cfg), build_controller(self.cfg), seed)
         self.columns = TRACE_COLUMNS
         self.title = f"{' '.join(overrides) or 'defaults'} (seed {seed}, live)"
@@ -201,6 +201,12 @@ class Viewer:
         return self.dynamic()
 
 
+def fail(message: str) -> None:
+    """The one-line refusal of every micropush command: the prefix, the message, exit 2."""
+    print(f"micropush: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def benchmark(viewer: Viewer, source) -> None:
     """Print the frame rate of playing: the static figure once, then per frame only the moving
     artists (blitting), on every control step of the episode; and a full redraw's for comparison."""
@@ -250,7 +256,7 @@ class OneLineParser(argparse.ArgumentParser):
     """Bad arguments get one line (argparse adds a usage line; --help still shows it)."""
 
     def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"micropush: error: {message}\n")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -294,7 +300,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         viewer = Viewer(source, interactive=not headless)
     except SceneError as e:
-        raise SystemExit(f"micropush.view: error: {e}") from None
+        fail(f"{e}")
     if args.benchmark:
         benchmark(viewer, source)
         return

@@ -31,7 +31,21 @@ class Mutant:
     tests: tuple[str, ...]  # pytest arguments: files or node ids
 
 
+LOOP = ("tests/test_learning_loop.py",)
 MUTANTS = (
+    # the learning loop's wiring
+    Mutant("update bootstraps from the current observation", "micropush/learn/sac.py",
+           'obs, next_obs, term = norm(batch["observation"]), norm(batch["next", "observation"]), batch["next", "terminated"]',
+           'obs, next_obs, term = norm(batch["observation"]), norm(batch["observation"]), batch["next", "terminated"]', LOOP),
+    Mutant("target networks at 10x tau", "micropush/learn/sac.py",
+           "return loss, fused, SoftUpdate(loss, tau=cfg.tau)", "return loss, fused, SoftUpdate(loss, tau=10 * cfg.tau)", LOOP),
+    Mutant("reward scale from the reward, not the return", "micropush/learn/normalize.py",
+           "self.stats.update(np.array([self.ret]))", "self.stats.update(np.array([r]))", LOOP),
+    Mutant("a terminated transition bootstraps", "micropush/learn/fused_loss.py",
+           "target = reward + self.gamma * (~terminated).to(reward.dtype) * next_value",
+           "target = reward + self.gamma * next_value", LOOP),
+    Mutant("update ignores the reward scale", "micropush/learn/sac.py",
+           "r = torch.as_tensor(self.rew_scale(r.numpy()), dtype=torch.float32)", "r = r", LOOP),
     # physics and the envelope
     Mutant("envelope at 0.9 v_max", "micropush/sim/actuation.py",
            "scale = min(1.0, v_max / (math.hypot(ux, uy) + eps))", "scale = min(1.0, 0.9 * v_max / (math.hypot(ux, uy) + eps))",
@@ -51,8 +65,14 @@ MUTANTS = (
            "self.r_wp = float(reach_radius)", "self.r_wp = 2.0 * float(reach_radius)",
            ("tests/test_task.py",)),
     Mutant("reach at < r_wp instead of <=", "micropush/task/waypoints.py",
-           "if math.hypot(cx - wx, cy - wy) > self.r_wp:", "if math.hypot(cx - wx, cy - wy) >= self.r_wp:",
+           "if not math.hypot(cx - wx, cy - wy) <= self.r_wp:", "if not math.hypot(cx - wx, cy - wy) < self.r_wp:",
            ("tests/test_task.py",)),
+    Mutant("a NaN position reaches the waypoint", "micropush/task/waypoints.py",
+           "if not math.hypot(cx - wx, cy - wy) <= self.r_wp:", "if math.hypot(cx - wx, cy - wy) > self.r_wp:",
+           ("tests/test_no_wrong_result.py::test_a_nan_position_reaches_no_waypoint",)),
+    Mutant("no finite-state guard", "micropush/task/pushing.py",
+           "        if bad:\n            return self._invalid(bad)", "        if False:\n            return self._invalid(bad)",
+           ("tests/test_no_wrong_result.py",)),
     # seeding
     Mutant("one seed stream for task and controller", "micropush/seeding.py",
            "return np.random.default_rng(task_ss), np.random.default_rng(controller_ss)",

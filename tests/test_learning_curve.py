@@ -28,7 +28,7 @@ def test_gains_are_paired_with_the_mpc_and_the_final_gain_is_reached_where_it_st
     snaps = snapshots(pd.concat(frames, ignore_index=True))
     assert set(snaps.contender) == {"stress_a030_fast_s0", "stress_a030_fast_s1"} and set(snaps.method) == {"stress_a030_fast"}
     base = snapshots(rows("runs/train/mpc/snapshots/x.pt", 0, mpc)).assign(contender="mpc")
-    t = table(snaps, base)
+    t = table(snaps, {"mpc": base, "mpc_stress": base})
     assert list(t.steps) == [50000, 100000, 200000, 300000, 400000] and set(t.runs) == {2}
     gain = (better.mean() - mpc.mean())
     assert t.gain.tolist() == [0.0, gain, 0.0, gain, gain]  # paired on the seeds: exactly the difference

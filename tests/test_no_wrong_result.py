@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
@@ -169,3 +170,60 @@ def test_the_shipped_residual_still_runs_on_its_nominal(tmp_path):
     # the shipped alpha = 0.15 policy was trained on the paper-flow MPC: its default nominal
     p = cli("curve=circle", "eval.episodes=1", "task.max_steps=30", "eval.progress=false", f"hydra.run.dir={tmp_path / 'r'}")
     assert p.returncode == 0, p.stderr[-2000:]
+
+
+# --------------------------------------------------------------------------- every input bounded
+def schema_fields():
+    import dataclasses
+
+    import micropush.schema as schemas
+
+    for name in dir(schemas):
+        cls = getattr(schemas, name)
+        if isinstance(cls, type) and dataclasses.is_dataclass(cls) and name.endswith("Schema"):
+            for f in dataclasses.fields(cls):
+                yield f"{name}.{f.name}", f
+
+
+def test_every_integer_field_of_every_schema_has_an_upper_bound():
+    """An integer sizes an allocation or a loop (steps, waypoints, layers, seeds, workers): each has
+    a bound above. A float allocates and loops nothing; a huge one is checked finite by the schema,
+    and one that makes the plant non-finite ends its episode as invalid (tests above)."""
+    unbounded = []
+    for key, f in schema_fields():
+        meta, kind = f.metadata, str(f.type)
+        if "int" in kind and not (meta.get("le") is not None or meta.get("lt") is not None or meta.get("choices")):
+            unbounded.append(key)
+    assert not unbounded, unbounded
+
+
+def test_a_policy_shape_record_is_checked_before_anything_is_allocated(tmp_path):
+    import torch
+
+    from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy
+
+    blob = torch.load(resolve_policy("resrl_clover_a015"), weights_only=True)
+    blob["hidden"] = [100_000, 100_000]  # 1e10 weights, were it built
+    torch.save(blob, tmp_path / "policy.pt")
+    with pytest.raises(PolicyFileError, match="shape record"):
+        load_policy(tmp_path / "policy.pt")
+
+
+# --------------------------------------------------------------------------- the analysis refuses bad input
+def test_a_truncated_published_results_file_is_refused_in_one_line_naming_it(tmp_path, capsys):
+    import shutil
+
+    from analysis.collect import collect
+
+    study = tmp_path / "main_table"
+    shutil.copytree(ROOT / "analysis" / "results" / "main_table", study)
+    csv = study / "episodes.csv"
+    assert len(collect(study)) == 240  # as published, its manifest agrees
+    csv.write_text("".join(csv.read_text().splitlines(keepends=True)[:100]))
+    with pytest.raises(SystemExit) as e:
+        collect(study)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(err) == 1 and str(csv) in err[0] and err[0].startswith("micropush: error: ")
+    csv.write_bytes(b"\x00\x01 not a table")
+    with pytest.raises(SystemExit):
+        collect(study)

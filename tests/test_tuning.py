@@ -40,7 +40,7 @@ def test_the_tuning_table_ranks_trials_by_the_objective(tmp_path):
     rows = []
     for i, (success, cte) in enumerate(((1, 2.0), (0, 1.0), (1, 1.0), (1, 3.0))):
         trial = i // 2  # two trials of two episodes: (1, 0) and (1, 1)
-        rows.append({"success": success, "cte_mean": cte, **{f"controller.{p}": float(trial) for p in PARAMS}})
+        rows.append({"success": success, "cte_mean": cte, **{f"controller.{p}": float(trial) for p in PARAMS["mpc"]}})
     t = trials(pd.DataFrame(rows))
     assert list(t.aim_distance) == [1.0, 0.0] and list(t.n) == [2, 2]
     assert t.score.tolist() == pytest.approx([1.0 - 0.01 * 2.0, 0.5 - 0.01 * 1.5])
@@ -54,7 +54,7 @@ def test_the_shipped_stress_tuned_mpc_is_the_best_committed_trial():
 
     best = trials(collect(ROOT / "analysis" / "results" / "mpc_tuning")).iloc[0]
     shipped = compose_config(["controller=mpc_stress"]).controller
-    for p in PARAMS:
+    for p in PARAMS["mpc"]:
         assert shipped[p] == best[p], p  # exactly the trial's values, not rounded
     assert best.n == 50 and shipped.horizon == compose_config(["controller=mpc"]).controller.horizon
 
@@ -69,7 +69,7 @@ def test_the_reference_rows_rerun_the_tunings_episodes_and_the_shipped_mpc_repea
     ref = collect(ROOT / "analysis" / "results" / "mpc_reference")
     shipped = ref[ref.controller == "mpc_stress"].set_index("seed").sort_index()
     best = tuning
-    for p in PARAMS:
+    for p in PARAMS["mpc"]:
         best = best[best[f"controller.{p}"] == shipped[f"controller.{p}"].iloc[0]]
     best = best.set_index("seed").sort_index()
     assert list(shipped.index) == list(range(1000, 1050)) == list(best.index)

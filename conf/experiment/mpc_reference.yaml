@@ -3,7 +3,8 @@
 # the shipped stress tuning (conf/controller/mpc_stress.yaml) on experiment=mpc_tuning's 50
 # validation episodes (clover, seeds 1000-1049, the stress training's resets and flow draws). The
 # tuned one repeats the best trial's episodes; tables/mpc_tuning.md lists both below the trials.
-#   python -m micropush.run experiment=mpc_reference          (2 jobs, under a minute each)
+# The same for the PID (conf/controller/pid.yaml, pid_stress.yaml; tables/pid_tuning.md).
+#   python -m micropush.run experiment=mpc_reference          (4 jobs, under a minute each)
 defaults:
   - override /curve: clover
   - override /task: stress_validation
@@ -22,4 +23,4 @@ hydra:
     subdir: ${hydra:runtime.choices.controller}
   sweeper:
     params:
-      controller: mpc,mpc_stress
+      controller: mpc,mpc_stress,pid,pid_stress   # controller=pid,pid_stress reruns those alone (the others' rows are kept)

@@ -18,6 +18,7 @@ from micropush.progress import Progress, config_key
 from micropush.results import flatten, write_atomic
 from micropush.rollout import iter_episodes
 from micropush.sweep_report import in_multirun
+from micropush.task.metrics import objective  # noqa: F401  (the sweeper's score, imported from here by the entry point)
 
 
 def config_columns(cfg: DictConfig, choices: dict) -> dict:
@@ -36,12 +37,6 @@ def config_columns(cfg: DictConfig, choices: dict) -> dict:
     if cols.get("controller.policy"):
         cols.update(policy_columns(str(cols["controller.policy"])))
     return cols
-
-
-def objective(episodes: pd.DataFrame) -> float:
-    """A run's score for a hyperparameter search (hydra/sweeper=optuna maximises it): the success
-    rate, ties broken by the mean CTE (px) at 0.01 per px, which never outweighs one episode in 100."""
-    return float(episodes.success.mean() - 0.01 * episodes.cte_mean.mean())
 
 
 class Interrupted(SystemExit):

@@ -118,6 +118,9 @@ def resample(points: np.ndarray, n: int, closed: bool = True) -> np.ndarray:
 UM_PER_PX = 0.345
 
 
+MAX_FILE_BYTES = 50_000_000
+
+
 def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool = True, centre: bool = False,
               fit: float | None = None) -> np.ndarray:
     """A curve from a CSV (columns x, y, with or without a header) or a .npy (N, 2) file.
@@ -141,6 +144,9 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
         raise ValueError(f"{where} is not allowed: no such file")
     if units not in ("px", "um"):
         raise ValueError(f"curve.units={units!r} is not allowed: must be px or um")
+    if p.stat().st_size > MAX_FILE_BYTES:  # parsed whole, several times: bounded before it is read
+        raise ValueError(f"{where} is not allowed: {p.stat().st_size / 1e6:.0f} MB, over the {MAX_FILE_BYTES / 1e6:.0f} MB "
+                         f"a curve file may be (it is resampled to curve.n_waypoints points anyway)")
     try:
         if p.suffix == ".npy":
             pts = np.load(p, allow_pickle=False)
@@ -157,7 +163,11 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
     except (ValueError, OSError, UnicodeDecodeError) as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ValueError(f"{where} is not allowed: unreadable or non-numeric rows ({first[:100]})") from None
-    pts = np.asarray(pts, dtype=float)
+    try:
+        pts = np.asarray(pts, dtype=float)
+    except (TypeError, ValueError):  # a structured or object array
+        raise ValueError(f"{where} is not allowed: its array is not plain numbers (dtype {getattr(pts, 'dtype', '?')}); "
+                         "save an (N, 2) float array") from None
     if pts.ndim != 2 or pts.shape[1] != 2:
         # a third column could be anything (z, time, an index): which two are x, y is not guessed
         raise ValueError(f"{where} is not allowed: need two columns x, y, exactly (or a header naming x and y) "
@@ -173,7 +183,11 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
         pts = pts - (pts.min(axis=0) + pts.max(axis=0)) / 2.0
     if fit is not None:
         half = float(np.max(pts.max(axis=0) - pts.min(axis=0))) / 2.0
-        pts = pts * (fit / half)
+        scaled = pts * (fit / half) if half > 0 else np.full_like(pts, np.inf)
+        if not np.isfinite(scaled).all() or not np.isfinite(fit / half if half > 0 else np.inf):
+            raise ValueError(f"{where} is not allowed with curve.fit={fit:g}: it is {half:.3g} px across (half-size), too "
+                             "small to be scaled to that size in floating point")
+        pts = scaled
     keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 0])  # repeated points add no length
     pts = pts[keep]
     if closed and len(pts) > 1 and np.array_equal(pts[0], pts[-1]):

@@ -54,3 +54,10 @@ class EpisodeMetrics:
             "command_variation": self.du_sum / max(self.steps - 1, 1),
             "contact_fraction": self.contact_steps / n,
         }
+
+
+def objective(episodes) -> float:
+    """A run's score for a hyperparameter search (hydra/sweeper=optuna maximises it), from its
+    episode rows (a DataFrame): the success rate, ties broken by the mean CTE (px) at 0.01 per px,
+    which never outweighs one episode in 100."""
+    return float(episodes.success.mean() - 0.01 * episodes.cte_mean.mean())
