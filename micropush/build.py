@@ -65,6 +65,10 @@ def check_in_workspace(waypoints, cfg: DictConfig, curve: DictConfig | None = No
         raise ValueError(f"{name} is not allowed: it is {size:.3g} px across (half-size), less than "
                          f"{MIN_SIZE_IN_REACH:g} reach radii (task.reach_radius={r:g}); a lap of it is won standing still")
     room = sim.half_extent - sim.cell_radius - 2.0 * sim.robot_radius - task.spawn_gap
+    if not room > 0:
+        raise ValueError(f"simulator.robot_radius={sim.robot_radius:g} is not allowed with simulator.cell_radius="
+                         f"{sim.cell_radius:g}, task.spawn_gap={task.spawn_gap:g} and simulator.half_extent="
+                         f"{sim.half_extent:g}: the cell with the robot behind it does not fit inside the walls")
     jitter = float(task.centre_jitter) * np.sqrt(2.0) if randomize else 0.0
     reach = float(np.abs(w).max()) * high + jitter
     if not reach <= room:

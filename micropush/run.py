@@ -190,7 +190,7 @@ def precheck(args: list[str]) -> None:
                 fail(f"hydra.launcher.n_jobs={value!r} is not allowed: must be an integer in 1-256 (jobs at a time)")
         if o.get_key_element().lstrip("+~") in ("hydra.run.dir", "hydra.sweep.dir") and not o.is_sweep_override():
             try:  # before Hydra makes it absolute: an empty one would be the working directory
-                rundir.check("" if o.value() is None else str(o.value()), key=o.get_key_element().lstrip("+~"))
+                rundir.check("" if o.value() is None else str(o.value()), key=o.get_key_element().lstrip("+~"), probe=True)
             except rundir.RunDirError as e:
                 fail(str(e))
         if o.get_key_element().lstrip("+~") == "controller.nominal":
@@ -209,6 +209,7 @@ def precheck(args: list[str]) -> None:
     variants = variants or [fixed]
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         for overrides in variants:
+            check_stress_label(overrides)
             try:
                 cfg = compose(config_name="config", overrides=overrides)
             except Exception as e:  # noqa: BLE001
@@ -221,7 +222,58 @@ def precheck(args: list[str]) -> None:
                 fail(one_line(e))
 
 
+def check_stress_label(overrides: list[str]) -> None:
+    """A stress option sets plant values and labels its rows with them (stress.axis, stress.level):
+    an override of one of those values would leave the label untrue, so it is refused."""
+    from omegaconf import OmegaConf
+
+    from micropush.results import flatten
+
+    choice = next((o.split("=", 1)[1] for o in reversed(overrides) if o.split("=", 1)[0] == "stress"), None)
+    path = Path(CONF_DIR) / "stress" / f"{choice}.yaml"
+    if choice is None or not path.is_file():
+        return
+    sets = {k: v for k, v in flatten(OmegaConf.to_container(OmegaConf.load(path))).items()
+            if not k.startswith(("stress.", "defaults"))}
+    for o in overrides:
+        key = o.split("=", 1)[0].lstrip("+~")
+        if key in sets:
+            fail(f"{o} is not allowed with stress={choice}: that stress sets {key}={sets[key]} and labels its rows "
+                 f"so; drop one of them (stress=nominal leaves the plant as configured)")
+
+
+# the groups a user picks, in the order of conf/config.yaml; the studies' own groups come last
+USER_GROUPS = ("simulator", "flow", "curve", "task", "controller", "controller/nominal", "eval", "train", "reward",
+               "logger", "stress", "experiment", "hydra/launcher", "hydra/sweeper")
+STUDY_GROUPS = ("variant", "contender")
+
+
+def print_help() -> None:
+    """`--help`: the groups a user picks with their options, then the studies' groups (the schemas'
+    internal groups are not listed)."""
+    conf = Path(CONF_DIR)
+
+    def options(group: str) -> str:
+        if group == "hydra/sweeper":  # the plugins' own options
+            return "basic, optuna (experiment=mpc_tuning, pid_tuning)"
+        return ", ".join(sorted(p.stem for p in (conf / group).glob("*.yaml")))
+
+    print(__doc__.split("\n\n")[0].replace("\n", " "))
+    print("\nusage: python -m micropush.run [-m] [group=option ...] [key=value ...]\n")
+    print("== Configuration groups (group=option) ==")
+    for group in USER_GROUPS:
+        print(f"{group}: {options(group)}")
+    print("\n== The studies' groups (set by their experiments: +variant=..., +contender=...) ==")
+    for group in STUDY_GROUPS:
+        print(f"{group}: {options(group)}")
+    print("\nEvery key can be overridden (key=value); python -m micropush.run --cfg job [overrides] prints the composed "
+          "config, and --hydra-help Hydra's own flags. README.md and docs/ describe each group.")
+
+
 def cli() -> None:
+    if any(a in ("--help", "-h") for a in sys.argv[1:]):
+        print_help()
+        return
     precheck(sys.argv[1:])
     main()
     if SweepReport.failed:

@@ -25,8 +25,10 @@ class RunDirError(ValueError):
     """A run directory that cannot be used; the message is one line naming it."""
 
 
-def check(directory: str | os.PathLike, key: str = "hydra.run.dir") -> Path:
-    """`directory` as a Path, or a one-line RunDirError if no run may write there."""
+def check(directory: str | os.PathLike, key: str = "hydra.run.dir", probe: bool = False) -> Path:
+    """`directory` as a Path, or a one-line RunDirError if no run may write there; `probe`: also
+    make it (and the folders above it that are missing) and remove what was made, so that one
+    that cannot be made is refused before anything runs."""
     text = str(directory).strip()
     if text in ("", "."):
         raise RunDirError(f"{key}={text!r} is not allowed: a run needs a directory of its own (the default: runs/<time>_<controller>_<curve>)")
@@ -39,6 +41,14 @@ def check(directory: str | os.PathLike, key: str = "hydra.run.dir") -> Path:
                           "of its own, e.g. runs/<name>")
     if path.exists() and not path.is_dir():
         raise RunDirError(f"{key}={text!r} is not allowed: it is a file, not a directory")
+    if probe and not path.exists():
+        missing = [p for p in (resolved, *resolved.parents) if not p.exists()]
+        try:
+            resolved.mkdir(parents=True)
+        except OSError as e:
+            raise RunDirError(f"{key}={text!r} is not allowed: it cannot be made ({e.strerror})") from None
+        for made in missing:  # deepest first: the probe leaves nothing behind
+            made.rmdir()
     return path
 
 

@@ -77,6 +77,14 @@ BAD = [
     # the nominal MPC of a residual comes with its group option, and must be the policy's
     (["controller.nominal=mpc_stress"], "controller/nominal=<option>"),
     (["controller/nominal=mpc_stress"], "trained on controller/nominal=mpc"),
+    # a stress's label must stay true; refusals that name the key or the file
+    (["stress=latency_1", "simulator.latency_steps=5"], "simulator.latency_steps=5 is not allowed with stress=latency_1"),
+    (["controller=pid", "curve=file", "curve.path=/dev/zero"], "'/dev/zero' is not allowed: it is not a regular file"),
+    (["controller=pid", "simulator.robot_radius=1000"], "simulator.robot_radius=1000"),
+    (["hydra.run.dir=afile/run"], "hydra.run.dir='afile/run'"),
+    (["hydra.run.dir=afile"], "it is a file"),
+    (["-m", "controller=pid,mpc", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs=0"),
+    (["controller=pid", "curve=file", "curve.path=structured.npy"], "structured.npy"),
 ]
 
 
@@ -102,6 +110,10 @@ def files(d: Path) -> None:
     torch.save(blob, d / "misshapen" / "policy.pt")
     shutil.copy(shipped.with_suffix(".json"), d / "misshapen" / "policy.json")
     (d / "tiny.csv").write_text("x,y\n0,0\n1e-300,0\n1e-300,1e-300\n")
+    (d / "afile").write_text("not a directory")
+    import numpy as np
+
+    np.save(d / "structured.npy", np.zeros(4, dtype=[("x", "f8"), ("y", "f8")]))
     import json
 
     sidecar = json.loads(shipped.with_suffix(".json").read_text())

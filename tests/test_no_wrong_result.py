@@ -227,3 +227,11 @@ def test_a_truncated_published_results_file_is_refused_in_one_line_naming_it(tmp
     csv.write_bytes(b"\x00\x01 not a table")
     with pytest.raises(SystemExit):
         collect(study)
+
+
+def test_help_lists_the_groups_a_user_picks_first_and_no_internal_schema_group():
+    p = cli("--help")
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = p.stdout
+    assert "schema/" not in out
+    assert out.index("controller: ") < out.index("controller/nominal: ") < out.index("variant: ") < out.index("contender: ")

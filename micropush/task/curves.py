@@ -140,8 +140,10 @@ def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"{where} is not allowed: it is a directory, not a curve file (.csv or .npy)")
-    if not p.is_file():
+    if not p.exists():
         raise ValueError(f"{where} is not allowed: no such file")
+    if not p.is_file():
+        raise ValueError(f"{where} is not allowed: it is not a regular file (a device, a pipe or a socket)")
     if units not in ("px", "um"):
         raise ValueError(f"curve.units={units!r} is not allowed: must be px or um")
     if p.stat().st_size > MAX_FILE_BYTES:  # parsed whole, several times: bounded before it is read
