@@ -19,6 +19,7 @@ how far any loop on this machine could go.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
@@ -54,7 +55,7 @@ def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **
         trainer.train(evaluate=False)  # the warm-up: uniform actions fill the buffer, no updates
         env = trainer.env
         if preset != "sac":
-            trainer.cfg.total_steps = trainer.step + steps
+            trainer.cfg = dataclasses.replace(trainer.cfg, total_steps=trainer.step + steps)
             t0, c0 = time.perf_counter(), time.process_time()
             trainer.train(evaluate=False)
             return steps / (time.perf_counter() - t0), {"cpu_rate": steps / (time.process_time() - c0)}
@@ -69,7 +70,7 @@ def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **
             parts["env step (MPC + sim)"] += t1 - t0
             parts["2 SAC updates"] += time.perf_counter() - t1
         parts = {k: 1e3 * v / n for k, v in parts.items()}
-        trainer.cfg.total_steps = trainer.step + steps
+        trainer.cfg = dataclasses.replace(trainer.cfg, total_steps=trainer.step + steps)
         t0, c0 = time.perf_counter(), time.process_time()
         trainer.train(evaluate=False)  # the real loop: act, step, store, normalise, 2 updates
         rate = steps / (time.perf_counter() - t0)

@@ -1,9 +1,9 @@
 # @package _global_
-# Does the residual help where the MPC breaks? ResRL-MPC trained with the paper's SAC protocol
-# on clover under a randomised plant (train.randomize below, drawn at every training reset and
-# for the validation seeds 1000+, never for the test seeds 0-19), one job per conf/variant
-# option: alpha = 0.30 x training seeds 0, 1, 2; alpha = 0.15; no contact gate; the flow seen.
-#   python -m micropush.run experiment=stress_training           (6 trainings, 2 at a time; hours)
+# Does the residual help where the MPC breaks? ResRL-MPC trained on clover under a randomised
+# plant (train.randomize below, drawn at every training reset and for the validation seeds 1000+,
+# never for the test seeds 0-19), one job per conf/variant option, each with its own protocol
+# (train=sac, fast or lean), alpha, gate, inputs, nominal MPC and training seed.
+#   python -m micropush.run experiment=stress_training           (every variant, 2 at a time; hours)
 #   python -m micropush.run experiment=stress_training +variant=a030_s0   (one of them)
 # A rerun continues each training from its checkpoint (train.resume), then evaluates it.
 defaults:

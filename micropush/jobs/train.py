@@ -84,8 +84,8 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
     if cfg.train.final_eval:
         # the trained policy on the test seeds, through the same path as mode=eval
-        cfg.controller.policy = str((out / "policy.pt").resolve())
-        episodes = evaluate(cfg, out_dir, choices)
+        trained = OmegaConf.merge(cfg, {"controller": {"policy": str((out / "policy.pt").resolve())}})
+        episodes = evaluate(trained, out_dir, choices)
         table = summary_table(episodes, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         tracking.log_scalars(logger, table.iloc[0].to_dict(), cfg.train.total_steps, "eval")

@@ -4,8 +4,6 @@ Gymnasium wrapper wraps too) and the paired validation. Used by the training job
 
 from __future__ import annotations
 
-import copy
-
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -31,8 +29,7 @@ def make_validation(cfg: DictConfig, weights: RewardWeights) -> Validation:
     v = cfg.train.validation
     cells = []
     for cell in v.cells:
-        plant = copy.deepcopy(cfg)
-        plant.flow.scale = float(cell.flow_scale)
+        plant = OmegaConf.merge(cfg, {"flow": {"scale": float(cell.flow_scale)}})  # a new config: cfg is never written
         task = build_task(plant, curve=OmegaConf.create({"_target_": f"micropush.task.curves.{cell.curve}"}))
         cells.append(Cell(f"{cell.curve}_{cell.flow_scale:g}", task, build_nominal_mpc(plant)))
     model = nominal_model(cfg)
