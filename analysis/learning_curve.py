@@ -27,7 +27,7 @@ import seaborn as sns  # noqa: E402
 from analysis.collect import collect  # noqa: E402
 from analysis.render import band, save, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
-from analysis.stress import BASE, TUNED, method_of  # noqa: E402
+from analysis.stress import BASE, GROUPS, TUNED, method_of  # noqa: E402
 
 SCALES = (1.5, 2.0)
 
@@ -74,6 +74,49 @@ def table(snaps: pd.DataFrame, bases: dict[str, pd.DataFrame]) -> pd.DataFrame:
         reached = rows.steps[inside[::-1].cummin()[::-1]].min()
         t.loc[rows.index, "reached"] = [s == reached for s in rows.steps]
     return t
+
+
+LEAN_STEPS, FAST_STEPS = 200_000, 500_000  # train=lean stops train=fast at 2e5 of its 5e5 steps
+
+
+def lean_vs_fast(snaps: pd.DataFrame) -> pd.DataFrame:
+    """train=lean is train=fast stopped at 2e5 steps (the same updates, validations and
+    checkpoints up to there), so a train=fast training's 200k-step snapshot is the train=lean
+    policy of its seed. Per method with both snapshots, per stress cell (clover, unseen x flow
+    scale 1.5, 2): success at 200k, at 500k, and their paired difference, the runs resampled."""
+    out = []
+    for method, m in snaps.groupby("method", sort=True):
+        if not {LEAN_STEPS, FAST_STEPS} <= set(m.steps):
+            continue
+        for scale in SCALES:
+            for group, curves in GROUPS.items():
+                tasks = tuple(f"{c}@{scale:g}" for c in curves)
+                lean, fast = (cube(m[m.steps == steps], "success", tasks) for steps in (LEAN_STEPS, FAST_STEPS))
+                if lean is None or fast is None:
+                    continue
+                rng = keyed_rng("lean_vs_fast", method, float(scale), group)
+                row = {"method": method, "flow_scale": scale, "curves": group, "runs": lean.shape[0], "n": lean.size}
+                row["lean"], row["lean_lo"], row["lean_hi"] = stratified_bootstrap(mean_stat, [lean], rng)
+                row["fast"], row["fast_lo"], row["fast_hi"] = stratified_bootstrap(mean_stat, [fast], rng)
+                row["diff"], row["diff_lo"], row["diff_hi"] = stratified_bootstrap(mean_diff, [lean, fast], rng)
+                out.append(row)
+    return pd.DataFrame(out)
+
+
+def shown_lean(t: pd.DataFrame) -> pd.DataFrame:
+    def ci(name, sign=False):
+        f = "{:+.2f}" if sign else "{:.2f}"
+        return [f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+
+    return pd.DataFrame({"method": t.method, "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves,
+                         "runs": t.runs, "n": t.n, "train=lean (200k)": ci("lean"), "train=fast (500k)": ci("fast"),
+                         "lean - fast": ci("diff", sign=True)})
+
+
+LEAN_LEGEND = (f"train=lean against train=fast on the four stress cells (clover; unseen: square and circle; at 1.5x and "
+               "2x the paper's flow), test seeds 0-19. train=lean is train=fast stopped at 2e5 steps, so each training's "
+               "200k-step snapshot is the train=lean policy of its seed. Mean [95% interval, stratified bootstrap over "
+               f"runs and seeds within each curve, {N_BOOT} resamples]; lean - fast paired on the seeds.")
 
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
@@ -128,6 +171,9 @@ def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> p
     t = table(snaps, bases)
     if tables is not None:
         write(shown(t), tables / "learning_curve", LEGEND)
+        lean = lean_vs_fast(snaps)
+        if not lean.empty:
+            write(shown_lean(lean), tables / "lean_vs_fast", LEAN_LEGEND)
     if figures is not None:
         figure(t, float(base.success.mean()), figures)
     return shown(t)

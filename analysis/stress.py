@@ -58,7 +58,6 @@ METHODS = {
     "stress_a015_fast": "ResRL-MPC, stress training (a=0.15), train=fast",
     "stress_a030_nogate_fast": "no contact gate (a=0.30), train=fast",
     "stress_a030_flowobs_fast": "sees the flow (a=0.30), train=fast",
-    "stress_a030_lean": "ResRL-MPC, stress training (a=0.30), train=lean",
     "stress_a030_tuned_lean": "ResRL-MPC on the tuned MPC (a=0.30), train=lean",
     "stress_a030_flowobs_tuned_lean": "sees the flow, on the tuned MPC (a=0.30), train=lean",
     "pid_stress": "PID tuned under stress",
@@ -71,17 +70,15 @@ MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gat
 TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters tuned under the same stress
 # read against MAIN too: the ablations and the cheaper training protocol of the same residual
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
-             "stress_a030_nogate_fast", "stress_a030_flowobs_fast", "stress_a030_lean")
+             "stress_a030_nogate_fast", "stress_a030_flowobs_fast")
 CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress", "pid_stress")  # no training protocol
-# the cheapest protocol read against the one it stops early: train=lean is train=fast at 2e5 steps
-LEAN = {"stress_a030_lean": "stress_a030_fast"}
 # the two figures: the baselines against the alpha = 0.30 residual under both protocols, and the
 # ablations against that residual and the two MPCs (one panel of 14 methods cannot be read)
 FIGURES = {
     "stress": (*(m for m in CLASSICAL if m != "pid_stress"), "resrl_nominal", MAIN, "stress_a030_fast"),
-    "stress_ablations": (BASE, TUNED, MAIN, *(m for m in ABLATIONS if m not in ("stress_a030_fast", "stress_a030_lean"))),
+    "stress_ablations": (BASE, TUNED, MAIN, *(m for m in ABLATIONS if m != "stress_a030_fast")),
     # does a residual add to the MPC tuned for the conditions? and where the tuned PID stands
-    "stress_tuned": ("pid", "pid_stress", BASE, TUNED, "stress_a030_fast", "stress_a030_lean", "stress_a030_tuned_lean",
+    "stress_tuned": ("pid", "pid_stress", BASE, TUNED, "stress_a030_fast", "stress_a030_tuned_lean",
                      "stress_a030_flowobs_fast", "stress_a030_flowobs_tuned_lean"),
 }
 
@@ -145,9 +142,6 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             recovered_share, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
     # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's
     paired_against(t, df, t.method.isin(ABLATIONS), MAIN, "d_main", "ablation")
-    for method, ref in LEAN.items():
-        if ref in set(df.method):
-            paired_against(t, df, t.method == method, ref, "d_fast", "lean")
     # does a residual still gain over an MPC tuned for the conditions it was trained under?
     if TUNED in set(df.method):
         paired_against(t, df, ~t.method.isin((BASE, TUNED)), TUNED, "d_tuned", "tuned")
@@ -183,8 +177,6 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
     }
     if "d_tuned" in t:  # where the stress-tuned MPC has rows
         columns["success - tuned MPC"] = ci("d_tuned", sign=True)
-    if "d_fast" in t:  # where train=lean has rows
-        columns["success - train=fast"] = ci("d_fast", sign=True)
     return pd.DataFrame({**columns, "CTE (px)": ci("cte", 3)})
 
 
@@ -294,10 +286,9 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
         tuned = (" success - tuned MPC: the paired success difference from the nominal MPC with its own parameters "
                  "tuned under the stress training's randomisation (experiment=mpc_tuning, conf/controller/mpc_stress.yaml)."
                  if "d_tuned" in t else "")
-        if "d_fast" in t:
-            tuned += (" success - train=fast: train=lean's (train=fast stopped at 2e5 steps) paired success difference "
-                      "from the same residual under train=fast, both methods' training seeds resampled. \"on the tuned "
-                      "MPC\": the residual corrects mpc_stress (controller/nominal=mpc_stress), not the paper-flow MPC.")
+        if any("_tuned" in m for m in t.method):
+            tuned += (" \"on the tuned MPC\": the residual corrects mpc_stress (controller/nominal=mpc_stress), not the "
+                      "paper-flow MPC.")
         write(shown(t), tables / "stress", LEGEND + tuned)
     if figures is not None:
         for name in FIGURES:

@@ -50,7 +50,6 @@ BAD = [
     (["controller=pid", "task.reach_radius=1e6"], "task.reach_radius=1e+06"),
     (["controller=pid", "curve=circle", "curve.radius=1e-6"], "task.reach_radius=2"),
     (["controller=pid", "task.randomize=true", "task.scale_range=[1000,1000]"], "task.scale_range"),
-    (["controller=pid", "curve=file", "curve.path=tiny.csv", "curve.fit=80"], "tiny.csv"),
     # unknown top-level keys
     (["+foo=1"], "foo is not allowed"),
     (["+evall.episodes=5"], "evall is not allowed"),

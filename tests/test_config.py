@@ -107,7 +107,7 @@ def test_validate_names_key_value_and_range():
 
 
 BAD = [
-    ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, mpc_stress, pid, resrl"),
+    ("controller=nosuch", "controller=nosuch", "allowed: mpc, mpc_measured, mpc_stress, pid, pid_stress, resrl"),
     ("curve=spiral", "curve=spiral", "circle, circle_large, circle_small, clover, ellipse, file"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),
@@ -276,10 +276,13 @@ def test_every_contender_composes_as_its_controller_or_variant(contender):
             assert sidecar["seed"] == variant.train.seed and sidecar["config"]["train"]["dir"] == variant.train.dir
             for key in ("alpha", "gate", "observe_flow"):
                 assert sidecar["config"]["controller"][key] == variant.controller[key], key
-        for key in ("alpha", "gate", "observe_flow"):
+            # which MPC the residual corrects (a sidecar without the record: the paper-flow MPC)
+            assert sidecar["config"]["controller"].get("nominal", "mpc") == variant.controller.nominal
+        for key in ("alpha", "gate", "observe_flow", "nominal"):
             assert cfg.controller[key] == variant.controller[key], key
     else:
-        expected = {"pid": "PIDController", "mpc": "MPCController", "mpc_measured": "MPCController", "mpc_stress": "MPCController",
+        expected = {"pid": "PIDController", "pid_stress": "PIDController", "mpc": "MPCController",
+                    "mpc_measured": "MPCController", "mpc_stress": "MPCController",
                     "resrl_nominal": "ResidualMPCController"}[contender]
         assert target == expected and "variant" not in cfg
         assert contender != "mpc_measured" or cfg.controller.flow_model == "measured"

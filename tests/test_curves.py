@@ -112,9 +112,9 @@ def test_an_open_curve_ends_at_its_last_waypoint(tmp_path):
 
 def test_curve_files_sweep_each_into_a_directory_named_for_its_file(tmp_path):
     (tmp_path / "a.csv").write_text("x,y\n0,0\n50,0\n50,50\n0,50\n")
-    (tmp_path / "b.csv").write_text("x,y\n0,0\n40,0\n20,30\n")
+    (tmp_path / "b.csv").write_text("x,y\n0,0\n80,0\n40,60\n")
     p = subprocess.run([sys.executable, "-m", "micropush.run", "-m", "controller=pid", "curve=file",
-                        f"curve.path={tmp_path / 'a.csv'},{tmp_path / 'b.csv'}", "eval.episodes=1", "task.max_steps=20",
+                        f"curve.path={tmp_path / 'a.csv'},{tmp_path / 'b.csv'}", "curve.n_waypoints=40", "eval.episodes=1", "task.max_steps=20",
                         "eval.trace=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=ROOT, capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]

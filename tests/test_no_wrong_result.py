@@ -62,6 +62,15 @@ def test_a_non_finite_command_is_never_sent():
     assert result.outcome == INVALID and task.invalid == "command" and task.sim.robot_xy == before
 
 
+def test_a_file_curve_of_tiny_coordinates_fitted_to_size_gives_finite_rows(tmp_path):
+    (tmp_path / "tiny.csv").write_text("x,y\n0,0\n1e-300,0\n1e-300,1e-300\n")
+    p = cli(*SHORT, "eval.episodes=2", "curve=file", f"curve.path={tmp_path / 'tiny.csv'}", "curve.fit=80",
+            "curve.centre=true", f"hydra.run.dir={tmp_path / 'run'}")
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = pd.read_csv(tmp_path / "run" / "episodes.csv")
+    assert set(rows.outcome) <= {"success", "failure", "truncated"} and rows.cte_mean.notna().all()
+
+
 def test_an_invalid_episode_is_a_row_with_its_quantity_and_counts_as_failure(tmp_path):
     p = cli(*SHORT, "eval.episodes=1", "flow.scale=1e308", f"hydra.run.dir={tmp_path / 'run'}")
     assert p.returncode == 0, p.stderr[-2000:]
@@ -85,17 +94,21 @@ def test_two_runs_started_together_keep_both_results(tmp_path):
 
 def test_a_second_run_into_a_directory_in_use_is_refused_and_the_first_keeps_its_rows(tmp_path):
     out = tmp_path / "shared"
-    first = subprocess.Popen([sys.executable, "-m", "micropush.run", *SHORT, "eval.episodes=40",
+    first = subprocess.Popen([sys.executable, "-m", "micropush.run", *SHORT, "eval.episodes=20",
                               f"hydra.run.dir={out}"], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
     deadline = time.time() + 120
     while not (out / "status.json").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    second = cli(*SHORT, "eval.episodes=4", f"hydra.run.dir={out}")
+        time.sleep(0.01)
+    first.send_signal(signal.SIGSTOP)  # held mid-run, its lock with it, while the second one starts
+    try:
+        second = cli(*SHORT, "eval.episodes=4", f"hydra.run.dir={out}")
+    finally:
+        first.send_signal(signal.SIGCONT)
     _, err = first.communicate(timeout=600)
     assert first.returncode == 0, err[-2000:]
     assert second.returncode == 2 and "another run is using it" in one_line(second)
-    assert len(pd.read_csv(out / "episodes.csv")) == 40
+    assert len(pd.read_csv(out / "episodes.csv")) == 20
 
 
 # --------------------------------------------------------------------------- resume that verifies
