@@ -45,7 +45,7 @@ mutants: $(STAMP) ## mutation check: apply each one-line bug of tests/mutants.py
 test-slurm: $(STAMP) ## a real single-node SLURM (installs slurm-wlm + munge with apt, as root), a two-job multirun through submitit; not in make test
 	bash tests/slurm/run.sh
 
-bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, SAC training vs SB3
+bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, SAC training vs SB3, train=sac vs fast vs lean
 	$(BIN)/python bench/sim_step.py
 	$(BIN)/python bench/mpc_step.py
 	$(BIN)/python bench/train_throughput.py

@@ -22,9 +22,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from micropush import rundir, tracking
-from micropush.build import Builder
 from micropush.config import CONF_DIR, one_line
-from micropush.results import summary_table
 from micropush.schema import ConfigError, register, validate
 from micropush.sweep_report import SweepReport
 
@@ -103,7 +101,10 @@ def run_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> flo
 
 def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float | None:
     if cfg.mode == "eval":
+        # imported here, not at the top: a refused command line never pays for cvxpy, torch or pandas
+        from micropush.build import Builder
         from micropush.jobs.eval import evaluate, non_defaults, objective
+        from micropush.results import summary_table
 
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs

@@ -12,9 +12,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from micropush.build import build_controller, build_task
-from micropush.config import compose_config
+from micropush.config import CONF_DIR, compose_config
 from micropush.control.policy_file import SHIPPED, read_sidecar, resolve_policy
-from micropush.run import CONF_DIR
 from micropush.schema import ConfigError, ContenderSchema, VariantSchema, trained_run_name, validate
 
 ROOT = Path(__file__).resolve().parent.parent

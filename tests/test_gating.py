@@ -11,7 +11,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from analysis.gating import PHASES, phase_columns, shown, table
-from micropush.run import CONF_DIR
+from micropush.config import CONF_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 

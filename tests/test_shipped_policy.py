@@ -98,7 +98,7 @@ def test_shipped_policy_actions_on_fixed_observations_are_the_recorded_ones(name
 def test_the_main_job_is_resrl_mpc_on_clover():
     from hydra import compose, initialize_config_dir
 
-    from micropush.run import CONF_DIR
+    from micropush.config import CONF_DIR
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", return_hydra_config=True)
