@@ -25,7 +25,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.render import WRITTEN, band, facets, save  # noqa: E402
+from analysis.render import WRITTEN, band, bars, facets, save  # noqa: E402
 from micropush.scene import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
 from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
@@ -47,8 +47,7 @@ def quantitative(ep: pd.DataFrame, out: Path) -> None:
     for i, curve in enumerate(curves):
         for j, (col, label, data) in enumerate(panels):
             ax = axes[i, j]
-            sns.barplot(data=data[data.curve == curve], x="controller", y=col, order=order, errorbar=("ci", 95),
-                        n_boot=2000, seed=0, hue="controller", hue_order=order, legend=False, ax=ax)
+            bars(ax, data[data.curve == curve], "controller", col, order, key=f"quantitative {curve}")
             ax.set_title(f"{curve}: {label}", fontsize=9)
             ax.set_xlabel("")
             ax.set_ylabel("")

@@ -20,7 +20,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.render import save, write  # noqa: E402
+from analysis.render import bars, save, write  # noqa: E402
 from analysis.tables import comparison, failed_jobs, fmt, legend  # noqa: E402
 
 CURVES = ["ellipse", "lemniscate", "rose", "rounded_polygon", "circle_small", "circle_large"]
@@ -41,12 +41,10 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
     for ax, (col, label, data) in zip(axes, (("success", "success rate", df),
                                              ("cte_mean", "CTE over successes (px)", df[df.success == 1]))):
-        sns.barplot(data=data, x="curve", y=col, hue="controller", order=curves, hue_order=order, errorbar=("ci", 95),
-                    n_boot=2000, seed=0, ax=ax)
+        bars(ax, data, "curve", col, curves, hue="controller", hue_order=order, key="generalisation")
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("")
         ax.tick_params(axis="x", labelsize=7)
-        ax.get_legend().remove()
     handles, labels = axes[0].get_legend_handles_labels()  # one legend, above the panels, off the bars
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.92))

@@ -53,3 +53,31 @@ def band(ax, x, y, lo, hi, color, label=None, lw: float = 1.2, ms: float = 3, al
     """A mean line with markers over its interval [lo, hi], shaded in the line's colour."""
     ax.plot(x, y, marker=marker, ms=ms, lw=lw, ls=ls, color=color, label=label)
     ax.fill_between(x, lo, hi, color=color, alpha=alpha, lw=0)
+
+
+def bars(ax, data: pd.DataFrame, x: str, y: str, order: list, hue: str | None = None, hue_order: list | None = None,
+         key: str = "") -> None:
+    """Grouped bars of the mean of `y` per `x` (and `hue`), each with the 95% interval of
+    analysis.stats.bootstrap_ci (the tables' intervals: one engine), drawn from its own keyed
+    stream; in seaborn's colours, a legend entry per hue."""
+    import numpy as np
+    import seaborn as sns
+
+    from analysis.stats import bootstrap_ci, keyed_rng
+
+    groups = hue_order if hue is not None else [None]
+    palette = sns.color_palette(n_colors=max(len(groups), len(order)))
+    width = 0.8 / len(groups)
+    for k, group in enumerate(groups):
+        means, lo, hi = [], [], []
+        for value in order:
+            cell = data[data[x] == value] if group is None else data[(data[x] == value) & (data[hue] == group)]
+            m, a, b = bootstrap_ci(cell[y].to_numpy(), keyed_rng(key, y, value, group))
+            means, lo, hi = means + [m], lo + [a], hi + [b]
+        pos = np.arange(len(order)) + (k - (len(groups) - 1) / 2) * width
+        colours = palette[k] if group is not None else [palette[i] for i in range(len(order))]
+        m = np.asarray(means)
+        err = np.vstack([m - np.asarray(lo), np.asarray(hi) - m])
+        ax.bar(pos, m, width=width * 0.95, color=colours, label=group)
+        ax.errorbar(pos, m, yerr=np.nan_to_num(err), fmt="none", ecolor="0.25", elinewidth=1.2, capsize=0)
+    ax.set_xticks(np.arange(len(order)), [str(v) for v in order])

@@ -55,7 +55,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             rng = keyed_rng(axis, float(level), ctl)
             ok = cell[cell.success == 1]
             row = {"axis": axis, "level": level, "controller": ctl, "n": len(cell),
-                   "failures": int((cell.outcome == "failure").sum()),
+                   "failures": int(cell.outcome.isin(("failure", "invalid")).sum()),  # invalid: a non-finite state
                    "truncations": int((cell.outcome == "truncated").sum())}
             row["success"], row["success_lo"], row["success_hi"] = bootstrap_ci(cell.success.to_numpy(), rng)
             if ctl != BASE and not base.empty:

@@ -16,18 +16,13 @@ Intervals are 95% percentile intervals over N_BOOT resamples.
 from __future__ import annotations
 
 import warnings
-import zlib
 
 import numpy as np
 import pandas as pd
 
-N_BOOT = 2000
-
-
-def keyed_rng(*key, seed: int = 0) -> np.random.Generator:
-    """A bootstrap stream named by what it is for (`key`, any repr-able values): a cell's
-    intervals do not move when other cells come, go or reorder."""
-    return np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(repr(key).encode())]))
+# the percentile bootstrap of a mean and the keyed streams live in micropush.stats, where a
+# training's validation uses them too; here they are the analysis's own names for the same thing
+from micropush.stats import N_BOOT, bootstrap_ci, keyed_rng  # noqa: F401
 
 
 def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
@@ -37,19 +32,6 @@ def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
     alphas = cell["controller.alpha"].dropna().unique() if "controller.alpha" in cell else []
     key = (str(cell.curve.iloc[0]), str(cell.controller.iloc[0]), round(float(alphas[0]), 6) if len(alphas) == 1 else None)
     return keyed_rng(*key, seed=seed)
-
-
-def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_BOOT) -> tuple[float, float, float]:
-    """Mean and 95% percentile-bootstrap interval of `values` over seeds (NaN when empty). The same
-    as scipy.stats.bootstrap(method="percentile") in what it computes; hand-written so that each
-    cell draws from its own keyed stream (`keyed_rng`) in a fixed order, which keeps committed
-    intervals bit-stable."""
-    v = np.asarray(values, dtype=float)
-    v = v[~np.isnan(v)]
-    if len(v) == 0:
-        return np.nan, np.nan, np.nan
-    means = v[rng.integers(0, len(v), size=(n_boot, len(v)))].mean(axis=1)
-    return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
 def paired_bootstrap_ci(cell: pd.DataFrame, base: pd.DataFrame, col: str, rng: np.random.Generator) -> tuple[float, float, float]:

@@ -58,13 +58,14 @@ def write_atomic(df: pd.DataFrame, path: str | os.PathLike) -> Path:
 
 
 def summary_table(episodes: pd.DataFrame, by: list[str]) -> pd.DataFrame:
-    """Per-group n, success rate, failures, truncations, time and CTE over successes, progress."""
+    """Per-group n, success rate, failures (an invalid episode is one), truncations, time and CTE
+    over successes, progress."""
     g = episodes.groupby(by, sort=False)
     succ = episodes[episodes.success == 1].groupby(by, sort=False)
     table = pd.DataFrame({
         "n": g.size(),
         "success": g.success.mean(),
-        "failures": g.outcome.apply(lambda s: int((s == "failure").sum())),
+        "failures": g.outcome.apply(lambda s: int(s.isin(("failure", "invalid")).sum())),
         "truncations": g.outcome.apply(lambda s: int((s == "truncated").sum())),
         "time_succ": succ.completion_time_s.mean(),
         "cte_succ": succ.cte_mean.mean(),

@@ -8,7 +8,7 @@ seeds, so every episode is a pair and the difference policy - MPC is free of the
 variance that an unpaired success rate of a few episodes drowns in.
 
 The summary row gives, pooled over the cells, the policy's and the MPC's means and the paired
-difference with a 95% percentile-bootstrap interval (scipy.stats.bootstrap over episodes) of:
+difference with a 95% percentile-bootstrap interval (micropush.stats.bootstrap_ci over episodes) of:
 success (0/1), CTE (px, the episode's mean |e|) and completion time (s, over the seeds both
 finished).
 
@@ -25,13 +25,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import bootstrap
 
 from micropush.control.mpc import MPCController
 from micropush.control.policy_file import ResidualPolicy
 from micropush.control.resrl import ResidualMPCController
 from micropush.learn.reward import ReturnMeter, RewardWeights
 from micropush.rollout import run_episode
+from micropush.stats import bootstrap_ci
 from micropush.task.pushing import PushingTask
 
 METRICS = ("success", "cte", "time")
@@ -47,15 +47,15 @@ class Cell:
 
 
 def interval(x: np.ndarray, seed: int, n_resamples: int = 2000) -> tuple[float, float]:
-    """95% percentile-bootstrap interval of the mean of `x` (NaN for no data; the point for no spread)."""
+    """95% percentile-bootstrap interval of the mean of `x` (NaN for no data; the point for no
+    spread): micropush.stats.bootstrap_ci, the studies' own, on the stream of `seed`."""
     x = np.asarray(x, dtype=float)
     if len(x) == 0:
         return math.nan, math.nan
     if len(x) == 1 or np.ptp(x) == 0:
         return float(x[0]), float(x[0])
-    res = bootstrap((x,), np.mean, n_resamples=n_resamples, confidence_level=0.95, method="percentile",
-                    rng=np.random.default_rng(seed))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+    _, lo, hi = bootstrap_ci(x, np.random.default_rng(seed), n_boot=n_resamples)
+    return lo, hi
 
 
 class Validation:
