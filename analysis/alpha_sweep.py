@@ -27,7 +27,7 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import validation_curves  # noqa: E402
-from analysis.render import write  # noqa: E402
+from analysis.render import ci_cells, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
 from analysis.stress import steps_label  # noqa: E402
 
@@ -51,16 +51,6 @@ def runs(df: pd.DataFrame) -> pd.DataFrame:
                                                                           df["policy.seed"].fillna(-1))])
 
 
-def nan_cube(rows: pd.DataFrame, col: str) -> np.ndarray | None:
-    """`col` as (runs, tasks, seeds), NaN where an episode has no value (a failure's time);
-    None unless every (run, task) has the same seeds."""
-    if cube(rows.assign(present=1.0), "present", TASKS) is None:
-        return None
-    table = rows.set_index(["contender", "curve", "seed"])[col].astype(float).unstack("seed")
-    table = table.sort_index()
-    return table.to_numpy().reshape(rows.contender.nunique(), len(TASKS), -1)
-
-
 def nanmean_stat(x):
     """The mean over the episodes that have a value (the successes); nan in a resample with none."""
     with warnings.catch_warnings():
@@ -82,7 +72,7 @@ def table(df: pd.DataFrame, base: pd.DataFrame) -> pd.DataFrame:
         row["success"], row["success_lo"], row["success_hi"] = stratified_bootstrap(mean_stat, [success], rng)
         row["gain"], row["gain_lo"], row["gain_hi"] = stratified_bootstrap(mean_diff, [success, base_success], rng)
         for name, col in (("time", "completion_time_s"), ("cte", "cte_succ")):
-            values = nan_cube(rows.assign(cte_succ=rows.cte_mean.where(rows.success.astype(bool))), col)
+            values = cube(rows.assign(cte_succ=rows.cte_mean.where(rows.success.astype(bool))), col, TASKS, nan_ok=True)
             row[name], row[f"{name}_lo"], row[f"{name}_hi"] = stratified_bootstrap(nanmean_stat, [values], rng)
         row["cte_diff"], row["cte_diff_lo"], row["cte_diff_hi"] = stratified_bootstrap(mean_diff, [cte, base_cte], rng)
         row["progress"], row["progress_lo"], row["progress_hi"] = stratified_bootstrap(
@@ -95,9 +85,7 @@ def table(df: pd.DataFrame, base: pd.DataFrame) -> pd.DataFrame:
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, digits=2, sign=False):
-        f = f"{{:{'+' if sign else ''}.{digits}f}}"
-        return [status if status != "ok" else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]"
-                for status, m, lo, hi in zip(t.status, t.get(name), t.get(f"{name}_lo"), t.get(f"{name}_hi"))]
+        return ci_cells(t, name, digits, sign, status=t.status)
 
     def paper(alpha):
         p = PAPER.get(round(float(alpha), 2))

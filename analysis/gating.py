@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.collect import collect
-from analysis.render import write
+from analysis.render import ci_cells, write
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_stat, stratified_bootstrap
 from analysis.stress import cells, method_of
 
@@ -117,7 +117,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, digits=2):
-        return [f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+        return ci_cells(t, name, digits)
 
     cols = {"method": t.method.map(METHODS), "runs": t.runs, "flow scale": [f"{v:g}" for v in t.flow_scale],
             "curves": t.curves, "n": t.n, "success": ci("success"), "around entries / episode": ci("entries"),

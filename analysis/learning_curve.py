@@ -25,7 +25,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.render import band, save, write  # noqa: E402
+from analysis.render import band, ci_cells, save, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
 from analysis.stress import BASE, GROUPS, TUNED, method_of  # noqa: E402
 
@@ -105,8 +105,7 @@ def lean_vs_fast(snaps: pd.DataFrame) -> pd.DataFrame:
 
 def shown_lean(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, sign=False):
-        f = "{:+.2f}" if sign else "{:.2f}"
-        return [f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+        return ci_cells(t, name, 2, sign)
 
     return pd.DataFrame({"method": t.method, "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves,
                          "runs": t.runs, "n": t.n, "train=lean (200k)": ci("lean"), "train=fast (500k)": ci("fast"),
@@ -121,8 +120,7 @@ LEAN_LEGEND = (f"train=lean against train=fast on the four stress cells (clover;
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, sign=False):
-        f = "{:+.2f}" if sign else "{:.2f}"
-        return [f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]" for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+        return ci_cells(t, name, 2, sign)
 
     columns = {"method": t.method, "training steps": [f"{s // 1000}k" for s in t.steps], "runs": t.runs,
                "n": t.n, "success": ci("success")}

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.collect import collect
-from analysis.render import write
+from analysis.render import ci_cells, write
 from analysis.stats import bootstrap_ci, keyed_rng
 from micropush.task.metrics import objective
 
@@ -59,8 +59,7 @@ def draw(roots, tables: Path | None, references=(), controller: str = "mpc") -> 
         rows = [trials(ref[ref.controller == name], controller).assign(rank=label)
                 for name, label in REFERENCES[controller].items() if (ref.controller == name).any()]
         shown = pd.concat([shown, *rows], ignore_index=True)
-    shown["success"] = [f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in zip(shown.success, shown.success_lo,
-                                                                               shown.success_hi)]
+    shown["success"] = ci_cells(shown, "success", 3)
     shown = shown.drop(columns=["success_lo", "success_hi"])
     for col in ("score", "cte", *params):
         shown[col] = [f"{v:.4g}" if col == "weight_smooth" else f"{v:.3f}" for v in shown[col]]

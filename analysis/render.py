@@ -81,3 +81,18 @@ def bars(ax, data: pd.DataFrame, x: str, y: str, order: list, hue: str | None = 
         ax.bar(pos, m, width=width * 0.95, color=colours, label=group)
         ax.errorbar(pos, m, yerr=np.nan_to_num(err), fmt="none", ecolor="0.25", elinewidth=1.2, capsize=0)
     ax.set_xticks(np.arange(len(order)), [str(v) for v in order])
+
+
+def ci_cells(t: pd.DataFrame, name: str, digits: int = 2, sign: bool = False, status=None) -> list[str]:
+    """The one table-cell format of an estimate: 'mean [lo, hi]' from the columns name, name_lo and
+    name_hi of `t`, at `digits` decimals (`sign`: with + on positive numbers); '-' where the mean
+    is NaN or `t` has no such column; `status` (per row, optional): a row whose status is not "ok"
+    shows it instead (a missing or failed cell)."""
+    if name not in t:
+        return ["-"] * len(t)
+    f = f"{{:{'+' if sign else ''}.{digits}f}}"
+    cells = ["-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]"
+             for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+    if status is not None:
+        cells = [c if s == "ok" else s for c, s in zip(cells, status)]
+    return cells

@@ -23,7 +23,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
-from analysis.render import band, facets, save, write  # noqa: E402
+from analysis.render import band, ci_cells, facets, save, write  # noqa: E402
 from analysis.stats import N_BOOT, bootstrap_ci, keyed_rng, paired_bootstrap_ci  # noqa: E402
 
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
@@ -69,9 +69,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, digits=2, sign=False):
-        f = f"{{:{'+' if sign else ''}.{digits}f}}"
-        return [("-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]")
-                for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])] if name in t else ["-"] * len(t)
+        return ci_cells(t, name, digits, sign)
 
     return pd.DataFrame({
         "axis": t.axis, "level": [f"{v:g}" for v in t.level], "controller": t.controller, "n": t.n,

@@ -62,14 +62,18 @@ def p_mean_better(method: pd.DataFrame, base: pd.DataFrame, col: str, higher_is_
     return float(np.mean(means > 0) + 0.5 * np.mean(means == 0))
 
 
-def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...]) -> np.ndarray | None:
-    """`col` as an array (runs, tasks, seeds); None unless every (run, task) has the same seeds."""
+def cube(rows: pd.DataFrame, col: str, tasks: tuple[str, ...], nan_ok: bool = False) -> np.ndarray | None:
+    """`col` as an array (runs, tasks, seeds); None unless every (run, task) has the same seeds.
+    `nan_ok`: an episode's NaN (a failure's completion time) stays NaN in the cube, and only a
+    missing episode makes it None."""
+    if nan_ok and cube(rows.assign(present=1.0), "present", tasks) is None:
+        return None
     runs = sorted(rows.contender.unique())
     seeds = sorted(rows.seed.unique())
-    table = rows.pivot_table(index=["contender", "curve"], columns="seed", values=col, aggfunc="first")
+    table = rows.pivot_table(index=["contender", "curve"], columns="seed", values=col, aggfunc="first", dropna=False)
     full = pd.MultiIndex.from_product([runs, tasks], names=["contender", "curve"])
     table = table.reindex(index=full, columns=seeds)
-    if table.isna().to_numpy().any():
+    if not nan_ok and table.isna().to_numpy().any():
         return None
     return table.to_numpy(dtype=float).reshape(len(runs), len(tasks), len(seeds))
 

@@ -31,7 +31,7 @@ import seaborn as sns  # noqa: E402
 
 from analysis.collect import collect  # noqa: E402
 from analysis.figures import validation_curves  # noqa: E402
-from analysis.render import band, facets, save, write  # noqa: E402
+from analysis.render import band, ci_cells, facets, save, write  # noqa: E402
 from analysis.stats import (  # noqa: E402
     N_BOOT,
     cube,
@@ -162,11 +162,7 @@ def paired_against(t: pd.DataFrame, df: pd.DataFrame, which: pd.Series, ref: str
 
 def shown(t: pd.DataFrame) -> pd.DataFrame:
     def ci(name, digits=2, sign=False):
-        f = f"{{:{'+' if sign else ''}.{digits}f}}"
-        if name not in t:
-            return ["-"] * len(t)
-        return ["-" if pd.isna(m) else f"{f.format(m)} [{f.format(lo)}, {f.format(hi)}]"
-                for m, lo, hi in zip(t[name], t[f"{name}_lo"], t[f"{name}_hi"])]
+        return ci_cells(t, name, digits, sign)
 
     columns = {
         "method": t.method.map(METHODS), "runs": t.runs, "protocol": t.protocol, "policy steps": t.steps,

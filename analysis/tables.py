@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.collect import collect
-from analysis.render import write
+from analysis.render import ci_cells, write
 from analysis.stats import N_BOOT, bootstrap_ci, cell_rng, p_mean_better
 
 METRICS = {"success": "success", "time_succ": "completion_time_s", "cte_succ": "cte_mean", "progress": "progress"}
@@ -93,10 +93,7 @@ def fmt(table: pd.DataFrame) -> pd.DataFrame:
         out["n"] = [str(int(v)) if pd.notna(v) else "" for v in table["n"]]
     for name in METRICS:
         if name in table:
-            out[name] = [
-                f"{m:.3f} [{lo:.3f}, {hi:.3f}]" if not np.isnan(m) else "-"
-                for m, lo, hi in zip(table[name], table[f"{name}_lo"], table[f"{name}_hi"])
-            ]
+            out[name] = ci_cells(table, name, 3)
     for c in ("p_success_method_better", "p_cte_method_better"):
         if c in table:
             out[c] = [f"{v:.2f}" if pd.notna(v) else "" for v in table[c]]
