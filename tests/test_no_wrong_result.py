@@ -248,3 +248,12 @@ def test_help_lists_the_groups_a_user_picks_first_and_no_internal_schema_group()
     out = p.stdout
     assert "schema/" not in out
     assert out.index("controller: ") < out.index("controller/nominal: ") < out.index("variant: ") < out.index("contender: ")
+
+
+def test_the_gymnasium_environment_refuses_unknown_keys_as_the_command_line_does():
+    from micropush.learn.gym_env import make
+
+    for bad, named in ((["+evall.episodes=5"], "evall is not allowed"), (["+simulator.massive=2"], "simulator.massive")):
+        with pytest.raises(ValueError) as e:
+            make(overrides=bad)
+        assert named in str(e.value) and "\n" not in str(e.value)
