@@ -1,5 +1,5 @@
 # The cheapest SAC protocol the learning curve supports: train=fast (one update every 4 environment
-# steps) stopped at 2e5 steps, 49,751 updates. The learning-curve study (tables/learning_curve.md)
+# steps) stopped at 2e5 steps, 48,751 updates. The learning-curve study (tables/learning_curve.md)
 # puts the stress-trained residual's gain inside its final (500k-step) interval from the 200k-step
 # snapshot on (+0.16 [+0.08, +0.23] against +0.19 [+0.12, +0.28]), and not at 100k (+0.09); a
 # 60k-step probe did not reach it either. About 0.08 of the paper protocol's time (make bench).
