@@ -146,9 +146,9 @@ def figure(t: pd.DataFrame, base_level: float, out: Path) -> None:
     colours = dict(zip(sorted(t.method.unique()), sns.color_palette("tab10")))
     for method, rows in t.groupby("method"):
         band(ax, rows.steps / 1000, rows.gain, rows.gain_lo, rows.gain_hi, colours[method], method, lw=None)
-    ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label=f"MPC alone (success {base_level:.2f})")
+    ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label=f"the nominal MPC alone (the paper-flow MPC's success {base_level:.2f})")
     ax.set_xlabel("training steps (thousands)")
-    ax.set_ylabel("success - MPC (paired)")
+    ax.set_ylabel("success - nominal MPC (paired)")
     ax.set_title("test seeds at 1.5x and 2x the flow, clover + square + circle", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
