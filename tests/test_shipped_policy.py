@@ -79,6 +79,12 @@ RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp over its 
     "stress_a030_flowobs_fast_s0": [[0.4057542085647583, -0.14146308600902557], [-0.9999645352363586, 0.45565903186798096], [0.8565958142280579, 0.99568110704422]],
     "stress_a030_flowobs_fast_s1": [[0.003883986733853817, -0.0253067035228014], [-0.9532012343406677, 0.999581515789032], [0.9970732927322388, 0.9976709485054016]],
     "stress_a030_flowobs_fast_s2": [[0.11777970939874649, 0.12900057435035706], [-0.9996591806411743, -0.9112193584442139], [0.9862816333770752, 0.9737236499786377]],
+    "stress_a030_tuned_lean_s0": [[-0.11699135601520538, 0.6263308525085449], [-0.9998999834060669, -0.7620877623558044], [0.9999992251396179, -0.9999960660934448]],
+    "stress_a030_tuned_lean_s1": [[-0.5143146514892578, 0.2653786540031433], [-0.9999494552612305, -0.9930620193481445], [0.4141494333744049, -0.9988716840744019]],
+    "stress_a030_tuned_lean_s2": [[0.4237271547317505, -0.17373602092266083], [0.8812496662139893, 0.9672901034355164], [0.753428041934967, 0.9989664554595947]],
+    "stress_a030_flowobs_tuned_lean_s0": [[0.4879651367664337, 0.21349546313285828], [-0.8412399888038635, -0.9988215565681458], [0.990013062953949, 0.6766205430030823]],
+    "stress_a030_flowobs_tuned_lean_s1": [[-0.4962542653083801, 0.5068442821502686], [0.9974492192268372, 0.6408056020736694], [-0.6230396628379822, 0.9999828338623047]],
+    "stress_a030_flowobs_tuned_lean_s2": [[0.36162057518959045, 0.5362802743911743], [-0.9936854243278503, -0.5152943134307861], [0.9970895051956177, 0.9997948408126831]],
 }
 
 
@@ -120,7 +126,8 @@ def test_a_stress_trained_policy_is_shipped_finished_with_its_training_record(na
     path = resolve_policy(name)
     assert path == SHIPPED / name / "policy.pt" and path.stat().st_size < 1_000_000
     sidecar = read_sidecar(path)
-    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000
+    # finished: 5e5 steps (train=sac, fast) or 2e5 (train=lean)
+    assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] in (200_000, 500_000)
     ctl = sidecar["config"]["controller"]
     if name == STRESS:
         assert sidecar["seed"] == 0 and ctl["alpha"] == 0.3 and ctl["gate"] is True and ctl["observe_flow"] is False
@@ -128,7 +135,7 @@ def test_a_stress_trained_policy_is_shipped_finished_with_its_training_record(na
     assert sidecar["config"]["train"]["randomize"]["flow_scale"] == [1.0, 2.5]
     train = sidecar["config"]["train"]  # validated from seed 1000 (the paired validation's key, or the older one)
     assert (train["validation"]["seed"] if "validation" in train else train["eval_seed"]) >= 1000
-    assert sidecar["commit"] and sidecar["final_eval"]["step"] == 500_000 and sidecar["test_eval"]["n"] == 20
+    assert sidecar["commit"] and sidecar["final_eval"]["step"] == sidecar["steps"] and sidecar["test_eval"]["n"] == 20
     assert sidecar["wall_s"] > 0 and sidecar["segments"]
     load_policy(path)  # weights only
 
