@@ -25,6 +25,7 @@ import seaborn as sns  # noqa: E402
 from analysis.collect import collect  # noqa: E402
 from analysis.render import band, ci_cells, facets, save, write  # noqa: E402
 from analysis.stats import N_BOOT, bootstrap_ci, keyed_rng, paired_bootstrap_ci  # noqa: E402
+from micropush.task.pushing import FAILED  # noqa: E402
 
 CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
 # each axis in the figure's order, its label, and the level the paper's conditions correspond to
@@ -55,7 +56,7 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             rng = keyed_rng(axis, float(level), ctl)
             ok = cell[cell.success == 1]
             row = {"axis": axis, "level": level, "controller": ctl, "n": len(cell),
-                   "failures": int(cell.outcome.isin(("failure", "invalid")).sum()),  # invalid: a non-finite state
+                   "failures": int(cell.outcome.isin(FAILED).sum()),  # invalid (a non-finite state) included
                    "truncations": int((cell.outcome == "truncated").sum())}
             row["success"], row["success_lo"], row["success_hi"] = bootstrap_ci(cell.success.to_numpy(), rng)
             if ctl != BASE and not base.empty:

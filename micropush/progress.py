@@ -5,8 +5,8 @@ A run directory holds `status.json` while it runs and after: {"key", "seeds", "d
 the results (the run's config columns but eval.workers and eval.progress, which change how a run is
 computed, not what), so a rerun resumes only the same config; `seeds` is [first, count]. The store
 carries the key too (`.progress/key`). A resume refuses, in one line naming the file, a store or a
-result file that is not this config's, not these seeds', truncated or corrupt. Each finished episode is appended to `.progress/rows.jsonl` (its trace, when
-recorded, to `.progress/trace_<seed>.parquet`) as it arrives; a Ctrl-C, a SIGTERM or a kill loses
+result file that is not this config's, not these seeds', truncated or corrupt. Each finished
+episode is appended to `.progress/rows.jsonl` (its trace, when recorded, to `.progress/trace_<seed>.parquet`) as it arrives; a Ctrl-C, a SIGTERM or a kill loses
 at most the episodes still running. The result files are always assembled from that store, so a
 resumed run writes the same bytes as an uninterrupted one. A directory whose status says
 `complete: false` is a run in progress or interrupted: `analysis.collect` leaves it out.
@@ -63,6 +63,7 @@ class Progress:
     def __init__(self, run_dir: Path, key: str, total: int):
         self.dir, self.key, self.total = Path(run_dir), key, int(total)
         self.store = self.dir / STORE
+        self.seeds: list[int] | None = None  # the run's seeds, once started
 
     def status(self) -> dict | None:
         try:
@@ -160,7 +161,7 @@ class Progress:
 
     def _write_status(self, done: int, complete: bool, digest: str | None = None) -> None:
         status = {"key": self.key, "done": int(done), "of": self.total, "complete": bool(complete)}
-        if getattr(self, "seeds", None):
+        if self.seeds:
             status["seeds"] = [self.seeds[0], len(self.seeds)]
         if digest is not None:
             status["sha256"] = digest

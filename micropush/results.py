@@ -10,6 +10,8 @@ from typing import Any
 
 import pandas as pd
 
+from micropush.task.pushing import FAILED
+
 
 def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
     """Nested dict/list config -> {dotted.key: scalar}; lists become strings, `_target_` is dropped."""
@@ -65,7 +67,7 @@ def summary_table(episodes: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     table = pd.DataFrame({
         "n": g.size(),
         "success": g.success.mean(),
-        "failures": g.outcome.apply(lambda s: int(s.isin(("failure", "invalid")).sum())),
+        "failures": g.outcome.apply(lambda s: int(s.isin(FAILED).sum())),
         "truncations": g.outcome.apply(lambda s: int((s == "truncated").sum())),
         "time_succ": succ.completion_time_s.mean(),
         "cte_succ": succ.cte_mean.mean(),

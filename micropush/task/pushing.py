@@ -18,6 +18,7 @@ from micropush.sim.simulator import Observation, Simulator
 from micropush.task.waypoints import WaypointTracker
 
 SUCCESS, FAILURE, TRUNCATED, INVALID = "success", "failure", "truncated", "invalid"
+FAILED = (FAILURE, INVALID)  # what every table counts as a failure
 
 
 @dataclass(frozen=True)
