@@ -2,6 +2,7 @@
 defaults:
   - simulator: default
   - flow: poiseuille      # the paper's time-varying flow; flow=none for still fluid
+  - sensing: state        # what a controller sees: state (noisy positions), camera (frames -> tracker)
   - curve: clover
   - task: default
   - controller: resrl      # resrl (the shipped alpha = 0.15 clover policy), mpc, mpc_measured, pid

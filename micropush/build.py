@@ -19,14 +19,58 @@ from micropush.control.mpc import MPCController
 from micropush.task.pushing import PushingTask
 
 
+def control_step(cfg: DictConfig) -> dict:
+    """The plant's control interval where the sensing sets it: a camera below the control rate
+    makes its frame interval the control step, with as many physics substeps as keep the substep
+    length, and the episode's step limit as many steps as keep its time limit. {} otherwise."""
+    sensing = cfg.get("sensing")
+    if sensing is None or sensing.get("frame_rate") is None:
+        return {}
+    dt, rate = float(cfg.simulator.dt), float(sensing.frame_rate)
+    if rate * dt > 1.0 + 1e-9:
+        raise ValueError(f"sensing.frame_rate={rate:g} is not allowed: it must be at most the control rate "
+                         f"1/simulator.dt = {1.0 / dt:g} Hz (a frame is one control step)")
+    if rate * dt > 1.0 - 1e-9:
+        return {}
+    frame = 1.0 / rate
+    return {"dt": frame, "n_sub": max(1, round(cfg.simulator.n_sub * frame / dt)),
+            "max_steps": max(1, round(cfg.task.max_steps * dt / frame))}
+
+
+def check_sensing(cfg: DictConfig) -> None:
+    """A camera that cannot see the task (one-line ValueError): the workspace inside the field of
+    view, the crop inside it and larger than the cell."""
+    sensing = cfg.get("sensing")
+    if sensing is None or sensing.get("microscope") is None:
+        return
+    control_step(cfg)
+    ms, sim = sensing.microscope, cfg.simulator
+    scale = 0.345 / float(ms.px_size)
+    need = 2.0 * float(sim.half_extent) * scale
+    if not need <= min(ms.width, ms.height):
+        raise ValueError(f"sensing.microscope.width={ms.width} and height={ms.height} are not allowed with simulator."
+                         f"half_extent={sim.half_extent:g} and px_size={ms.px_size:g}: the workspace is {need:.0f} image "
+                         "px across and must fit inside the field of view")
+    cell = 2.0 * (float(sim.cell_radius) + 3.0 * float(ms.psf_sigma)) * scale
+    if not cell + 4 <= sensing.crop <= min(ms.width, ms.height):
+        raise ValueError(f"sensing.crop={sensing.crop} is not allowed with simulator.cell_radius={sim.cell_radius:g}: "
+                         f"it must hold the blurred cell ({cell + 4:.0f} image px or more) and fit the field of view "
+                         f"({min(ms.width, ms.height)} px)")
+
+
 def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: Any) -> PushingTask:
     """The task of `cfg`; `curve`: another curve node than cfg.curve (the training's validation)."""
     curve = cfg.curve if curve is None else curve
     flow = instantiate(cfg.flow)
-    sim = instantiate(cfg.simulator, flow=flow)
+    check_sensing(cfg)
+    step = control_step(cfg)
+    sensing = instantiate(cfg.sensing) if cfg.get("sensing") is not None and cfg.sensing.get("_target_") else None
+    sim = instantiate(cfg.simulator, flow=flow, sensing=sensing, **{k: v for k, v in step.items() if k != "max_steps"})
     waypoints = instantiate(curve)
     check_in_workspace(waypoints, cfg, curve)
     closed = bool(curve.get("closed", True))  # only a file curve can be open
+    if "max_steps" in step:
+        overrides = {"max_steps": step["max_steps"], **overrides}
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 
@@ -81,6 +125,9 @@ def check_in_workspace(waypoints, cfg: DictConfig, curve: DictConfig | None = No
 def nominal_model(cfg: DictConfig) -> NominalModel:
     """What the controller of `cfg` believes: the plant as configured, overridden by controller.model.*."""
     beliefs = OmegaConf.to_container(cfg.controller.model, resolve=True) if "model" in cfg.controller else {}
+    step = control_step(cfg)
+    if "dt" in step and beliefs.get("dt") is None:
+        beliefs["dt"] = step["dt"]  # the controller runs at the camera's frame rate
     return NominalModel.from_plant(cfg.simulator, cfg.flow, **beliefs)
 
 

@@ -23,6 +23,9 @@ TRACE_COLUMNS = (
     "step", "t", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "goal_x", "goal_y",
     "cte", "contact", "u_x", "u_y", "u_nom_x", "u_nom_y", "flow_speed", "phase",
     "cell_drift_x", "cell_drift_y", "action_x", "action_y",
+    # what the controller sees after the step (the same instant as robot_x ...: tracking error is a
+    # difference of columns), and whether each object was detected in that measurement
+    "seen_robot_x", "seen_robot_y", "seen_cell_x", "seen_cell_y", "robot_ok", "cell_ok",
 )
 
 
@@ -45,7 +48,7 @@ class Episode:
         task_rng, controller_rng = episode_rngs(seed)
         self.obs = task.reset(task_rng)
         controller.reset(controller_rng)
-        self.metrics = EpisodeMetrics(task.sim.dt, task.tracker.target)
+        self.metrics = EpisodeMetrics(task.plant.dt, task.tracker.target)
         for m in self.meters:
             m.start(task, controller)
         self.trace: dict[str, list] | None = {k: [] for k in TRACE_COLUMNS} if trace else None
@@ -56,13 +59,14 @@ class Episode:
         return self.result is not None and bool(self.result.outcome)
 
     def step(self) -> StepResult:
-        task, controller, sim = self.task, self.controller, self.task.sim
-        flow_speed = sim.flow.speed  # the speed acting during this step
-        drift = sim.cell_drift if self.trace is not None else None  # its drag on the cell as the step starts
+        task, controller, plant = self.task, self.controller, self.task.plant
+        before = task.state  # the truth as the step starts: the flow acting, its drag on the cell
         u = controller.act(self.obs)
         result = self.result = task.step(u)
-        applied = sim.u_applied
-        contact = sim.in_contact
+        applied = plant.u_applied
+        after = task.state
+        seen = self.obs = task.observe()  # the next step's view (the terminal one too)
+        contact = after.contact if after is not None else False
         self.metrics.add(applied, result.cte, contact)
         for m in self.meters:
             m.add(result, task, controller)
@@ -71,13 +75,13 @@ class Episode:
             nominal = controller.nominal
             for key, value in zip(
                 TRACE_COLUMNS,
-                (sim.steps, sim.t, *sim.robot_xy, *sim.cell_xy, task.tracker.index, goal[0], goal[1],
-                 result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], flow_speed,
-                 controller.phase, drift[0], drift[1], controller.action[0], controller.action[1]),
+                (plant.steps, plant.t, *after.robot, *after.cell, task.tracker.index, goal[0], goal[1],
+                 result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], before.flow_speed,
+                 controller.phase, before.cell_drift[0], before.cell_drift[1], controller.action[0],
+                 controller.action[1], seen.p_r[0], seen.p_r[1], seen.p_c[0], seen.p_c[1], int(seen.robot_ok),
+                 int(seen.cell_ok)),
             ):
                 self.trace[key].append(value)
-        if not result.outcome:
-            self.obs = task.observe()
         return result
 
     def row(self) -> dict:
@@ -97,11 +101,17 @@ class Episode:
 
 
 def run_episode(task: PushingTask, controller: Controller, seed: int, trace: bool = True,
-                meters: Sequence[Meter] = ()) -> tuple[dict, dict | None]:
-    """Roll out one episode; returns (metrics row, trace columns or None)."""
+                meters: Sequence[Meter] = (), frames_dir: str | None = None) -> tuple[dict, dict | None]:
+    """Roll out one episode; returns (metrics row, trace columns or None). `frames_dir`: where a
+    camera that keeps its frames (sensing.save_frames) writes them, one folder per seed."""
     episode = Episode(task, controller, seed, trace, meters)
     while not episode.done:
         episode.step()
+    frames = getattr(getattr(task.plant, "sensing", None), "frames", None)
+    if frames_dir is not None and frames:
+        from micropush.sensing.frames import write_frames
+
+        write_frames(frames, f"{frames_dir}/seed_{seed:04d}")
     return episode.row(), (episode.trace_columns() if trace else None)
 
 
@@ -115,8 +125,8 @@ def _init_worker(make: Callable[[], tuple[PushingTask, Controller]]) -> None:
     _worker = make()
 
 
-def _run_in_worker(seed: int, trace: bool) -> tuple[dict, dict | None]:
-    return run_episode(*_worker, seed=seed, trace=trace)
+def _run_in_worker(seed: int, trace: bool, frames_dir: str | None) -> tuple[dict, dict | None]:
+    return run_episode(*_worker, seed=seed, trace=trace, frames_dir=frames_dir)
 
 
 def iter_episodes(
@@ -124,6 +134,7 @@ def iter_episodes(
     seeds: Sequence[int],
     workers: int = 1,
     trace: bool = True,
+    frames_dir: str | None = None,
 ) -> Iterator[tuple[dict, dict | None]]:
     """Yield (row, trace) per seed, in seed order; `make` builds a task and a controller.
 
@@ -133,11 +144,11 @@ def iter_episodes(
     if workers <= 1:
         task, controller = make()
         for seed in seeds:
-            yield run_episode(task, controller, seed, trace)
+            yield run_episode(task, controller, seed, trace, frames_dir=frames_dir)
         return
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(make,))
     try:
-        yield from pool.map(_run_in_worker, seeds, [trace] * len(seeds))
+        yield from pool.map(_run_in_worker, seeds, [trace] * len(seeds), [frames_dir] * len(seeds))
     finally:
         # an interrupted caller (Ctrl-C, SIGTERM) waits for the running episodes only
         pool.shutdown(wait=True, cancel_futures=True)

@@ -50,6 +50,14 @@ BAD = [
     (["controller=pid", "task.reach_radius=1e6"], "task.reach_radius=1e+06"),
     (["controller=pid", "curve=circle", "curve.radius=1e-6"], "task.reach_radius=2"),
     (["controller=pid", "task.randomize=true", "task.scale_range=[1000,1000]"], "task.scale_range"),
+    # a camera that cannot see the task
+    (["sensing=nope"], "sensing=nope"),
+    (["sensing=camera", "+sensing.foo=1"], "sensing.foo"),
+    (["sensing=camera", "sensing.frame_rate=120"], "sensing.frame_rate=120"),
+    (["sensing=camera", "sensing.locator=hough"], "sensing.locator='hough'"),
+    (["sensing=camera", "sensing.microscope.width=300"], "sensing.microscope.width=300"),
+    (["sensing=camera", "sensing.crop=12"], "sensing.crop=12"),
+    (["sensing=camera", "sensing.microscope.bit_depth=10"], "sensing.microscope.bit_depth=10"),
     # unknown top-level keys
     (["+foo=1"], "foo is not allowed"),
     (["+evall.episodes=5"], "evall is not allowed"),

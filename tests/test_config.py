@@ -211,15 +211,15 @@ def test_the_controller_keeps_its_belief_when_the_plant_changes():
 
     cfg = compose_config(["controller=mpc_measured", "simulator.cell_radius=12", "simulator.v_max=40",
                           "simulator.flow_coupling_cell=0.5"])
-    assert build_task(cfg).sim.a_c == 12.0 and build_task(cfg).sim.v_max == 40.0
+    assert build_task(cfg).plant.a_c == 12.0 and build_task(cfg).plant.v_max == 40.0
     belief = build_controller(cfg).model
     assert (belief.cell_radius, belief.v_max, belief.flow_coupling_cell) == (12.0, 40.0, 0.5)  # default: believes the plant
     cfg = compose_config(["controller=mpc_measured", "simulator.cell_radius=12", "controller.model.cell_radius=10"])
     ctl = build_controller(cfg)
-    assert build_task(cfg).sim.a_c == 12.0 and ctl.model.cell_radius == 10.0 and ctl.R == 17.0  # a set belief wins
+    assert build_task(cfg).plant.a_c == 12.0 and ctl.model.cell_radius == 10.0 and ctl.R == 17.0  # a set belief wins
     cfg = compose_config(["controller=resrl", "controller.alpha=0", "controller.model.v_max=30"])
     ctl = build_controller(cfg)
-    assert ctl.mpc.v_max == 30.0 and ctl.v_max == 30.0 and build_task(cfg).sim.v_max == 50.0
+    assert ctl.mpc.v_max == 30.0 and ctl.v_max == 30.0 and build_task(cfg).plant.v_max == 50.0
 
 
 def test_every_stress_level_composes_and_keeps_the_controllers_belief():

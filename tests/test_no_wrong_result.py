@@ -57,9 +57,9 @@ def test_a_non_finite_flow_ends_the_episode_as_invalid_never_success():
 def test_a_non_finite_command_is_never_sent():
     task = PushingTask(Simulator(), circle(n_waypoints=140, radius=90.0))
     task.reset(np.random.default_rng(0))
-    before = task.sim.robot_xy
+    before = task.plant.robot_xy
     result = task.step(np.array([math.nan, 0.0]))
-    assert result.outcome == INVALID and task.invalid == "command" and task.sim.robot_xy == before
+    assert result.outcome == INVALID and task.invalid == "command" and task.plant.robot_xy == before
 
 
 def test_a_file_curve_of_tiny_coordinates_fitted_to_size_gives_finite_rows(tmp_path):

@@ -19,7 +19,7 @@ def make(curve="clover", flow=None, **task_kw):
 def test_pushing_reaches_touch_with_both_stick_and_slip():
     task, pid = make("clover")
     row, _ = run_episode(task, pid, seed=0, trace=False)
-    sim = task.sim
+    sim = task.plant
     assert row["outcome"] == "success"
     assert sim.n_touch > 1000
     # both regimes matter: stick while pushing straight, slip while re-aligning round the cell
@@ -36,17 +36,17 @@ def test_goes_round_a_cell_that_slid_past_its_waypoint():
     obs = task.reset(np.random.default_rng(0))
     pid.reset(np.random.default_rng(0))
     # the cell has slid 6 px past waypoint 1 and 3 px to the side: the goal is behind it
-    task.sim.place(cell=(line[1, 0] + 6.0, 3.0))
-    task.sim.measure(first=True)
+    task.plant.place(cell=(line[1, 0] + 6.0, 3.0))
+    task.plant.measure(first=True)
     obs = task.observe()
-    start = task.sim.cell
+    start = task.plant.cell
     phases, moved_while_around = [], 0.0
     for _ in range(600):
         u = pid.act(obs)
         task.step(u)
         phases.append(pid.phase)
         if pid.phase == "around":
-            moved_while_around = max(moved_while_around, np.linalg.norm(task.sim.cell - start))
+            moved_while_around = max(moved_while_around, np.linalg.norm(task.plant.cell - start))
         obs = task.observe()
         if task.tracker.advances >= 1:
             break

@@ -283,7 +283,7 @@ def test_the_ungated_ablation_acts_in_every_phase_and_the_flow_observation_is_th
     env = ResidualPushEnv(make_env(randomize=False).task, MPCController(), 0.3, observe_flow=True, gate=False)
     check_env_specs(env)
     o = env.reset_to(0)["observation"].numpy()  # the evaluation reset: a 2 px gap, the MPC approaches
-    assert o.shape == (17,) and o[16] == pytest.approx(env.task.sim.flow.speed / 50.0, abs=1e-6)
+    assert o.shape == (17,) and o[16] == pytest.approx(env.task.plant.flow.speed / 50.0, abs=1e-6)
     env.step_numpy(np.array([1.0, 0.0]))
     assert not env.info["contact"] and np.allclose(env.info["du"], [15.0, 0.0])  # approaching, yet the residual acts
 
@@ -389,7 +389,7 @@ def test_training_resets_differ_and_repeat_from_the_training_seed(tmp_path):
         starts = []
         for _ in range(n):
             obs = env.reset()["observation"].numpy()
-            starts.append((env.episode_seed, np.array(env.task.sim.cell_xy), obs))
+            starts.append((env.episode_seed, np.array(env.task.plant.cell_xy), obs))
         return starts
 
     a, again, other = first_episodes(3), first_episodes(3), first_episodes(4)

@@ -79,13 +79,13 @@ def quiet_task(waypoints, **kw):
 def test_evaluation_reset_is_deterministic_and_behind_the_cell():
     task = quiet_task(curves.circle())
     obs = task.reset(np.random.default_rng(0))
-    assert np.allclose(task.sim.cell, [90.0, 0.0])
+    assert np.allclose(task.plant.cell, [90.0, 0.0])
     assert task.tracker.index == 1 and obs.index == 1
-    assert task.sim.gap == pytest.approx(2.0)
-    behind = task.sim.cell - task.sim.robot
+    assert task.plant.gap == pytest.approx(2.0)
+    behind = task.plant.cell - task.plant.robot
     assert behind @ task.tracker.tangents[0] == pytest.approx(19.0)
     task.reset(np.random.default_rng(99))
-    assert np.allclose(task.sim.cell, [90.0, 0.0])
+    assert np.allclose(task.plant.cell, [90.0, 0.0])
 
 
 def test_training_reset_randomises_within_ranges():
@@ -94,7 +94,7 @@ def test_training_reset_randomises_within_ranges():
     for s in range(50):
         task.reset(np.random.default_rng(s))
         starts.add(task.tracker.index)
-        gaps.append(task.sim.gap)
+        gaps.append(task.plant.gap)
         c = task.waypoints.mean(axis=0)
         assert np.all(np.abs(c) <= 20.0 + 1e-9)
     assert len(starts) > 20
@@ -112,7 +112,7 @@ def test_termination_kinds_are_distinct():
 
     task = quiet_task(w)
     task.reset(np.random.default_rng(0))
-    task.sim.place(cell=(101.0, task.sim.cell_xy[1]))  # 11 px right of travel: the tangent at (90, 0) heads +y
+    task.plant.place(cell=(101.0, task.plant.cell_xy[1]))  # 11 px right of travel: the tangent at (90, 0) heads +y
     res = task.step(np.zeros(2))
     assert res.outcome == FAILURE and res.terminated and not res.truncated
     assert res.cte == pytest.approx(-11.0, abs=0.5)
@@ -131,13 +131,13 @@ def test_training_plant_ranges_are_drawn_per_reset_from_the_episode_seed():
     draws = []
     for seed in range(40):
         task.reset(np.random.default_rng(seed))
-        draws.append(dict(task.plant))
-        assert task.sim.flow.scale == task.plant["flow_scale"] and task.sim.latency_steps == task.plant["latency_steps"]
+        draws.append(dict(task.drawn))
+        assert task.plant.flow.scale == task.drawn["flow_scale"] and task.plant.latency_steps == task.drawn["latency_steps"]
     scales = [d["flow_scale"] for d in draws]
     assert 1.0 <= min(scales) < 1.3 and 2.2 < max(scales) <= 2.5
     assert {d["latency_steps"] for d in draws} == {0, 1, 2}
     task.reset(np.random.default_rng(7))
-    assert task.plant == draws[7]  # the same seed, the same plant
+    assert task.drawn == draws[7]  # the same seed, the same plant
     # the draws take their own stream: the reset geometry and physics of a seed do not move
     plain = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
     a, b = plain.reset(np.random.default_rng(3)), task.reset(np.random.default_rng(3))
@@ -165,6 +165,6 @@ def test_a_cell_at_one_and_a_half_reach_radii_never_advances_the_task():
     goal = task.tracker.goal
     start = task.tracker.index
     # hold the cell 1.5 r_wp from the active waypoint, radially outward (no flow, no noise: it stays)
-    task.sim.reset(task.sim.robot_xy, goal * (1 + 1.5 * task.reach_radius / np.linalg.norm(goal)), np.random.default_rng(1))
+    task.plant.reset(task.plant.robot_xy, goal * (1 + 1.5 * task.reach_radius / np.linalg.norm(goal)), np.random.default_rng(1))
     result = task.step(np.zeros(2))
     assert result.advances == 0 and task.tracker.index == start and task.tracker.advances == 0

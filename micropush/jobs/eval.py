@@ -79,7 +79,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> pd
     lines = not quiet and bar.disable and not sys.stderr.isatty()
     every, start, n = max(1, len(seeds) // 10), time.perf_counter(), len(seeds) - len(todo)
     try:
-        for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace):
+        frames = str(out_dir / "frames") if cfg.get("sensing", {}).get("save_frames") else None
+        for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace, frames):
             progress.add(row, pd.DataFrame(trace) if trace is not None else None)
             bar.update(1)
             n += 1

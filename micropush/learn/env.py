@@ -86,7 +86,7 @@ class ResidualPushEnv(EnvBase):
         self.task.reset(task_rng)
         self.controller.reset(mpc_rng)
         self._du_prev = np.zeros(2)
-        self._d_prev = self.task.tracker.distance(self.task.sim.cell_xy)
+        self._d_prev = self.task.tracker.distance(self.task.judged_cell())
         obs = self._observe()
         return TensorDict({
             "observation": torch.from_numpy(obs),
@@ -108,9 +108,9 @@ class ResidualPushEnv(EnvBase):
         res = self.task.step(u)
         if res.outcome == INVALID:  # no reward can be judged from it: the plant or the command is broken
             raise DivergedError(f"the training's episode (seed {self.episode_seed}) reached a {self.task.invalid} that is "
-                             f"not finite at step {self.task.sim.steps}: check the plant (simulator.*, flow.*, "
+                             f"not finite at step {self.task.plant.steps}: check the plant (simulator.*, flow.*, "
                              "train.randomize) and the policy's actions")
-        sim = self.task.sim
+        sim = self.task.plant
         d_now = res.distance
         r = reward(self.weights, self._d_prev, d_now, res.advances, res.cte, du, self._du_prev, res.outcome, self.v_max)
         self._d_prev, self._du_prev = d_now, du

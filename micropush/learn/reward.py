@@ -51,7 +51,7 @@ class ReturnMeter:
 
     def start(self, task, controller) -> None:
         self.total = 0.0
-        self.d_prev = task.tracker.distance(task.sim.cell_xy)
+        self.d_prev = task.tracker.distance(task.judged_cell())
         self.du_prev = np.zeros(2)
 
     def add(self, result, task, controller) -> None:

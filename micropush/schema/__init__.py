@@ -8,6 +8,7 @@ allowed range.
 
     fields.py    a field with its allowed range, and the one-line error
     plant.py     simulator, flow, curve, task (and the plant draws at a reset)
+    sensing.py   what a controller sees: state, camera (and its microscope)
     control.py   PID, MPC with its nominal model, ResRL-MPC
     training.py  SAC, its validation, the reward, the logger
     studies.py   stress, variant, contender, eval
@@ -45,6 +46,11 @@ from micropush.schema.plant import (  # noqa: F401  (the schemas, importable fro
     TaskSchema,
     TurningPoiseuilleFlowSchema,
 )
+from micropush.schema.sensing import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    CameraSensingSchema,
+    MicroscopeSchema,
+    StateSensingSchema,
+)
 from micropush.schema.studies import (  # noqa: F401  (the schemas, importable from micropush.schema)
     STRESS_AXES,
     ContenderSchema,
@@ -67,7 +73,7 @@ from micropush.schema.training import (  # noqa: F401  (the schemas, importable 
 )
 
 # the composed config's top-level keys: the groups of conf/config.yaml's defaults list and `mode`
-TOP_LEVEL = ("simulator", "flow", "curve", "task", "controller", "eval", "train", "reward", "logger", "stress",
+TOP_LEVEL = ("simulator", "flow", "sensing", "curve", "task", "controller", "eval", "train", "reward", "logger", "stress",
              "variant", "contender", "mode", "hydra")
 
 
@@ -136,6 +142,8 @@ def register() -> None:
         ("curve", "rounded_polygon", RoundedPolygonSchema),
         ("curve", "file", FileCurveSchema),
         ("task", "default", TaskSchema),
+        ("sensing", "state", StateSensingSchema),
+        ("sensing", "camera", CameraSensingSchema),
         ("controller", "pid", PIDSchema),
         ("controller", "mpc", MPCSchema),
         ("controller", "resrl", ResRLSchema),

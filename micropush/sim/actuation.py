@@ -8,6 +8,7 @@ and frequency f (Hz) through the calibration k_f (px/s per Hz).
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -45,3 +46,41 @@ def field_command(ux: float, uy: float, k_f: float, last_heading: float) -> tupl
     speed = math.hypot(ux, uy)
     heading = math.atan2(uy, ux) if speed > 0.0 else last_heading
     return heading, speed / k_f
+
+
+class Actuator:
+    """The one path every command takes to a plant: the shared envelope, then the command latency
+    (the vision-to-coil delay of a real setup), then the field it becomes. The simulator holds one;
+    the rig emulator and the served controller use the same class, so no command reaches any plant
+    around the envelope.
+
+    Args:
+        v_max, eps: the envelope (px/s).
+        k_f: field calibration (px/s per Hz).
+        latency_steps: d, the command applied at step k is the one computed at step k - d; zero
+            commands before the first.
+    """
+
+    def __init__(self, v_max: float = V_MAX, eps: float = ENVELOPE_EPS, k_f: float = 3.85, latency_steps: int = 0):
+        if int(latency_steps) != latency_steps or latency_steps < 0:
+            raise ValueError(f"simulator.latency_steps={latency_steps!r} is not allowed: must be an integer >= 0")
+        self.v_max, self.eps, self.k_f = float(v_max), float(eps), float(k_f)
+        self.latency_steps = int(latency_steps)
+        self.reset()
+
+    def reset(self, heading: float = 0.0) -> None:
+        """Empty the latency pipeline (zero commands) and report `heading` (rad) until a command."""
+        self._pending = deque(np.zeros(2) for _ in range(self.latency_steps))
+        self.heading, self.frequency = float(heading), 0.0
+        self.u_applied = np.zeros(2)
+
+    def command(self, u: np.ndarray) -> np.ndarray:
+        """Take a controller's command u (px/s): envelope, delay; returns the command applied now
+        and sets `heading` (rad) and `frequency` (Hz) of the field."""
+        u = envelope(u, self.v_max, self.eps)
+        if self.latency_steps:
+            self._pending.append(u)
+            u = self._pending.popleft()
+        self.u_applied = u
+        self.heading, self.frequency = field_command(float(u[0]), float(u[1]), self.k_f, self.heading)
+        return u

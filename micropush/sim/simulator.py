@@ -20,12 +20,12 @@ scalar update, and the step loop must stay a small fraction of an MPC solve.
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 
-from micropush.sim.actuation import envelope, field_command
+from micropush.plant import Observation, TrueState
+from micropush.sensing.state import StateSensing
+from micropush.sim.actuation import Actuator
 from micropush.sim.flow import Flow, NoFlow
 from micropush.sim.noise import NormalStream
 
@@ -36,29 +36,11 @@ def mobility_weights(mobility_ratio: float) -> tuple[float, float]:
     return mobility_ratio / (1.0 + mobility_ratio), 1.0 / (1.0 + mobility_ratio)
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What a controller sees at one step (sensing of model.md section 5).
-
-    Attributes:
-        t: time since reset (s).
-        p_r, p_c: noisy robot and cell positions (px), shape (2,).
-        v_r, v_c: filtered finite-difference velocities of those positions (px/s).
-        heading: robot heading, taken as the commanded field heading (rad).
-        flow_speed: measured centreline speed (px/s); controllers use it only if configured to.
-    """
-
-    t: float
-    p_r: np.ndarray
-    p_c: np.ndarray
-    v_r: np.ndarray
-    v_c: np.ndarray
-    heading: float
-    flow_speed: float
-
-
 class Simulator:
-    """The physics of one robot and one cell in a channel flow.
+    """The physics of one robot and one cell in a channel flow: a plant (`micropush.plant.Plant`).
+
+    Commands reach it through its `Actuator` (envelope, latency, field); what it shows a controller
+    comes from its `sensing` (model.md section 5's noisy state by default, or a camera).
 
     Args (all documented defaults of model.md; px, s, px/s):
         flow: the background flow model.
@@ -77,6 +59,8 @@ class Simulator:
         position_noise: sensing sigma_p (px); velocity_filter_tau: filter time constant (s).
         latency_steps: d, the command applied at step k is the one computed at step k - d (the
             vision-to-coil delay of a real setup); zero commands before the first.
+        sensing: what a controller sees (`micropush.sensing`); None: `StateSensing(position_noise,
+            velocity_filter_tau)`.
     """
 
     def __init__(
@@ -106,6 +90,7 @@ class Simulator:
         position_noise: float = 0.25,
         velocity_filter_tau: float = 0.1,
         latency_steps: int = 0,
+        sensing=None,
     ):
         self.flow = flow if flow is not None else NoFlow()
         self.dt, self.n_sub = float(dt), int(n_sub)
@@ -120,12 +105,8 @@ class Simulator:
         self.h_nf, self.ell, self.h_touch = float(near_field_gap), float(lubrication_length), float(touch_gap)
         self.mu_s, self.mu_k = float(mu_static), float(mu_kinetic)
         self.contact_gap = float(contact_gap)
-        self.sigma_p = float(position_noise)
-        self.vf_tau = float(velocity_filter_tau)
-        if int(latency_steps) != latency_steps or latency_steps < 0:
-            raise ValueError(f"simulator.latency_steps={latency_steps!r} is not allowed: must be an integer >= 0")
-        self.latency_steps = int(latency_steps)
-        self._pending: deque = deque()
+        self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps)
+        self.sensing = sensing if sensing is not None else StateSensing(position_noise, velocity_filter_tau)
 
         h = self.dt / self.n_sub
         self._h = h
@@ -133,13 +114,47 @@ class Simulator:
         # Brownian velocity per substep: displacement sqrt(2 D h) xi, so velocity sqrt(2 D / h) xi
         self._b_r = math.sqrt(2.0 * self.D_r / h)
         self._b_c = math.sqrt(2.0 * self.D_c / h)
-        self._beta = 1.0 - math.exp(-self.dt / self.vf_tau) if self.vf_tau > 0 else 1.0
         self._brown: NormalStream | None = None
-        self._sense: NormalStream | None = None
         self.t = 0.0
         self.steps = 0
 
     # ------------------------------------------------------------------ state
+    @property
+    def robot_radius(self) -> float:
+        return self.a_r
+
+    @property
+    def cell_radius(self) -> float:
+        return self.a_c
+
+    @property
+    def latency_steps(self) -> int:
+        """d, the command latency in control steps (the actuator's)."""
+        return self.actuator.latency_steps
+
+    @latency_steps.setter
+    def latency_steps(self, d: int) -> None:
+        self.actuator.latency_steps = int(d)  # takes effect at the next reset
+
+    @property
+    def heading(self) -> float:
+        """The field heading (rad): the robot's, as the controllers take it."""
+        return self.actuator.heading
+
+    @property
+    def frequency(self) -> float:
+        """The field's rolling frequency (Hz)."""
+        return self.actuator.frequency
+
+    @property
+    def u_applied(self) -> np.ndarray:
+        """The command applied in the last step, after envelope and latency (px/s)."""
+        return self.actuator.u_applied
+
+    def truth(self) -> TrueState:
+        """The true state of the current step."""
+        return TrueState((self.rx, self.ry), (self.cx, self.cy), self.in_contact, self.cell_drift, self.flow.speed)
+
     @property
     def robot(self) -> np.ndarray:
         """True robot position (px)."""
@@ -183,16 +198,13 @@ class Simulator:
         flow_rng, brown_rng, sense_rng = rng.spawn(3)
         self.flow.reset(flow_rng)
         self._brown = NormalStream(brown_rng)
-        self._sense = NormalStream(sense_rng)
         self.place(robot, cell)
         self.vrx = self.vry = 0.0  # lagged rolling velocity (px/s)
-        self.heading = float(heading)
-        self.frequency = 0.0
-        self.u_applied = np.zeros(2)
+        self.actuator.reset(heading)
         self.t = 0.0
         self.steps = 0
         self.n_touch = self.n_stick = self.n_slip = 0  # substep counters of contact regimes
-        self._pending = deque(np.zeros(2) for _ in range(self.latency_steps))
+        self.sensing.reset(sense_rng, self)
         self.measure(first=True)
         return self.observe()
 
@@ -224,7 +236,8 @@ class Simulator:
     def non_finite(self) -> str:
         """The first state quantity that is not finite (NaN or inf), as a name, or "" if all are:
         positions, velocities, heading, the measurements and the flow speed."""
-        o, oc, vr, vc = self._or, self._oc, self._vr, self._vc
+        seen = self._seen
+        o, oc, vr, vc = seen.p_r, seen.p_c, seen.v_r, seen.v_c
         # one sum for the common case: a NaN or inf anywhere makes it non-finite
         if math.isfinite(self.rx + self.ry + self.cx + self.cy + self.vrx + self.vry + self.heading + o[0] + o[1]
                          + oc[0] + oc[1] + vr[0] + vr[1] + vc[0] + vc[1] + self.flow.speed):
@@ -237,17 +250,13 @@ class Simulator:
 
     # ------------------------------------------------------------------ step
     def step(self, u: np.ndarray) -> np.ndarray:
-        """Advance one control step under command u (px/s); returns the enveloped command applied
-        (with latency, the one computed `latency_steps` steps ago)."""
-        u = envelope(u, self.v_max, self.envelope_eps)
-        if self.latency_steps:
-            self._pending.append(u)
-            u = self._pending.popleft()
-        self.u_applied = u
-        ux, uy = float(u[0]), float(u[1])
-        self.heading, self.frequency = field_command(ux, uy, self.k_f, self.heading)
-        g = self.gain_factor * self.k_f * self.frequency
-        tx, ty = g * math.cos(self.heading), g * math.sin(self.heading)
+        """Advance one control step under command u (px/s, before the envelope); returns the command
+        applied (through the actuator: enveloped and, with latency, the one computed `latency_steps`
+        steps ago)."""
+        u = self.actuator.command(u)
+        heading = self.actuator.heading
+        g = self.gain_factor * self.k_f * self.actuator.frequency
+        tx, ty = g * math.cos(heading), g * math.sin(heading)
 
         flow, brown = self.flow, self._brown
         h, lag = self._h, self._lag
@@ -328,31 +337,21 @@ class Simulator:
 
     # ------------------------------------------------------------------ sensing
     def measure(self, first: bool = False) -> None:
-        """Take this step's noisy position measurements and update the filtered velocities
-        (`first`: start the filter afresh, zero velocities). `step` and `reset` call it."""
-        s, noise = self.sigma_p, self._sense
-        orx, ory = self.rx + s * noise.next(), self.ry + s * noise.next()
-        ocx, ocy = self.cx + s * noise.next(), self.cy + s * noise.next()
-        if first:
-            self._vr = [0.0, 0.0]
-            self._vc = [0.0, 0.0]
-        else:
-            b, dt = self._beta, self.dt
-            self._vr[0] += b * ((orx - self._or[0]) / dt - self._vr[0])
-            self._vr[1] += b * ((ory - self._or[1]) / dt - self._vr[1])
-            self._vc[0] += b * ((ocx - self._oc[0]) / dt - self._vc[0])
-            self._vc[1] += b * ((ocy - self._oc[1]) / dt - self._vc[1])
-        self._or = (orx, ory)
-        self._oc = (ocx, ocy)
+        """Take this step's measurement through `sensing` (`first`: start its estimator afresh,
+        zero velocities). `step` and `reset` call it."""
+        self._seen = self.sensing.measure(self.rx, self.ry, self.cx, self.cy, first)
 
     def observe(self) -> Observation:
         """The controllers' view of the current step."""
+        seen = self._seen
         return Observation(
             t=self.t,
-            p_r=np.array(self._or),
-            p_c=np.array(self._oc),
-            v_r=np.array(self._vr),
-            v_c=np.array(self._vc),
-            heading=self.heading,
+            p_r=np.array(seen.p_r),
+            p_c=np.array(seen.p_c),
+            v_r=np.array(seen.v_r),
+            v_c=np.array(seen.v_c),
+            heading=self.actuator.heading,
             flow_speed=self.flow.speed,
+            robot_ok=seen.robot_ok,
+            cell_ok=seen.cell_ok,
         )

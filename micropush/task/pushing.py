@@ -1,8 +1,9 @@
-"""The cell-pushing task over the simulator: resets, waypoint progress, termination.
+"""The cell-pushing task over a plant (`micropush.plant.Plant`): resets, waypoint progress, termination.
 
 One episode: the cell starts on waypoint i_s, the robot behind it along the local tangent with a
-small gap, waypoint i_s + 1 active. Each step the simulator advances under the command, the
-waypoint index advances on the true cell position, and the episode ends in success (A_k >= N),
+small gap, waypoint i_s + 1 active. Each step the plant advances under the command, the
+waypoint index advances on the cell position the task judges on (`judge`: the true one in
+simulation, or the seen one, as on a rig), and the episode ends in success (A_k >= N),
 failure (|e_k| > e_max) or truncation (k >= K_max), kept distinct. A command or a state that is
 not finite ends it as `invalid`, its own outcome: never a success, a failure in every table.
 """
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from micropush.sim.simulator import Observation, Simulator
+from micropush.plant import Observation, Plant, TrueState
 from micropush.task.waypoints import WaypointTracker
 
 SUCCESS, FAILURE, TRUNCATED, INVALID = "success", "failure", "truncated", "invalid"
@@ -78,11 +79,14 @@ class StepResult:
         return self.outcome == TRUNCATED
 
 
+JUDGES = ("true", "seen")
+
+
 class PushingTask:
-    """Waypoint-following by pushing, on a given simulator and base curve.
+    """Waypoint-following by pushing, on a given plant and base curve.
 
     Args:
-        simulator: the physics.
+        simulator: the plant (the simulator, or any `Plant`).
         waypoints: the base curve (N, 2) px, centred at the origin.
         reach_radius: r_wp (px). max_cte: e_max (px). max_steps: K_max.
         spawn_gap: robot-cell surface gap at reset (px).
@@ -95,11 +99,14 @@ class PushingTask:
         plant_ranges: {flow_scale, latency_steps, gain_factor: [low, high]} drawn at each reset
             (training under stress); None leaves the plant as built.
         closed: the curve is a loop (success: one lap); open: success on reaching its last waypoint.
+        judge: "true" judges progress and failure on the true cell position (simulation); "seen"
+            on the position the controller saw, as a rig must (the plant's truth is then only
+            recorded).
     """
 
     def __init__(
         self,
-        simulator: Simulator,
+        simulator: Plant,
         waypoints: np.ndarray,
         reach_radius: float = 2.0,
         max_cte: float = 10.0,
@@ -112,8 +119,12 @@ class PushingTask:
         angle_jitter_deg: float = 10.0,
         plant_ranges: dict | None = None,
         closed: bool = True,
+        judge: str = "true",
     ):
-        self.sim = simulator
+        if judge not in JUDGES:
+            raise ValueError(f"task.judge={judge!r} is not allowed: use one of {', '.join(JUDGES)}")
+        self.plant = simulator
+        self.judge = judge
         self.base_waypoints = np.asarray(waypoints, dtype=float)
         self.reach_radius, self.max_cte, self.max_steps = float(reach_radius), float(max_cte), int(max_steps)
         self.spawn_gap = float(spawn_gap)
@@ -126,6 +137,7 @@ class PushingTask:
         self.plant_ranges = {k: tuple(v) for k, v in plant_ranges.items()} if plant_ranges else None
         self.outcome = ""
         self.invalid = ""  # what was not finite, in an invalid episode
+        self.state: TrueState | None = None  # the plant's truth after the last reset or step
 
     @property
     def waypoints(self) -> np.ndarray:
@@ -154,44 +166,53 @@ class PushingTask:
         t = self.tracker.tangents[start]
         c, s = math.cos(turn), math.sin(turn)
         back = np.array((c * t[0] - s * t[1], s * t[0] + c * t[1]))
-        robot = cell - (self.sim.a_r + self.sim.a_c + self.spawn_gap) * back + jitter
+        robot = cell - (self.plant.robot_radius + self.plant.cell_radius + self.spawn_gap) * back + jitter
         self.outcome, self.invalid = "", ""
-        self.sim.reset(robot, cell, sim_rng, heading=math.atan2(back[1], back[0]))
+        self.plant.reset(robot, cell, sim_rng, heading=math.atan2(back[1], back[0]))
+        self.state = self.plant.truth()
         return self.observe()
 
     def draw_plant(self, rng: np.random.Generator) -> dict:
-        """The simulator's plant drawn from `plant_ranges` (Simulator.draw_plant); returns the draw."""
-        self.plant = self.sim.draw_plant(self.plant_ranges, rng)
-        return self.plant
+        """The plant's quantities drawn from `plant_ranges` (Simulator.draw_plant); returns the draw."""
+        self.drawn = self.plant.draw_plant(self.plant_ranges, rng)
+        return self.drawn
 
     def observe(self) -> TaskObservation:
-        o = self.sim.observe()
+        o = self.plant.observe()
         return TaskObservation(
             t=o.t, p_r=o.p_r, p_c=o.p_c, v_r=o.v_r, v_c=o.v_c, heading=o.heading, flow_speed=o.flow_speed,
-            waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
+            robot_ok=o.robot_ok, cell_ok=o.cell_ok, waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
             closed=self.tracker.closed,
         )
 
     def step(self, u: np.ndarray) -> StepResult:
-        """Apply command u (px/s) for one step and judge the true state."""
+        """Apply command u (px/s) for one step and judge the state `judge` names."""
         if self.outcome:
             raise RuntimeError(f"episode already ended ({self.outcome}); call reset()")
         if not math.isfinite(float(u[0]) + float(u[1])):
             return self._invalid("command")  # never sent: a NaN command would poison the plant
-        self.sim.step(u)
-        bad = self.sim.non_finite()
+        self.plant.step(u)
+        self.state = self.plant.truth()  # non-finite values included: the trace shows them
+        bad = self.plant.non_finite()
         if bad:
             return self._invalid(bad)
-        cell = self.sim.cell_xy
+        cell = self.judged_cell()
         advances = self.tracker.update(cell)
         cte = self.tracker.cross_track(cell)
         if self.tracker.done:
             self.outcome = SUCCESS
         elif abs(cte) > self.max_cte:
             self.outcome = FAILURE
-        elif self.sim.steps >= self.max_steps:
+        elif self.plant.steps >= self.max_steps:
             self.outcome = TRUNCATED
         return StepResult(advances, cte, self.tracker.distance(cell), self.outcome)
+
+    def judged_cell(self) -> tuple[float, float]:
+        """The cell position (px) the task judges on at the current step (`judge`)."""
+        if self.judge == "true":
+            return self.state.cell
+        p_c = self.plant.observe().p_c
+        return float(p_c[0]), float(p_c[1])
 
     def _invalid(self, quantity: str) -> StepResult:
         """End the episode on a quantity that is not finite: no progress is judged from it."""

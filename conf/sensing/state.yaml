@@ -1,0 +1,8 @@
+# What a controller sees by default (model.md section 5): the true positions plus Gaussian noise of
+# simulator.position_noise px at every control step, velocities through the exponential filter of
+# simulator.velocity_filter_tau s. The simulator holds both values (they are part of its model).
+defaults:
+  - /schema/sensing/state@_here_
+  - _self_
+
+_target_: null

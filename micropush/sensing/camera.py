@@ -1,0 +1,97 @@
+"""Camera sensing (`sensing=camera`): each control step is one frame, rendered as a brightfield
+microscope image (`micropush.sensing.render`) and read by the tracker (`micropush.sensing.tracker`).
+
+The frame shows the scene `latency` frames ago (the camera-to-controller delay), blurred over the
+exposure; a frame is lost with probability `drop`. The tracker reads only the crops it needs, which
+the microscope renders alone (the same pixels as the whole frame's); the controller sees the
+tracker's estimate predicted `latency` frames ahead, and its velocity. Units: px, s, px/s.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from micropush.sensing.render import Microscope
+from micropush.sensing.state import Seen
+from micropush.sensing.tracker import Tracker, frame_region
+
+
+class CameraSensing:
+    """Frames -> tracker -> filter.
+
+    Args:
+        microscope: the camera and optics (`Microscope`).
+        frame_rate: frames per second (Hz); the control step is the frame interval (the build sets
+            the plant's dt from it).
+        latency: frames between exposure and the controller's view.
+        drop: probability that a frame is lost.
+        save_frames: keep every rendered frame in `frames` (to save them; costs a whole-frame
+            render each step).
+        Others: the tracker's (`Tracker`): locator, crop, robot_depth, cell_depth, search_after,
+            accel_sigma, meas_sigma.
+    """
+
+    def __init__(self, microscope: Microscope, frame_rate: float = 60.0, latency: int = 0, drop: float = 0.0,
+                 locator: str = "opencv", crop: int = 48, robot_depth: float = 0.35, cell_depth: float = 0.06,
+                 search_after: int = 3, accel_sigma: float = 600.0, meas_sigma: float = 0.15,
+                 save_frames: bool = False):
+        self.microscope = microscope
+        self.frame_rate, self.latency, self.drop = float(frame_rate), int(latency), float(drop)
+        self.tracking = {"locator": locator, "crop": int(crop), "robot_depth": float(robot_depth),
+                         "cell_depth": float(cell_depth), "search_after": int(search_after),
+                         "accel_sigma": float(accel_sigma), "meas_sigma": float(meas_sigma)}
+        Tracker(microscope, 1.0, 1.0, 1.0, **self.tracking)  # a bad locator is refused when built
+        self.save_frames = bool(save_frames)
+        self.frames: list[np.ndarray] = []
+        self.tracker: Tracker | None = None
+
+    def reset(self, rng: np.random.Generator, plant) -> None:
+        """Start the episode: the microscope's noise and the drop draws from `rng`; `plant` gives
+        the frame interval (its dt) and the radii."""
+        render_rng, self._rng = rng.spawn(2)
+        self.microscope.reset(render_rng)
+        self.dt = float(plant.dt)
+        self.a_r, self.a_c = float(plant.robot_radius), float(plant.cell_radius)
+        self.tracker = Tracker(self.microscope, self.a_r, self.a_c, self.dt, self.microscope.exposure, **self.tracking)
+        self._history: deque = deque(maxlen=self.latency + 2)
+        self.frames = []
+        self.frame_count = 0
+
+    def measure(self, rx: float, ry: float, cx: float, cy: float, first: bool = False) -> Seen:
+        """This step's frame of the true positions (px) and what the tracker makes of it."""
+        self._history.append(((rx, ry), (cx, cy)))
+        # the frame exposed `latency` frames ago (the first frame until there is one that old)
+        k = max(0, len(self._history) - 1 - self.latency)
+        scene = self._scene(self._history[k], self._history[max(0, k - 1)])
+        ms = self.microscope
+        params = ms.frame_params(self.frame_count * self.dt)
+        self.frame_count += 1
+        dropped = bool(self._rng.random() < self.drop) and not first
+        frame = ms.render(scene, params) if (self.save_frames or first) else None
+        if self.save_frames:
+            self.frames.append(frame)
+        if first:
+            ok = self.tracker.start(frame)
+        elif dropped:
+            ok = self.tracker.step(None, None)
+        elif frame is not None:
+            ok = self.tracker.step(frame_region(frame), lambda: frame)
+        else:
+            ok = self.tracker.step(lambda box: ms.render(scene, params, box), lambda: ms.render(scene, params))
+        p_r, v_r, p_c, v_c = self.tracker.estimate(self.latency)
+        return Seen((float(p_r[0]), float(p_r[1])), (float(p_c[0]), float(p_c[1])),
+                    [float(v_r[0]), float(v_r[1])], [float(v_c[0]), float(v_c[1])], ok["robot"], ok["cell"])
+
+    def _scene(self, now, before) -> dict:
+        """True positions over the exposure (its end is the frame's time)."""
+        f = min(1.0, self.microscope.exposure / self.dt)
+        n = self.microscope.blur_samples
+        s = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+
+        def path(p, q):
+            return [(p[0] - si * f * (p[0] - q[0]), p[1] - si * f * (p[1] - q[1])) for si in s]
+
+        return {"robot": path(now[0], before[0]), "cell": path(now[1], before[1]),
+                "robot_radius": self.a_r, "cell_radius": self.a_c}

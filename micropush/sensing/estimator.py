@@ -1,0 +1,93 @@
+"""Velocity estimators on seen positions, shared by every plant (the simulator's sensing, the
+camera, the served controller on a rig's positions).
+
+`VelocityFilter` is model.md section 5's: an exponential filter of finite-difference velocities,
+v += beta ((p - p_prev) / dt - v), beta = 1 - exp(-dt / tau). `ConstantVelocityKalman` is the
+camera's: a constant-velocity Kalman filter per object that bridges missed frames and predicts
+across a known latency. Units: px, s, px/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class VelocityFilter:
+    """Exponentially filtered finite-difference velocity of one or more 2-D points.
+
+    Args:
+        tau: filter time constant (s); 0 takes the raw finite difference.
+        dt: the interval between measurements (s).
+        points: how many points are filtered together (2: robot and cell).
+    """
+
+    def __init__(self, tau: float, dt: float, points: int = 2):
+        self.tau, self.dt, self.points = float(tau), float(dt), int(points)
+        self.beta = 1.0 - math.exp(-self.dt / self.tau) if self.tau > 0 else 1.0
+        self.reset([0.0] * (2 * self.points))
+
+    def reset(self, p: list[float]) -> None:
+        """Start afresh at positions p = [x0, y0, x1, y1, ...] (px) with zero velocities."""
+        self.p = list(p)
+        self.v = [0.0] * len(self.p)
+
+    def update(self, p: list[float]) -> list[float]:
+        """Take the next positions (px); returns the filtered velocities [vx0, vy0, ...] (px/s)."""
+        b, dt, v, q = self.beta, self.dt, self.v, self.p
+        for i, x in enumerate(p):
+            v[i] += b * ((x - q[i]) / dt - v[i])
+        self.p = list(p)
+        return v
+
+
+class ConstantVelocityKalman:
+    """A constant-velocity Kalman filter of one 2-D point (state x, y, vx, vy).
+
+    The axes are independent, so each is a 2-state filter. A missed measurement is bridged by the
+    prediction alone; `latency` frames of a known delay are bridged by predicting that far ahead.
+
+    Args:
+        dt: frame interval (s).
+        accel_sigma: white-acceleration process noise (px/s^2): how fast the velocity may change.
+        meas_sigma: default position measurement noise (px), for a locate without its own.
+    """
+
+    def __init__(self, dt: float, accel_sigma: float = 400.0, meas_sigma: float = 0.2):
+        self.dt, self.q, self.r = float(dt), float(accel_sigma) ** 2, float(meas_sigma) ** 2
+        self.x = np.zeros(4)
+        self.P = np.eye(4)
+
+    def reset(self, p: tuple[float, float], pos_sigma: float = 1.0, vel_sigma: float = 50.0) -> None:
+        """Start at position p (px) with zero velocity and these uncertainties (px, px/s)."""
+        self.x = np.array((p[0], p[1], 0.0, 0.0))
+        self.P = np.diag((pos_sigma ** 2, pos_sigma ** 2, vel_sigma ** 2, vel_sigma ** 2))
+
+    def _F(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        # white acceleration: Q of the discretised [pos, vel] pair per axis
+        q, d2, d3, d4 = self.q, dt * dt, dt ** 3, dt ** 4
+        Q = np.zeros((4, 4))
+        for i in (0, 1):
+            Q[i, i], Q[i, i + 2], Q[i + 2, i], Q[i + 2, i + 2] = q * d4 / 4, q * d3 / 2, q * d3 / 2, q * d2
+        return F, Q
+
+    def predict(self) -> None:
+        """Advance one frame."""
+        F, Q = self._F(self.dt)
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + Q
+
+    def update(self, z: tuple[float, float], sigma: float | None = None) -> None:
+        """Fuse a position measurement z (px) with noise sigma (px; None: meas_sigma)."""
+        r = self.r if sigma is None else float(sigma) ** 2
+        S = self.P[:2, :2] + r * np.eye(2)
+        K = self.P[:, :2] @ np.linalg.inv(S)
+        self.x = self.x + K @ (np.asarray(z, dtype=float) - self.x[:2])
+        self.P = self.P - K @ self.P[:2, :]
+
+    def ahead(self, frames: int) -> tuple[np.ndarray, np.ndarray]:
+        """Position (px) and velocity (px/s) predicted `frames` frames ahead, the state unchanged."""
+        return self.x[:2] + self.x[2:] * (frames * self.dt), self.x[2:].copy()
