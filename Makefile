@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics test-slurm tables figures video clean
 
 help: ## list the targets (what each costs, as measured: docs/costs.md)
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -45,9 +45,10 @@ mutants: $(STAMP) ## mutation check: apply each one-line bug of tests/mutants.py
 test-slurm: $(STAMP) ## a real single-node SLURM (installs slurm-wlm + munge with apt, as root), a two-job multirun through submitit; not in make test
 	bash tests/slurm/run.sh
 
-bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, SAC training vs SB3, train=sac vs fast vs lean
+bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, the camera per frame vs state sensing, SAC training vs SB3, train=sac vs fast vs lean
 	$(BIN)/python bench/sim_step.py
 	$(BIN)/python bench/mpc_step.py
+	$(BIN)/python bench/camera_frame.py
 	$(BIN)/python bench/train_throughput.py
 
 baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, still and paper's flow, plus the flow-aware MPC
@@ -77,7 +78,7 @@ ship-stress-policy: $(STAMP) ## copy each finished stress training into the pack
 RESULTS := analysis/results
 # The studies (analysis/studies.py declares each once): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
-STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference
+STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -101,6 +102,8 @@ gating: ## where the residual acts: the MPC, the gated stress-trained residual (
 mpc-tuning: ## the MPC's own parameters tuned under the stress training's randomisation (Optuna, 100 trials of 50 validation episodes); best in runs/mpc_tuning/optimization_results.yaml, shipped as conf/controller/mpc_stress.yaml
 pid-tuning: ## the PID's own parameters tuned as mpc-tuning tunes the MPC's (Optuna, 100 trials of 50 validation episodes); best in runs/pid_tuning/optimization_results.yaml, shipped as conf/controller/pid_stress.yaml
 mpc-reference: ## the MPC's paper-flow and stress-tuned parameters on mpc-tuning's 50 validation episodes (2 jobs): the reference rows of tables/mpc_tuning.md
+perception: ## what a camera costs: PID, MPC, stress-tuned MPC, shipped and stress-trained residuals x state / camera at 60, 24 fps, 0-3 frames late x 2 flows x 20 seeds (about an hour)
+perception-optics: ## the tracker's error and misses: the PID with a camera under 9 optics (blur, noise, contrast, motion blur) x 5 seeds
 learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); NOMINAL=mpc_stress for residuals on the tuned MPC
 
 alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results

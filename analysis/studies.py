@@ -94,6 +94,18 @@ def _curves(results: Path, out: Path) -> None:
     curves_figure.draw(out)
 
 
+def _perception(results: Path, tables: Path | None, figures: Path | None) -> None:
+    from analysis import perception
+
+    perception.draw([results / "perception"], tables, figures)
+
+
+def _perception_optics(results: Path, tables: Path | None, figures: Path | None) -> None:
+    from analysis import perception
+
+    perception.draw_optics([results / "perception_optics"], tables, figures)
+
+
 def _tables_of(draw):
     return lambda results, out: draw(results, out, None)
 
@@ -145,5 +157,11 @@ STUDIES = {s.name: s for s in (
           blas_pin=True, needs=("mpc_reference",)),
     Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
           None, None, sweep="runs/mpc_reference", publish=("--trace-seeds", "", "--keep", "controller"), blas_pin=True),
+    Study("perception", "5 controllers with state sensing and a camera (60, 24 fps; 0-3 frames late) x 2 flows x 20 seeds",
+          _tables_of(_perception), _figures_of(_perception), sweep="runs/perception",
+          publish=("--trace-seeds", "", "--format", "parquet"), blas_pin=True),
+    Study("perception_optics", "the tracker's error and misses under 9 optics (blur, noise, contrast), the PID x 5 seeds",
+          _tables_of(_perception_optics), _figures_of(_perception_optics), sweep="runs/perception_optics",
+          publish=("--trace-seeds", "")),
     Study("curves", "the reference curves of conf/curve (no experiment)", None, _curves),
 )}

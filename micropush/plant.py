@@ -93,3 +93,6 @@ class Plant(Protocol):
 
     def non_finite(self) -> str:
         """The first quantity that is not finite, by name, or "" (NaN and inf end an episode)."""
+
+    def episode_stats(self) -> dict:
+        """Columns the plant adds to an episode's row (a camera's tracking account), or {}."""

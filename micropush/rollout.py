@@ -87,7 +87,7 @@ class Episode:
     def row(self) -> dict:
         """The episode's row of episodes.csv (once it is done)."""
         row = {"seed": self.seed, **self.metrics.summary(self.result.outcome, self.task.tracker.advances),
-               **self.controller.episode_stats()}
+               **self.controller.episode_stats(), **self.task.plant.episode_stats()}
         if self.result.outcome == INVALID:  # which quantity was not finite; `steps` says when
             row["invalid"] = self.task.invalid
         for m in self.meters:

@@ -32,7 +32,7 @@ def config_columns(cfg: DictConfig, choices: dict) -> dict:
     cols.pop("eval.resume", None)
     for key in [k for k in cols if k.startswith("logger.") or k == "logger"]:
         cols.pop(key)  # where the numbers are mirrored is not what the run computed
-    for key in [k for k in cols if k.startswith(("variant.", "contender."))]:
+    for key in [k for k in cols if k.startswith(("variant.", "contender.", "perception."))]:
         cols.pop(key)  # a variant's or contender's name and description: its choice column names it
     if cols.get("controller.policy"):
         cols.update(policy_columns(str(cols["controller.policy"])))

@@ -55,6 +55,7 @@ from micropush.schema.studies import (  # noqa: F401  (the schemas, importable f
     STRESS_AXES,
     ContenderSchema,
     EvalSchema,
+    PerceptionSchema,
     StressSchema,
     VariantSchema,
     check_trained_run,
@@ -74,7 +75,7 @@ from micropush.schema.training import (  # noqa: F401  (the schemas, importable 
 
 # the composed config's top-level keys: the groups of conf/config.yaml's defaults list and `mode`
 TOP_LEVEL = ("simulator", "flow", "sensing", "curve", "task", "controller", "eval", "train", "reward", "logger", "stress",
-             "variant", "contender", "mode", "hydra")
+             "variant", "contender", "perception", "mode", "hydra")
 
 
 def check_across(cfg: DictConfig) -> None:
@@ -153,6 +154,7 @@ def register() -> None:
         ("stress", "default", StressSchema),
         ("variant", "default", VariantSchema),
         ("contender", "default", ContenderSchema),
+        ("perception", "default", PerceptionSchema),
         ("logger", "none", NoLoggerSchema),
         ("logger", "csv", CSVLoggerSchema),
         ("logger", "tensorboard", TensorboardLoggerSchema),

@@ -48,6 +48,18 @@ class ContenderSchema:
         _check_name(node, key)
 
 
+@dataclass
+class PerceptionSchema:
+    """A cell of the perception studies (conf/perception/<name>.yaml): what the controller sees
+    (state, or a camera at a frame rate and latency) or a camera's optics varied one at a time."""
+    name: str = _v()
+    about: str = _v()
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        _check_name(node, key)
+
+
 def _check_name(node: DictConfig, key: str) -> None:
     import re
 

@@ -58,6 +58,8 @@ class CameraSensing:
         self._history: deque = deque(maxlen=self.latency + 2)
         self.frames = []
         self.frame_count = 0
+        self._errors: dict[str, list[float]] = {"robot": [], "cell": []}
+        self._missed = {"robot": 0, "cell": 0}
 
     def measure(self, rx: float, ry: float, cx: float, cy: float, first: bool = False) -> Seen:
         """This step's frame of the true positions (px) and what the tracker makes of it."""
@@ -81,8 +83,25 @@ class CameraSensing:
         else:
             ok = self.tracker.step(lambda box: ms.render(scene, params, box), lambda: ms.render(scene, params))
         p_r, v_r, p_c, v_c = self.tracker.estimate(self.latency)
+        # what the controller sees against what is true now (the latency's prediction included)
+        self._errors["robot"].append(((p_r[0] - rx) ** 2 + (p_r[1] - ry) ** 2) ** 0.5)
+        self._errors["cell"].append(((p_c[0] - cx) ** 2 + (p_c[1] - cy) ** 2) ** 0.5)
+        self._missed["robot"] += not ok["robot"]
+        self._missed["cell"] += not ok["cell"]
         return Seen((float(p_r[0]), float(p_r[1])), (float(p_c[0]), float(p_c[1])),
                     [float(v_r[0]), float(v_r[1])], [float(v_c[0]), float(v_c[1])], ok["robot"], ok["cell"])
+
+    def episode_stats(self) -> dict:
+        """The episode's tracking account, seen against true at the same instant (px): median, p95
+        and max error of each object, and the share of frames it was missed in."""
+        out = {}
+        for name, e in self._errors.items():
+            e = np.asarray(e) if e else np.full(1, np.nan)
+            out[f"track_{name}_median"] = float(np.median(e))
+            out[f"track_{name}_p95"] = float(np.percentile(e, 95))
+            out[f"track_{name}_max"] = float(e.max())
+            out[f"miss_{name}"] = self._missed[name] / max(1, self.frame_count)
+        return out
 
     def _scene(self, now, before) -> dict:
         """True positions over the exposure (its end is the frame's time)."""

@@ -45,8 +45,9 @@ class VelocityFilter:
 class ConstantVelocityKalman:
     """A constant-velocity Kalman filter of one 2-D point (state x, y, vx, vy).
 
-    The axes are independent, so each is a 2-state filter. A missed measurement is bridged by the
-    prediction alone; `latency` frames of a known delay are bridged by predicting that far ahead.
+    The axes are independent and share their noise, so one 2x2 covariance [[p, c], [c, v]] of
+    (position, velocity) serves both: a handful of float operations a frame. A missed measurement
+    is bridged by the prediction alone; `latency` frames of a known delay by predicting ahead.
 
     Args:
         dt: frame interval (s).
@@ -57,36 +58,35 @@ class ConstantVelocityKalman:
     def __init__(self, dt: float, accel_sigma: float = 400.0, meas_sigma: float = 0.2):
         self.dt, self.q, self.r = float(dt), float(accel_sigma) ** 2, float(meas_sigma) ** 2
         self.x = np.zeros(4)
-        self.P = np.eye(4)
+        self.p = self.c = 0.0
+        self.v = 1.0
 
     def reset(self, p: tuple[float, float], pos_sigma: float = 1.0, vel_sigma: float = 50.0) -> None:
         """Start at position p (px) with zero velocity and these uncertainties (px, px/s)."""
-        self.x = np.array((p[0], p[1], 0.0, 0.0))
-        self.P = np.diag((pos_sigma ** 2, pos_sigma ** 2, vel_sigma ** 2, vel_sigma ** 2))
-
-    def _F(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        F = np.eye(4)
-        F[0, 2] = F[1, 3] = dt
-        # white acceleration: Q of the discretised [pos, vel] pair per axis
-        q, d2, d3, d4 = self.q, dt * dt, dt ** 3, dt ** 4
-        Q = np.zeros((4, 4))
-        for i in (0, 1):
-            Q[i, i], Q[i, i + 2], Q[i + 2, i], Q[i + 2, i + 2] = q * d4 / 4, q * d3 / 2, q * d3 / 2, q * d2
-        return F, Q
+        self.x = np.array((float(p[0]), float(p[1]), 0.0, 0.0))
+        self.p, self.c, self.v = pos_sigma ** 2, 0.0, vel_sigma ** 2
 
     def predict(self) -> None:
-        """Advance one frame."""
-        F, Q = self._F(self.dt)
-        self.x = F @ self.x
-        self.P = F @ self.P @ F.T + Q
+        """Advance one frame: x += v dt; P = F P F' + Q (white acceleration)."""
+        dt, q = self.dt, self.q
+        self.x[0] += self.x[2] * dt
+        self.x[1] += self.x[3] * dt
+        p, c, v = self.p, self.c, self.v
+        self.p = p + 2.0 * c * dt + v * dt * dt + q * dt ** 4 / 4.0
+        self.c = c + v * dt + q * dt ** 3 / 2.0
+        self.v = v + q * dt * dt
 
     def update(self, z: tuple[float, float], sigma: float | None = None) -> None:
         """Fuse a position measurement z (px) with noise sigma (px; None: meas_sigma)."""
         r = self.r if sigma is None else float(sigma) ** 2
-        S = self.P[:2, :2] + r * np.eye(2)
-        K = self.P[:, :2] @ np.linalg.inv(S)
-        self.x = self.x + K @ (np.asarray(z, dtype=float) - self.x[:2])
-        self.P = self.P - K @ self.P[:2, :]
+        s = self.p + r
+        kp, kv = self.p / s, self.c / s
+        for i in (0, 1):
+            innov = float(z[i]) - self.x[i]
+            self.x[i] += kp * innov
+            self.x[i + 2] += kv * innov
+        p, c, v = self.p, self.c, self.v
+        self.p, self.c, self.v = (1.0 - kp) * p, (1.0 - kp) * c, v - kv * c
 
     def ahead(self, frames: int) -> tuple[np.ndarray, np.ndarray]:
         """Position (px) and velocity (px/s) predicted `frames` frames ahead, the state unchanged."""

@@ -153,12 +153,22 @@ def circle_cv(crop: np.ndarray, depth: float, area: float, exclude: np.ndarray, 
     pts = pts[keep]
     if len(pts) < 12:
         return None
-    # Kasa: x^2 + y^2 + D x + E y + F = 0 in least squares
-    A = np.column_stack((pts[:, 0], pts[:, 1], np.ones(len(pts))))
-    b = -(pts[:, 0] ** 2 + pts[:, 1] ** 2)
-    (D, E, F), *_ = np.linalg.lstsq(A, b, rcond=None)
-    cx, cy = -D / 2.0, -E / 2.0
-    r2 = cx * cx + cy * cy - F
+    # Kasa: x^2 + y^2 + D x + E y + F = 0 in least squares, by its 3x3 normal equations (centred
+    # on the points' mean, which keeps them well conditioned)
+    x, y = pts[:, 0], pts[:, 1]
+    mx, my = float(x.mean()), float(y.mean())
+    u, v = x - mx, y - my
+    w = u * u + v * v
+    Suu, Svv, Suv = float(u @ u), float(v @ v), float(u @ v)
+    Suw, Svw = float(u @ w), float(v @ w)
+    det = Suu * Svv - Suv * Suv
+    if not abs(det) > 1e-9:
+        return None
+    # the centre (a, b) in centred coordinates solves [[Suu, Suv], [Suv, Svv]] (a, b) = (Suw, Svw) / 2
+    a = 0.5 * (Suw * Svv - Svw * Suv) / det
+    b = 0.5 * (Svw * Suu - Suw * Suv) / det
+    cx, cy = a + mx, b + my
+    r2 = a * a + b * b + float(w.mean())
     if not r2 > 0:
         return None
     return float(cx), float(cy), float(np.sqrt(r2))

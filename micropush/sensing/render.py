@@ -91,6 +91,8 @@ class Microscope(FieldOfView):
         self.blur_samples = max(1, int(blur_samples))
         self._noise: np.ndarray | None = None
         self._phase = 0.0
+        self._patches_of = self._scene_of = None
+        self._patches: dict = {}
 
     # ------------------------------------------------------------------ episode
     def reset(self, rng: np.random.Generator) -> None:
@@ -128,37 +130,56 @@ class Microscope(FieldOfView):
         # vignetting: a quadratic fall-off to the corners
         rr = ((cols - self.x0) ** 2 + (rows - self.y0) ** 2) / (self.x0 ** 2 + self.y0 ** 2)
         img = (self.background * gain) * (1.0 - self.vignetting * rr)
-        img = img * self._object(scene["robot"], scene["robot_radius"], r0, r1, c0, c1, self.robot_contrast, 0.0)
-        img = img * self._object(scene["cell"], scene["cell_radius"], r0, r1, c0, c1, self.cell_contrast,
-                                 self.ring_contrast)
+        # each object's transmission patch is made once per frame, whatever regions are asked for
+        if self._patches_of is not params or self._scene_of is not scene:
+            self._patches_of, self._scene_of, self._patches = params, scene, {}
+        for name, contrast, ring in (("robot", self.robot_contrast, 0.0), ("cell", self.cell_contrast, self.ring_contrast)):
+            if name not in self._patches:
+                self._patches[name] = self._object(scene[name], scene[f"{name}_radius"], contrast, ring)
+            b0, a0, patch = self._patches[name]
+            y0, y1 = max(r0, b0), min(r1, b0 + patch.shape[0])
+            x0, x1 = max(c0, a0), min(c1, a0 + patch.shape[1])
+            if y1 > y0 and x1 > x0:
+                img[y0 - r0:y1 - r0, x0 - c0:x1 - c0] *= patch[y0 - b0:y1 - b0, x0 - a0:x1 - a0]
         dn = img * self.full_scale
         sigma = np.sqrt(dn * (self.full_scale / self.full_well) + self.read_noise ** 2)
         dn = dn + sigma * self._noise[oy + r0:oy + r1, ox + c0:ox + c1]
         return np.clip(np.rint(dn), 0, self.full_scale).astype(self.dtype)
 
-    def _object(self, path, radius: float, r0: int, r1: int, c0: int, c1: int, contrast: float, ring: float):
-        """The transmission (1 - contrast * disc - ring * rim) of one object over the region,
-        averaged over its positions during the exposure; 1 where it does not reach."""
-        s = self.psf_sigma
+    def _object(self, path, radius: float, contrast: float, ring: float) -> tuple[int, int, np.ndarray]:
+        """(row0, col0, transmission) of one object over its bounding box in the field: 1 - contrast
+        * disc - ring * rim, averaged over its positions during the exposure."""
         radius = radius * self.scale
-        reach = radius + 4.0 * max(s, self.ring_width) + 1.0
-        cols_img = [self.to_image(x, y) for x, y in path]
-        xs = [c for c, _ in cols_img]
-        ys = [r for _, r in cols_img]
-        b0, b1 = max(r0, int(math.floor(min(ys) - reach))), min(r1, int(math.ceil(max(ys) + reach)) + 1)
-        a0, a1 = max(c0, int(math.floor(min(xs) - reach))), min(c1, int(math.ceil(max(xs) + reach)) + 1)
-        out = np.ones((r1 - r0, c1 - c0), dtype=np.float32)
+        reach = radius + 4.0 * max(self.psf_sigma, self.ring_width) + 1.0
+        pos = [self.to_image(x, y) for x, y in path]
+        xs = [c for c, _ in pos]
+        ys = [r for _, r in pos]
+        b0, b1 = max(0, int(math.floor(min(ys) - reach))), min(self.height, int(math.ceil(max(ys) + reach)) + 1)
+        a0, a1 = max(0, int(math.floor(min(xs) - reach))), min(self.width, int(math.ceil(max(xs) + reach)) + 1)
         if b1 <= b0 or a1 <= a0:
-            return out
-        rows = np.arange(b0, b1, dtype=np.float64)[:, None]
-        cols = np.arange(a0, a1, dtype=np.float64)[None, :]
-        absorb = np.zeros((b1 - b0, a1 - a0))
-        w2 = 2.0 * (self.ring_width ** 2 + s * s)
-        for cx, cy in cols_img:
-            d = np.sqrt((cols - cx) ** 2 + (rows - cy) ** 2)
-            a = contrast * 0.5 * erfc((d - radius) / (SQRT2 * s))
+            return 0, 0, np.ones((0, 0), dtype=np.float32)
+        table, step = self._profile(radius, contrast, ring, reach)
+        rows = np.arange(b0, b1, dtype=np.float32)[:, None]
+        cols = np.arange(a0, a1, dtype=np.float32)[None, :]
+        absorb = np.zeros((b1 - b0, a1 - a0), dtype=np.float32)
+        last = len(table) - 1
+        for cx, cy in pos:
+            d = np.sqrt((cols - np.float32(cx)) ** 2 + (rows - np.float32(cy)) ** 2)
+            absorb += table[np.minimum((d * (1.0 / step)).astype(np.int32), last)]
+        return b0, a0, 1.0 - absorb * (1.0 / len(pos))
+
+    def _profile(self, radius: float, contrast: float, ring: float, reach: float) -> tuple[np.ndarray, float]:
+        """The radial absorbance profile of a blurred disc (and rim), tabulated at 1/200 px from the
+        centre to beyond its reach (cached per object): contrast erfc((d - a) / (sqrt 2 sigma)) / 2
+        + ring exp(-(d - a)^2 / (2 (w^2 + sigma^2)))."""
+        key = (radius, contrast, ring)
+        cache = self.__dict__.setdefault("_profiles", {})
+        if key not in cache:
+            step = 1.0 / 200.0
+            d = (np.arange(int((reach * 1.5 + 2) / step)) + 0.5) * step
+            a = contrast * 0.5 * erfc((d - radius) / (SQRT2 * self.psf_sigma))
             if ring:
-                a = a + ring * np.exp(-(d - radius) ** 2 / w2)
-            absorb += a
-        out[b0 - r0:b1 - r0, a0 - c0:a1 - c0] = 1.0 - absorb / len(cols_img)
-        return out
+                a = a + ring * np.exp(-(d - radius) ** 2 / (2.0 * (self.ring_width ** 2 + self.psf_sigma ** 2)))
+            a[-1] = 0.0  # beyond the reach: nothing
+            cache[key] = (a.astype(np.float32), step)
+        return cache[key]

@@ -38,6 +38,10 @@ class StateSensing:
         self._noise = NormalStream(rng)
         self.filter = VelocityFilter(self.tau, plant.dt)
 
+    def episode_stats(self) -> dict:
+        """No columns: the noise is simulator.position_noise, the same in every episode."""
+        return {}
+
     def measure(self, rx: float, ry: float, cx: float, cy: float, first: bool = False) -> Seen:
         """This step's view of true positions (px); `first` starts the filter afresh."""
         s, noise = self.sigma_p, self._noise

@@ -151,6 +151,10 @@ class Simulator:
         """The command applied in the last step, after envelope and latency (px/s)."""
         return self.actuator.u_applied
 
+    def episode_stats(self) -> dict:
+        """The sensing's per-episode columns (a camera's tracking errors; none for state sensing)."""
+        return self.sensing.episode_stats()
+
     def truth(self) -> TrueState:
         """The true state of the current step."""
         return TrueState((self.rx, self.ry), (self.cx, self.cy), self.in_contact, self.cell_drift, self.flow.speed)
