@@ -1,0 +1,15 @@
+# @package _global_
+# Variant a030_lean_s1's trained run (experiment=stress_training), from its shipped
+# copy (make ship-stress-policy). A trained run has one name, stress_<variant>: its train.dir, this
+# contender and its shipped policy.
+defaults:
+  - /schema/contender/default@contender
+  - /variant: a030_lean_s1
+  - override /controller: resrl
+  - _self_
+
+contender:
+  name: stress_a030_lean_s1
+  about: "variant a030_lean_s1's trained run, from its shipped copy: alpha = 0.30, training seed 1, the cheapest protocol (train=lean)"
+controller:
+  policy: stress_${variant.name}   # the run's one name

@@ -1,0 +1,17 @@
+# @package _global_
+# stress-trained ResRL-MPC, alpha = 0.30, training seed 2, with the cheapest protocol (train=lean).
+defaults:
+  - /schema/variant/default@variant
+  - override /train: lean
+  - _self_
+
+variant:
+  name: a030_lean_s2                 # this file's name; its run is stress_a030_lean_s2
+  about: "alpha = 0.30, training seed 2, the cheapest protocol (train=lean)"
+controller:
+  alpha: 0.3
+  gate: true
+  observe_flow: false
+train:
+  seed: 2
+  dir: runs/train/stress_${variant.name}   # one name per trained run
