@@ -65,8 +65,9 @@ def summary(episodes: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             rows.append(row)
     t = pd.DataFrame(rows)
     t["order"] = t.controller.map({k: i for i, k in enumerate(CONTROLLERS)})
-    return t.sort_values(["order", "flow_scale", "fps", "latency", "view"], ascending=[True, True, False, True, True],
-                         kind="stable").drop(columns="order").reset_index(drop=True)
+    t["camera"] = t.view != STATE  # state sensing first, then the camera from 60 fps down
+    return t.sort_values(["order", "flow_scale", "camera", "fps", "latency"], ascending=[True, True, True, False, True],
+                         kind="stable").drop(columns=["order", "camera"]).reset_index(drop=True)
 
 
 def optics_summary(episodes: pd.DataFrame, seed: int = 0) -> pd.DataFrame:

@@ -61,6 +61,7 @@ METHODS = {
     "stress_a030_tuned_lean": "ResRL-MPC on the tuned MPC (a=0.30), train=lean",
     "stress_a030_flowobs_tuned_lean": "sees the flow, on the tuned MPC (a=0.30), train=lean",
     "pid_stress": "PID tuned under stress",
+    "stress_a030_lean": "ResRL-MPC, stress training (a=0.30), train=lean",
 }
 GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
@@ -70,7 +71,8 @@ MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gat
 TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters tuned under the same stress
 # read against MAIN too: the ablations and the cheaper training protocol of the same residual
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
-             "stress_a030_nogate_fast", "stress_a030_flowobs_fast")
+             "stress_a030_nogate_fast", "stress_a030_flowobs_fast", "stress_a030_lean")
+LEAN = {"stress_a030_lean": "stress_a030_fast"}  # train=lean against the same residual's train=fast
 CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress", "pid_stress")  # no training protocol
 # the two figures: the baselines against the alpha = 0.30 residual under both protocols, and the
 # ablations against that residual and the two MPCs (one panel of 14 methods cannot be read)
@@ -142,6 +144,10 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
             recovered_share, cubes, keyed_rng("recovered", r.method, float(r.flow_scale), r.curves))
     # what each ablation changes: its success against the stress-trained alpha = 0.30 residual's
     paired_against(t, df, t.method.isin(ABLATIONS), MAIN, "d_main", "ablation")
+    # is the cheapest protocol as good as train=fast, of which it is the first 2e5 steps?
+    for lean, fast in LEAN.items():
+        if fast in set(df.method):
+            paired_against(t, df, t.method == lean, fast, "d_fast", "lean")
     # does a residual still gain over an MPC tuned for the conditions it was trained under?
     if TUNED in set(df.method):
         paired_against(t, df, ~t.method.isin((BASE, TUNED)), TUNED, "d_tuned", "tuned")
@@ -173,6 +179,8 @@ def shown(t: pd.DataFrame) -> pd.DataFrame:
     }
     if "d_tuned" in t:  # where the stress-tuned MPC has rows
         columns["success - tuned MPC"] = ci("d_tuned", sign=True)
+    if "d_fast" in t:  # where a train=lean residual has its train=fast twin
+        columns["success - train=fast"] = ci("d_fast", sign=True)
     return pd.DataFrame({**columns, "CTE (px)": ci("cte", 3)})
 
 
@@ -185,6 +193,8 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           "has its interval above 0 (1 = a residual that does as well as knowing the flow). success - stress a=0.30: "
           "an ablation's (alpha 0.15, no contact gate, sees the flow) or the cheaper protocol's paired success difference "
           "from the stress-trained alpha = 0.30 residual of the paper protocol, both methods' training seeds resampled. "
+          "success - train=fast: the train=lean residual's paired success difference from the same residual trained with "
+          "train=fast, both methods' training seeds resampled. "
           "protocol: the SAC protocol of the training (train=sac: the paper's; train=fast: 1 update every 4 steps; train=lean: "
           "train=fast stopped at 2e5 steps). "
           "CTE: whole-episode "

@@ -85,6 +85,9 @@ RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp over its 
     "stress_a030_flowobs_tuned_lean_s0": [[0.4879651367664337, 0.21349546313285828], [-0.8412399888038635, -0.9988215565681458], [0.990013062953949, 0.6766205430030823]],
     "stress_a030_flowobs_tuned_lean_s1": [[-0.4962542653083801, 0.5068442821502686], [0.9974492192268372, 0.6408056020736694], [-0.6230396628379822, 0.9999828338623047]],
     "stress_a030_flowobs_tuned_lean_s2": [[0.36162057518959045, 0.5362802743911743], [-0.9936854243278503, -0.5152943134307861], [0.9970895051956177, 0.9997948408126831]],
+    "stress_a030_lean_s0": [[-0.613876223564148, -0.7326065897941589], [-0.9938923120498657, 0.8820818066596985], [-0.9549545645713806, -0.0029642703011631966]],
+    "stress_a030_lean_s1": [[-0.29225239157676697, 0.30277660489082336], [-1.0, -0.9999455213546753], [1.0, -0.20908138155937195]],
+    "stress_a030_lean_s2": [[-0.08712591230869293, 0.764456570148468], [-0.9999999403953552, 0.9995983242988586], [0.9297768473625183, 0.9901061058044434]],
 }
 
 
@@ -105,7 +108,9 @@ def test_the_main_job_is_resrl_mpc_on_clover():
     from hydra import compose, initialize_config_dir
 
     from micropush.config import CONF_DIR
+    from micropush.schema import register
 
+    register()  # the schemas, as the entry point registers them (this test may run first)
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", return_hydra_config=True)
     assert cfg.hydra.runtime.choices.controller == "resrl" and cfg.hydra.runtime.choices.curve == "clover"
