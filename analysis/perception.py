@@ -79,7 +79,8 @@ def optics_summary(episodes: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             m, lo, hi = bootstrap_ci(group[col].to_numpy(float), keyed_rng("optics", cell, col, seed=seed))
             row |= {col: m, f"{col}_lo": lo, f"{col}_hi": hi}
         rows.append(row)
-    return pd.DataFrame(rows)
+    t = pd.DataFrame(rows)  # the defaults first, then each optic varied
+    return t.sort_values("optics", key=lambda c: c != "optics_default", kind="stable").reset_index(drop=True)
 
 
 def _label(view: str) -> str:
