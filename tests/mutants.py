@@ -73,6 +73,13 @@ MUTANTS = (
     Mutant("no finite-state guard", "micropush/task/pushing.py",
            "        if bad:\n            return self._invalid(bad)", "        if False:\n            return self._invalid(bad)",
            ("tests/test_no_wrong_result.py",)),
+    # the camera's tracker
+    Mutant("objects in contact located as if apart", "micropush/sensing/tracker.py",
+           "< self.img_r + self.img_c + 8.0", "< 0.0",
+           ("tests/test_camera.py::test_the_tracker_is_accurate_through_an_episode_of_contact",)),
+    Mutant("the Kalman filter ignores its measurements", "micropush/sensing/estimator.py",
+           "kp, kv = self.p / s, self.c / s", "kp, kv = 0.0 * s, 0.0 * s",
+           ("tests/test_camera.py::test_the_tracker_is_accurate_through_an_episode_of_contact",)),
     # seeding
     Mutant("one seed stream for task and controller", "micropush/seeding.py",
            "return np.random.default_rng(task_ss), np.random.default_rng(controller_ss)",
