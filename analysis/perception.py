@@ -152,8 +152,9 @@ def draw_optics(roots: list[Path], tables: Path | None, figures: Path | None) ->
               "of each object's tracking error (the controller's view against the truth at the same instant, px) and "
               "the share of frames it was missed in, averaged over the episodes [95% CI].")
     if figures is not None:
-        long = pd.concat([episodes.assign(object=obj, error=episodes[f"track_{obj}_median"]) for obj in ("robot", "cell")])
-        long["optics"] = long.perception.str.removeprefix("optics_")
+        # only the columns drawn: the episode rows carry every config column
+        long = pd.concat([pd.DataFrame({"optics": episodes.perception.str.removeprefix("optics_"), "object": obj,
+                                        "error": episodes[f"track_{obj}_median"]}) for obj in ("robot", "cell")])
         fig, axes = facets(1, 1, (9.0, 3.2))
         order = [o.removeprefix("optics_") for o in t.optics]
         bars(axes[0][0], long, "optics", "error", order, hue="object", hue_order=["robot", "cell"], key="optics")

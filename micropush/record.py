@@ -1,0 +1,89 @@
+"""A run's episodes as recordings: what a rig would have recorded of them (docs/rig.md, Contract 1).
+
+    python -m micropush.record RUN_DIR [--seed N ...] [-o DIR]
+
+Per seed of the run's trace.parquet, one recording `<DIR>/seed_<seed>.parquet` (DIR defaults to
+RUN_DIR/recordings) and its JSON sidecar: one row per control step with the time, the positions
+the controller saw (a camera's tracked ones under sensing=camera), whether each object was detected,
+and the field command applied from that frame until the next as heading (rad) and rolling
+frequency (Hz, the command's speed over simulator.k_f); also the planar command (u_x, u_y), the
+measured flow speed and the active waypoint. The last frame's command is NaN: the episode ended.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from micropush.rig import recording
+
+
+def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
+    """One episode's trace rows (in step order) as a recording's rows."""
+    trace = trace.sort_values("step", kind="stable").reset_index(drop=True)
+    # trace row k holds the state after step k and the command applied during step k: the command
+    # applied from that frame on is the next row's
+    u_x, u_y = trace.u_x.shift(-1), trace.u_y.shift(-1)
+    speed = np.hypot(u_x, u_y)
+    heading = np.arctan2(u_y, u_x).where(speed > 0)
+    return pd.DataFrame({
+        "t": trace.t, "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
+        "cell_x": trace.seen_cell_x, "cell_y": trace.seen_cell_y, "robot_ok": trace.robot_ok.astype(bool),
+        "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed / k_f,
+        "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed, "waypoint": trace.waypoint.astype(int),
+    })
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m micropush.record", description=__doc__.split("\n\n")[0])
+    p.add_argument("run", metavar="RUN_DIR")
+    p.add_argument("--seed", type=int, nargs="*", help="the seeds to write (default: every seed of the trace)")
+    p.add_argument("-o", "--out", type=Path, help="where the recordings go (default RUN_DIR/recordings)")
+    a = p.parse_args(argv)
+    run = Path(a.run)
+    trace_file, config_file = run / "trace.parquet", run / ".hydra" / "config.yaml"
+    try:
+        for f, what in ((trace_file, "a trace.parquet (eval.trace=true)"), (config_file, "its .hydra/config.yaml")):
+            if not f.is_file():
+                raise ValueError(f"RUN_DIR={str(run)!r} is not allowed: it has no {what}")
+        trace = pd.read_parquet(trace_file)
+        missing = [c for c in ("seen_robot_x", "robot_ok", "u_x", "step", "seed") if c not in trace]
+        if missing:
+            raise ValueError(f"{trace_file} is not allowed: its trace lacks {', '.join(missing)} (written by an older "
+                             "micropush; rerun the run)")
+        cfg = OmegaConf.load(config_file)
+        seeds = sorted(trace.seed.unique()) if a.seed is None else a.seed
+        unknown = sorted(set(seeds) - set(trace.seed.unique()))
+        if unknown:
+            raise ValueError(f"--seed {unknown[0]} is not allowed: the trace holds seeds "
+                             f"{', '.join(map(str, sorted(trace.seed.unique())))}")
+        sim = cfg.simulator
+        sensing = cfg.get("sensing") or {}
+        camera = sensing.get("microscope") is not None
+        dt = 1.0 / float(sensing.frame_rate) if camera else float(sim.dt)
+        flow = cfg.flow
+        meta = {"px_size_um": float(sensing.microscope.px_size) if camera else 0.345, "frame_rate": 1.0 / dt,
+                "robot_radius": float(sim.robot_radius), "cell_radius": float(sim.cell_radius),
+                "channel": {"axis_deg": float(flow.axis_deg), "centreline_y": float(flow.centreline_y),
+                            "half_width": float(flow.half_width)},
+                "source": {"kind": "micropush.record", "run": str(run), "controller": str(cfg.controller.get("_target_")),
+                           "sensing": "camera" if camera else "state"}}
+        out = a.out or run / "recordings"
+        for seed in seeds:
+            rows = from_trace(trace[trace.seed == seed], float(sim.k_f))
+            recording.write(rows, out / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})
+    except (ValueError, recording.RecordingError) as e:
+        print(f"micropush: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {len(seeds)} recording(s) into {out} at {1.0 / dt:g} fps")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
