@@ -109,9 +109,10 @@ def draw(roots: list[Path], tables: Path | None, figures: Path | None) -> None:
               "filter per object); differences are paired on the seeds against the same controller with state sensing. "
               "CTE: the whole-episode mean |cross-track error|.")
     if figures is not None:
-        fig, axes = facets(2, 2, (4.2, 3.0), sharey="row")
         import seaborn as sns
 
+        sns.set_theme(style="whitegrid", context="paper")  # the studies' one style, whatever ran before
+        fig, axes = facets(2, 2, (4.2, 3.0), sharey="row")
         palette = sns.color_palette(n_colors=len(CONTROLLERS))
         for i, scale in enumerate(sorted(t.flow_scale.unique())):
             for j, fps in enumerate((60.0, 24.0)):
@@ -152,6 +153,9 @@ def draw_optics(roots: list[Path], tables: Path | None, figures: Path | None) ->
               "of each object's tracking error (the controller's view against the truth at the same instant, px) and "
               "the share of frames it was missed in, averaged over the episodes [95% CI].")
     if figures is not None:
+        import seaborn as sns
+
+        sns.set_theme(style="whitegrid", context="paper")
         # only the columns drawn: the episode rows carry every config column
         long = pd.concat([pd.DataFrame({"optics": episodes.perception.str.removeprefix("optics_"), "object": obj,
                                         "error": episodes[f"track_{obj}_median"]}) for obj in ("robot", "cell")])

@@ -181,6 +181,8 @@ def test_every_study_is_declared_once_with_its_experiment_and_make_target():
 
 
 def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
+    from analysis.studies import STUDIES
+
     p = subprocess.run([sys.executable, "-m", "analysis", "nope", "tables"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and p.stderr.strip() == (
         "micropush: error: study 'nope' is not allowed: one of main_table, alpha_sweep, robustness, generalisation, "
@@ -189,4 +191,4 @@ def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
     p = subprocess.run([sys.executable, "-m", "analysis", "all", "run"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and "'all' draws tables or figures" in p.stderr
     p = subprocess.run([sys.executable, "-m", "analysis", "list"], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 0 and p.stdout.count("\n") == 11 and "robustness" in p.stdout
+    assert p.returncode == 0 and p.stdout.count("\n") == len(STUDIES) and "robustness" in p.stdout
