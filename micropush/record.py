@@ -13,7 +13,6 @@ measured flow speed and the active waypoint. The last frame's command is NaN: th
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 

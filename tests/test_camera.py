@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from micropush.config import compose_config
 from micropush.build import build_controller, build_task
+from micropush.config import compose_config
 from micropush.sensing.camera import CameraSensing
 from micropush.sensing.render import Microscope
 from micropush.sensing.tracker import Tracker, frame_region

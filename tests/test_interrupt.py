@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import ctrl_c_delivered
 
 ROOT = Path(__file__).resolve().parent.parent
 ARGS = ["controller=mpc", "curve=circle", "eval.episodes=6", "eval.progress=false"]
@@ -32,7 +33,8 @@ def test_an_interrupted_evaluation_keeps_its_episodes_and_resumes_to_the_same_by
     assert p.returncode == 0, p.stderr[-2000:]
 
     out = tmp_path / "cut"
-    proc = subprocess.Popen(run(out, *extra), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(run(out, *extra), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_delivered)
     deadline = time.time() + 300
     while finished(out) < 2 and time.time() < deadline:
         time.sleep(0.05)

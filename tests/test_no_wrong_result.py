@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import ctrl_c_delivered
 
 from micropush.sim.flow import PoiseuilleFlow
 from micropush.sim.simulator import Simulator
@@ -168,7 +169,7 @@ def test_ctrl_c_during_a_training_is_one_line_and_exit_130(tmp_path):
     train = tmp_path / "train"
     proc = subprocess.Popen([sys.executable, "-m", "micropush.run", *TRAIN, "train.total_steps=100000",
                              f"train.dir={train}", f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_delivered)
     deadline = time.time() + 300
     while not (train / "checkpoint").exists() and time.time() < deadline:
         time.sleep(0.1)
