@@ -45,16 +45,19 @@ def check_sensing(cfg: DictConfig) -> None:
         return
     control_step(cfg)
     ms, sim = sensing.microscope, cfg.simulator
-    scale = 0.345 / float(ms.px_size)
+    from micropush.sensing.tracker import min_crop
+    from micropush.task.curves import UM_PER_PX
+
+    scale = UM_PER_PX / float(ms.px_size)
     need = 2.0 * float(sim.half_extent) * scale
     if not need <= min(ms.width, ms.height):
         raise ValueError(f"sensing.microscope.width={ms.width} and height={ms.height} are not allowed with simulator."
                          f"half_extent={sim.half_extent:g} and px_size={ms.px_size:g}: the workspace is {need:.0f} image "
                          "px across and must fit inside the field of view")
-    cell = 2.0 * (float(sim.cell_radius) + 3.0 * float(ms.psf_sigma)) * scale
-    if not cell + 4 <= sensing.crop <= min(ms.width, ms.height):
+    need = min_crop(float(sim.cell_radius) * scale, float(ms.psf_sigma))
+    if not need <= sensing.crop <= min(ms.width, ms.height):
         raise ValueError(f"sensing.crop={sensing.crop} is not allowed with simulator.cell_radius={sim.cell_radius:g}: "
-                         f"it must hold the blurred cell ({cell + 4:.0f} image px or more) and fit the field of view "
+                         f"it must hold the blurred cell ({need:.0f} image px or more) and fit the field of view "
                          f"({min(ms.width, ms.height)} px)")
 
 

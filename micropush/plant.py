@@ -14,7 +14,7 @@ Units: px, s, px/s, rad.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -44,8 +44,7 @@ class Observation:
     cell_ok: bool = True
 
 
-@dataclass(frozen=True)
-class TrueState:
+class TrueState(NamedTuple):  # a tuple: made at every step, so cheap to make
     """What is true at one step, where a plant knows it (px, px/s).
 
     Attributes:

@@ -21,6 +21,7 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from micropush.rig import recording
+from micropush.task.curves import UM_PER_PX
 
 
 def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         camera = sensing.get("microscope") is not None
         dt = 1.0 / float(sensing.frame_rate) if camera else float(sim.dt)
         flow = cfg.flow
-        meta = {"px_size_um": float(sensing.microscope.px_size) if camera else 0.345, "frame_rate": 1.0 / dt,
+        meta = {"px_size_um": float(sensing.microscope.px_size) if camera else UM_PER_PX, "frame_rate": 1.0 / dt,
                 "robot_radius": float(sim.robot_radius), "cell_radius": float(sim.cell_radius),
                 "channel": {"axis_deg": float(flow.axis_deg), "centreline_y": float(flow.centreline_y),
                             "half_width": float(flow.half_width)},

@@ -21,8 +21,9 @@ import pandas as pd
 
 from micropush.rig import recording
 from micropush.sensing.frames import FramesError, read_frames, video_fps
-from micropush.sensing.render import SIM_PX_UM, FieldOfView
-from micropush.sensing.tracker import LOCATORS, Tracker, frame_region
+from micropush.sensing.render import FieldOfView
+from micropush.sensing.tracker import LOCATORS, Tracker, frame_region, min_crop
+from micropush.task.curves import UM_PER_PX
 
 RIG_FPS = 24.0  # the authors' rig's camera (docs/rig.md)
 
@@ -31,7 +32,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m micropush.track", description=__doc__.split("\n\n")[0])
     p.add_argument("frames", metavar="FRAMES", help="a video, a TIFF stack or a folder of images")
     p.add_argument("-o", "--output", required=True, help="the recording to write (.parquet or .csv)")
-    p.add_argument("--px-size", type=float, default=SIM_PX_UM, help="um per image px (default: the rig's 0.345)")
+    p.add_argument("--px-size", type=float, default=UM_PER_PX, help="um per image px (default: the rig's 0.345)")
     p.add_argument("--fps", type=float, default=None, help="frame rate (Hz; default: the video's, else 24)")
     p.add_argument("--robot-radius", type=float, default=7.0, help="a_r in simulator px (default 7)")
     p.add_argument("--cell-radius", type=float, default=10.0, help="a_c in simulator px (default 10)")
@@ -66,7 +67,7 @@ def track(frames, fps: float, px_size: float, robot_radius: float, cell_radius: 
     for k, frame in enumerate(frames):
         if tracker is None:
             fov = FieldOfView(frame.shape[1], frame.shape[0], px_size)
-            need = 2.0 * (cell_radius * fov.scale + 4.0)
+            need = min_crop(cell_radius * fov.scale)
             if tracking.get("crop", 48) < need or min(frame.shape) < tracking.get("crop", 48):
                 raise ValueError(f"--crop={tracking.get('crop', 48)} is not allowed with --cell-radius={cell_radius:g} "
                                  f"and frames of {frame.shape[1]}x{frame.shape[0]} px: it must hold the cell "

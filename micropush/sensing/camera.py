@@ -15,7 +15,7 @@ import numpy as np
 
 from micropush.sensing.render import Microscope
 from micropush.sensing.state import Seen
-from micropush.sensing.tracker import Tracker, frame_region
+from micropush.sensing.tracker import LOCATORS, Tracker, frame_region
 
 
 class CameraSensing:
@@ -42,7 +42,8 @@ class CameraSensing:
         self.tracking = {"locator": locator, "crop": int(crop), "robot_depth": float(robot_depth),
                          "cell_depth": float(cell_depth), "search_after": int(search_after),
                          "accel_sigma": float(accel_sigma), "meas_sigma": float(meas_sigma)}
-        Tracker(microscope, 1.0, 1.0, 1.0, **self.tracking)  # a bad locator is refused when built
+        if locator not in LOCATORS:
+            raise ValueError(f"sensing.locator={locator!r} is not allowed: use one of {', '.join(LOCATORS)}")
         self.save_frames = bool(save_frames)
         self.frames: list[np.ndarray] = []
         self.tracker: Tracker | None = None

@@ -34,11 +34,12 @@ class VelocityFilter:
         self.v = [0.0] * len(self.p)
 
     def update(self, p: list[float]) -> list[float]:
-        """Take the next positions (px); returns the filtered velocities [vx0, vy0, ...] (px/s)."""
+        """Take the next positions (px; the list is kept, not copied: pass a fresh one); returns the
+        filtered velocities [vx0, vy0, ...] (px/s)."""
         b, dt, v, q = self.beta, self.dt, self.v, self.p
-        for i, x in enumerate(p):
-            v[i] += b * ((x - q[i]) / dt - v[i])
-        self.p = list(p)
+        for i in range(len(v)):
+            v[i] += b * ((p[i] - q[i]) / dt - v[i])
+        self.p = p
         return v
 
 

@@ -13,7 +13,7 @@ averaged over the motion during the exposure (motion blur); R_c: the cell's dark
 band at its rim, as a cell's membrane shows in brightfield). Noise: shot noise (Poisson, as a
 Gaussian of variance DN / gain) and read noise, from a noise field drawn once per episode and
 offset at random each frame. Pixel (row i, column j) is centred on the simulator point
-x = (j - (W - 1) / 2) / s, y = ((H - 1) / 2 - i) / s, s = SIM_PX_UM / px_size image px per simulator
+x = (j - (W - 1) / 2) / s, y = ((H - 1) / 2 - i) / s, s = UM_PER_PX / px_size image px per simulator
 px (s = 1 at the rig's 0.345 um).
 """
 
@@ -24,22 +24,23 @@ import math
 import numpy as np
 from scipy.special import erfc
 
+from micropush.task.curves import UM_PER_PX  # the simulator's px (docs/model.md)
+
 SQRT2 = math.sqrt(2.0)
-SIM_PX_UM = 0.345  # the simulator's px (docs/model.md)
 
 
 class FieldOfView:
     """The camera's frame and the simulator's: pixel (row i, column j) is centred on x = (j - x0) / s,
-    y = (y0 - i) / s, with x0 = (W - 1) / 2, y0 = (H - 1) / 2 and s = SIM_PX_UM / px_size image px
+    y = (y0 - i) / s, with x0 = (W - 1) / 2, y0 = (H - 1) / 2 and s = UM_PER_PX / px_size image px
     per simulator px.
 
     Args:
         width, height: field of view (image px); px_size: um per image px.
     """
 
-    def __init__(self, width: int = 640, height: int = 480, px_size: float = SIM_PX_UM):
+    def __init__(self, width: int = 640, height: int = 480, px_size: float = UM_PER_PX):
         self.width, self.height, self.px_size = int(width), int(height), float(px_size)
-        self.scale = SIM_PX_UM / self.px_size
+        self.scale = UM_PER_PX / self.px_size
         self.x0, self.y0 = (self.width - 1) / 2.0, (self.height - 1) / 2.0
 
     def to_image(self, x: float, y: float) -> tuple[float, float]:
@@ -71,7 +72,7 @@ class Microscope(FieldOfView):
         blur_samples: positions averaged over the exposure.
     """
 
-    def __init__(self, width: int = 640, height: int = 480, px_size: float = SIM_PX_UM, bit_depth: int = 8, background: float = 0.75,
+    def __init__(self, width: int = 640, height: int = 480, px_size: float = UM_PER_PX, bit_depth: int = 8, background: float = 0.75,
                  vignetting: float = 0.15, drift: float = 0.03, drift_period: float = 20.0, psf_sigma: float = 1.2,
                  exposure: float = 0.005, robot_contrast: float = 0.7, cell_contrast: float = 0.12,
                  ring_contrast: float = 0.25, ring_width: float = 0.8, full_well: float = 10000.0,

@@ -29,6 +29,12 @@ LOCATORS = ("opencv", "trackpy")
 Region = Callable[[tuple[int, int, int, int]], np.ndarray]  # (row0, row1, col0, col1) -> pixels, clipped
 
 
+def min_crop(cell_radius: float, psf_sigma: float = 1.2) -> float:
+    """The smallest crop side (image px) that holds the blurred cell (its radius and PSF sigma in
+    image px) with a margin for the background estimate at its border."""
+    return 2.0 * (cell_radius + 3.0 * psf_sigma) + 4.0
+
+
 class Tracker:
     """Two objects, one frame at a time.
 
