@@ -69,6 +69,8 @@ class Plant(Protocol):
         t: time since reset (s); steps: steps since reset.
         robot_radius, cell_radius: a_r, a_c (px).
         u_applied: the command applied in the last step, after the envelope and the latency (px/s).
+        u_sent: the command sent in the last step, after the envelope, before the latency (px/s):
+            what a rig records for the frame.
     """
 
     dt: float
@@ -77,6 +79,7 @@ class Plant(Protocol):
     robot_radius: float
     cell_radius: float
     u_applied: np.ndarray
+    u_sent: np.ndarray
 
     def reset(self, robot: np.ndarray, cell: np.ndarray, rng: np.random.Generator, heading: float = 0.0) -> Observation:
         """Place the bodies (px), start the episode's random streams from `rng`; the first view."""

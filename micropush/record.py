@@ -6,8 +6,9 @@ Per seed of the run's trace.parquet, one recording `<DIR>/seed_<seed>.parquet` (
 RUN_DIR/recordings) and its JSON sidecar: one row per control step with the time, the positions
 the controller saw (a camera's tracked ones under sensing=camera), whether each object was detected,
 and the field command applied from that frame until the next as heading (rad) and rolling
-frequency (Hz, the command's speed over simulator.k_f); also the planar command (u_x, u_y), the
-measured flow speed and the active waypoint. The last frame's command is NaN: the episode ended.
+frequency (Hz, the command's speed over simulator.k_f): the command sent, before the plant's
+latency, as a rig logs it; also the planar command (u_x, u_y), the measured flow speed during
+that frame and the active waypoint. The last frame's command is NaN: the episode ended.
 """
 
 from __future__ import annotations
@@ -27,16 +28,16 @@ from micropush.task.curves import UM_PER_PX
 def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
     """One episode's trace rows (in step order) as a recording's rows."""
     trace = trace.sort_values("step", kind="stable").reset_index(drop=True)
-    # trace row k holds the state after step k and the command applied during step k: the command
-    # applied from that frame on is the next row's
-    u_x, u_y = trace.u_x.shift(-1), trace.u_y.shift(-1)
+    # trace row k holds the state after step k and the command sent during step k: the command
+    # sent from that frame on is the next row's (the plant's latency delays it further)
+    u_x, u_y = trace.sent_x.shift(-1), trace.sent_y.shift(-1)
     speed = np.hypot(u_x, u_y)
     heading = np.arctan2(u_y, u_x).where(speed > 0)
     return pd.DataFrame({
         "t": trace.t, "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
         "cell_x": trace.seen_cell_x, "cell_y": trace.seen_cell_y, "robot_ok": trace.robot_ok.astype(bool),
         "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed / k_f,
-        "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed, "waypoint": trace.waypoint.astype(int),
+        "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed.shift(-1), "waypoint": trace.waypoint.astype(int),
     })
 
 
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             if not f.is_file():
                 raise ValueError(f"RUN_DIR={str(run)!r} is not allowed: it has no {what}")
         trace = pd.read_parquet(trace_file)
-        missing = [c for c in ("seen_robot_x", "robot_ok", "u_x", "step", "seed") if c not in trace]
+        missing = [c for c in ("seen_robot_x", "robot_ok", "sent_x", "step", "seed") if c not in trace]
         if missing:
             raise ValueError(f"{trace_file} is not allowed: its trace lacks {', '.join(missing)} (written by an older "
                              "micropush; rerun the run)")

@@ -26,6 +26,8 @@ TRACE_COLUMNS = (
     # what the controller sees after the step (the same instant as robot_x ...: tracking error is a
     # difference of columns), and whether each object was detected in that measurement
     "seen_robot_x", "seen_robot_y", "seen_cell_x", "seen_cell_y", "robot_ok", "cell_ok",
+    # the command sent this step (enveloped, before the latency): what a rig records
+    "sent_x", "sent_y",
 )
 
 
@@ -79,7 +81,7 @@ class Episode:
                  result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], before.flow_speed,
                  controller.phase, before.cell_drift[0], before.cell_drift[1], controller.action[0],
                  controller.action[1], seen.p_r[0], seen.p_r[1], seen.p_c[0], seen.p_c[1], int(seen.robot_ok),
-                 int(seen.cell_ok)),
+                 int(seen.cell_ok), plant.u_sent[0], plant.u_sent[1]),
             ):
                 self.trace[key].append(value)
         return result

@@ -27,8 +27,8 @@ def test_a_run_becomes_one_recording_per_seed(tmp_path):
     trace = pd.read_parquet(run / "trace.parquet").query("seed == 1")
     assert len(rec) == 50 and list(rec.columns[:10]) == list(recording.COLUMNS)
     assert np.array_equal(rec.robot_x.to_numpy(), trace.seen_robot_x.to_numpy())
-    # the command applied from a frame on is the next step's, as heading and rolling frequency
-    u = trace[["u_x", "u_y"]].to_numpy()[1:]
+    # the command sent from a frame on is the next step's, as heading and rolling frequency
+    u = trace[["sent_x", "sent_y"]].to_numpy()[1:]
     assert np.allclose(rec.freq.to_numpy()[:-1], np.hypot(u[:, 0], u[:, 1]) / 3.85)
     assert np.allclose(rec.heading.to_numpy()[:-1], np.arctan2(u[:, 1], u[:, 0]))
     assert np.isnan(rec.freq.iloc[-1])

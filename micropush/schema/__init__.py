@@ -21,7 +21,9 @@ import os
 
 from omegaconf import DictConfig, OmegaConf
 
+from micropush.schema.calibration import CalibrationSchema  # noqa: F401
 from micropush.schema.control import (  # noqa: F401  (the schemas, importable from micropush.schema)
+    ExcitationSchema,
     MPCSchema,
     NominalModelSchema,
     PIDSchema,
@@ -98,9 +100,10 @@ def check_across(cfg: DictConfig) -> None:
                           f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
 
 
-def validate(cfg: DictConfig, prefix: str = "") -> None:
-    """Check every schema-typed node of `cfg` (recursively); raise ConfigError on the first bad value."""
-    if not prefix:
+def validate(cfg: DictConfig, prefix: str = "", across: bool = True) -> None:
+    """Check every schema-typed node of `cfg` (recursively); raise ConfigError on the first bad value.
+    `across`: also the top-level keys and the bounds joining groups of micropush.run's config."""
+    if not prefix and across:
         check_across(cfg)
     for name in cfg:
         node = cfg._get_node(name)
@@ -146,6 +149,8 @@ def register() -> None:
         ("sensing", "state", StateSensingSchema),
         ("sensing", "camera", CameraSensingSchema),
         ("controller", "pid", PIDSchema),
+        ("controller", "excitation", ExcitationSchema),
+        ("calibration", "default", CalibrationSchema),
         ("controller", "mpc", MPCSchema),
         ("controller", "resrl", ResRLSchema),
         ("train", "default", TrainSchema),

@@ -45,6 +45,27 @@ class PIDSchema:
 
 
 @dataclass
+class ExcitationSchema:
+    _target_: str = "micropush.control.excitation.ExcitationController"
+    model: NominalModelSchema = field(default_factory=NominalModelSchema)
+    hold_s: float = _v(gt=0, unit="s")
+    switch_s: float = _v(gt=0, unit="s")
+    free_s: float = _v(ge=0, unit="s")
+    push_s: float = _v(ge=0, unit="s")
+    speed_min: float = _v(ge=0, le=1)
+    speed_max: float = _v(ge=0, le=1)
+    spread_deg: float = _v(ge=0, le=180, unit="deg")
+    push_speed: float = _v(gt=0, le=1)
+    offset: float = _v(ge=0, le=1)
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        if node.speed_min > node.speed_max:
+            raise ConfigError(f"{key}.speed_min={node.speed_min:g} is not allowed: must be <= {key}.speed_max="
+                              f"{node.speed_max:g}")
+
+
+@dataclass
 class MPCSchema:
     _target_: str = "micropush.control.mpc.MPCController"
     _partial_: bool = False   # true under controller=resrl: the residual controller builds it with its model

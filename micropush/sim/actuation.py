@@ -73,11 +73,13 @@ class Actuator:
         self._pending = deque(np.zeros(2) for _ in range(self.latency_steps))
         self.heading, self.frequency = float(heading), 0.0
         self.u_applied = np.zeros(2)
+        self.u_sent = np.zeros(2)
 
     def command(self, u: np.ndarray) -> np.ndarray:
         """Take a controller's command u (px/s): envelope, delay; returns the command applied now
-        and sets `heading` (rad) and `frequency` (Hz) of the field."""
-        u = envelope(u, self.v_max, self.eps)
+        and sets `heading` (rad) and `frequency` (Hz) of the field. `u_sent` keeps the enveloped
+        command before the delay: what a rig's log holds for this frame."""
+        u = self.u_sent = envelope(u, self.v_max, self.eps)
         if self.latency_steps:
             self._pending.append(u)
             u = self._pending.popleft()

@@ -80,6 +80,29 @@ class ConstantFlow(Flow):
         self.speed = self.scale * self.constant
 
 
+class RecordedFlow(Flow):
+    """A flow whose centreline speed is given, step by step (px/s): a recording's measured speed
+    replayed (`micropush.calibration`, a workbook replay). After the last value it holds it.
+
+    Args:
+        speeds: the centreline speed during each step (px/s), times `scale`.
+    """
+
+    def __init__(self, speeds=(0.0,), **channel):
+        super().__init__(**channel)
+        self.speeds = [float(s) for s in speeds] or [0.0]
+        self._k = 0
+        self.speed = self.scale * self.speeds[0]
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._k = 0
+        self.speed = self.scale * self.speeds[0]
+
+    def advance(self, dt: float) -> None:
+        self._k = min(self._k + 1, len(self.speeds) - 1)
+        self.speed = self.scale * self.speeds[self._k]
+
+
 class RelaxationProcess:
     """The paper's bounded relaxation process (model.md section 4), on any scalar.
 

@@ -151,6 +151,11 @@ class Simulator:
         """The command applied in the last step, after envelope and latency (px/s)."""
         return self.actuator.u_applied
 
+    @property
+    def u_sent(self) -> np.ndarray:
+        """The command sent in the last step, enveloped, before the latency (px/s)."""
+        return self.actuator.u_sent
+
     def episode_stats(self) -> dict:
         """The sensing's per-episode columns (a camera's tracking errors; none for state sensing)."""
         return self.sensing.episode_stats()

@@ -1,0 +1,70 @@
+"""python -m micropush.calibrate: what is fitted, within which bounds, and how hard it looks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from omegaconf import MISSING, DictConfig
+
+from micropush.schema.fields import ConfigError, _opt, _v
+
+FITTABLE = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_coupling_robot", "flow_coupling_cell",
+            "mu_static", "mu_kinetic", "flow_scale")
+
+
+@dataclass
+class SearchSchema:
+    delta: float = _v(gt=0, unit="px")
+    generations: int = _v(ge=0, le=100000)
+    probe_generations: int = _v(ge=0, le=100000)
+    sigma0: float = _v(gt=0, le=1)
+    population: Optional[int] = _opt(ge=2)
+    tol: float = _v(ge=0)
+    patience: int = _v(ge=1)
+    bootstrap: int = _v(ge=0, le=10000)
+    boot_generations: int = _v(ge=0, le=100000)
+    seed: int = _v(ge=0)
+
+
+@dataclass
+class CalibrationSchema:
+    bounds: Any = MISSING      # {name: [low, high]} for every name of FITTABLE
+    horizon: int = _v(ge=1, le=10000, unit="frames")
+    stride: int = _v(ge=1, le=10000, unit="frames")
+    search: SearchSchema = field(default_factory=SearchSchema)
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        for name in node.bounds:
+            if name not in FITTABLE:
+                raise ConfigError(f"{key}.bounds.{name} is not allowed: a bound is set for a fittable quantity "
+                                  f"({', '.join(FITTABLE)})")
+            b = node.bounds[name]
+            if len(b) != 2 or not float(b[0]) < float(b[1]):
+                raise ConfigError(f"{key}.bounds.{name}={list(b)} is not allowed: must be [low, high] with low < high")
+
+
+def check_fit(cfg: DictConfig) -> None:
+    """`fit` names known quantities, once each, with bounds that hold the nominal value."""
+    names = list(cfg.fit)
+    if not names:
+        raise ConfigError("fit=[] is not allowed: name at least one of " + ", ".join(FITTABLE))
+    for name in names:
+        if name not in FITTABLE:
+            raise ConfigError(f"fit={name} is not allowed: the quantities a calibration fits are {', '.join(FITTABLE)}")
+        if names.count(name) > 1:
+            raise ConfigError(f"fit={name} is not allowed twice")
+        if name not in cfg.calibration.bounds:
+            raise ConfigError(f"fit={name} is not allowed without bounds: set calibration.bounds.{name}=[low, high]")
+        lo, hi = (float(v) for v in cfg.calibration.bounds[name])
+        nominal = 1.0 if name == "flow_scale" else float(cfg.simulator[name])
+        if not lo <= nominal <= hi:
+            raise ConfigError(f"calibration.bounds.{name}=[{lo:g}, {hi:g}] is not allowed: it excludes the nominal "
+                              f"value {nominal:g} (simulator.{name}, where the search starts)" if name != "flow_scale" else
+                              f"calibration.bounds.flow_scale=[{lo:g}, {hi:g}] is not allowed: it excludes the nominal 1")
+        if name in ("gain_factor", "tau_act", "mobility_ratio", "flow_scale") and not lo > 0:
+            raise ConfigError(f"calibration.bounds.{name}=[{lo:g}, {hi:g}] is not allowed: it is searched on a log "
+                              "scale, so low must be > 0")
+        if name == "latency_steps" and (lo != int(lo) or hi != int(hi) or lo < 0):
+            raise ConfigError(f"calibration.bounds.latency_steps=[{lo:g}, {hi:g}] is not allowed: must be integers >= 0")
