@@ -10,4 +10,5 @@ heldout: []               # recordings to judge the fit on, never fitted (other 
 fit: [gain_factor, tau_act, latency_steps, mobility_ratio, flow_coupling_robot, flow_coupling_cell, mu_kinetic]
 name: null                # write conf/simulator/<name>.yaml (and conf/flow/<name>.yaml if flow_scale is fitted)
 overwrite: false          # replace an existing conf/simulator/<name>.yaml
+conf_dir: null            # where simulator/<name>.yaml goes (null: the project's conf/; another: use it with hydra.searchpath=[file://DIR])
 out: null                 # the report's directory (null: runs/calibrate/<time>-<pid>)

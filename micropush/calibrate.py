@@ -70,11 +70,15 @@ def check(cfg: DictConfig) -> None:
         if not NAME.match(str(cfg.name)) or cfg.name == "default":
             raise ConfigError(f"name={cfg.name!r} is not allowed: a config name is a letter then letters, digits or "
                               "underscores, and not 'default'")
-        target = Path(CONF_DIR) / "simulator" / f"{cfg.name}.yaml"
+        target = conf_dir(cfg) / "simulator" / f"{cfg.name}.yaml"
         if target.exists() and not cfg.overwrite:
             raise ConfigError(f"name={cfg.name} is not allowed: {target} exists (overwrite=true replaces it)")
     if cfg.out is not None and Path(cfg.out).exists() and any(Path(cfg.out).iterdir()):
         raise ConfigError(f"out={cfg.out!r} is not allowed: it exists and is not empty")
+
+
+def conf_dir(cfg: DictConfig) -> Path:
+    return Path(CONF_DIR) if cfg.conf_dir is None else Path(cfg.conf_dir)
 
 
 def load(paths, what: str):
@@ -148,16 +152,18 @@ def run(cfg: DictConfig) -> dict:
     if len(wins) < 2:
         raise CalibrationError(f"recordings are not allowed: they give {len(wins)} rollout window(s) of "
                                f"{cfg.calibration.horizon} frames with both objects detected at the start; record longer")
-    replay = Replay(tracks, wins, fixed)
+    diffusion = (float(sim["diffusion_robot"]), float(sim["diffusion_cell"]))
+    samples, seed = int(cfg.calibration.samples), int(cfg.calibration.search.seed)
+    replay = Replay(tracks, wins, fixed, samples, diffusion, seed)
     search = fitting.Search(**OmegaConf.to_container(cfg.calibration.search, resolve=True))
     result = fitting.fit(replay, nominal, names, bounds, search, start)
     values = result.values
     noise = guess.noise(tracks, fixed)
-    noise_floor = guess.floor(noise, int(cfg.calibration.horizon))
+    noise_floor = guess.floor(noise["position_noise"], diffusion, dt, int(cfg.calibration.horizon))
     errors = {"recordings": {"fitted": fitting.rms_error(replay, values), "nominal": fitting.rms_error(replay, nominal)}}
     if held:
         hw = windows(held, int(cfg.calibration.horizon), int(cfg.calibration.stride))
-        hr = Replay(held, hw, fixed)
+        hr = Replay(held, hw, fixed, samples, diffusion, seed)
         errors["heldout"] = {"fitted": fitting.rms_error(hr, values), "nominal": fitting.rms_error(hr, nominal),
                              "windows": len(hw)}
     products = {}
@@ -245,12 +251,12 @@ def write(rep: dict, cfg: DictConfig) -> Path:
     atomic(out / "report.md", lambda tmp: Path(tmp).write_text(report_md(rep)))
     atomic(out / "config.yaml", lambda tmp: Path(tmp).write_text(OmegaConf.to_yaml(cfg)))
     if cfg.name is not None:
-        target = Path(CONF_DIR) / "simulator" / f"{cfg.name}.yaml"
+        target = conf_dir(cfg) / "simulator" / f"{cfg.name}.yaml"
         atomic(target, lambda tmp: Path(tmp).write_text(simulator_yaml(rep, str(cfg.name))))
         if "flow_scale" in rep["searched"]:
             flow = (f"# {cfg.name}: the paper's flow felt flow_scale times as strongly (python -m micropush.calibrate; "
                     f"report: {out}).\ndefaults:\n  - poiseuille\n  - _self_\n\nscale: {round(rep['values']['flow_scale'], 6)!r}\n")
-            atomic(Path(CONF_DIR) / "flow" / f"{cfg.name}.yaml", lambda tmp: Path(tmp).write_text(flow))
+            atomic(conf_dir(cfg) / "flow" / f"{cfg.name}.yaml", lambda tmp: Path(tmp).write_text(flow))
     return out
 
 
@@ -273,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"micropush: error: {e}", file=sys.stderr)
         return 2
     print(report_md(rep), end="")
-    print(f"wrote {out}" + (f" and conf/simulator/{cfg.name}.yaml" if cfg.name else ""))
+    print(f"wrote {out}" + (f" and {conf_dir(cfg) / 'simulator' / f'{cfg.name}.yaml'}" if cfg.name else ""))
     return 0
 
 

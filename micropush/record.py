@@ -34,7 +34,7 @@ def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
     speed = np.hypot(u_x, u_y)
     heading = np.arctan2(u_y, u_x).where(speed > 0)
     return pd.DataFrame({
-        "t": trace.t, "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
+        "t": trace.t - trace.t.iloc[0], "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
         "cell_x": trace.seen_cell_x, "cell_y": trace.seen_cell_y, "robot_ok": trace.robot_ok.astype(bool),
         "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed / k_f,
         "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed.shift(-1), "waypoint": trace.waypoint.astype(int),

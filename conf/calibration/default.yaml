@@ -15,6 +15,8 @@ bounds:                   # [low, high] of each fittable quantity; the nominal (
   flow_scale: [0.25, 4.0]         # the flow felt / the flow recorded (log scale)
 horizon: 30               # frames per rollout: 0.5 s at 60 fps; restarted from each recorded state
 stride: 30                # frames between rollout starts
+samples: 4                # a rollout's prediction: the mean of this many with Brownian motion (simulator.diffusion_*,
+                          # common draws for every candidate); 0: the motion without it, which biases the contact values
 search:
   delta: 1.0              # pseudo-Huber scale, px: a mistracked frame costs linearly beyond it
   generations: 150        # CMA-ES generations of the full search

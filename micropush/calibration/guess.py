@@ -6,10 +6,10 @@
   candidate latency, least squares; the latency with the smallest residual, and its slope.
 - Flow coupling: the free cell's and robot's velocity against the recorded flow at their
   positions (the robot's command part removed), least squares.
-- Noise floor: from second differences of the free cell's and the commandless robot's track,
-  whose variance and lag-1 covariance give the position noise sigma_p^2 and the Brownian
-  increment per frame; a rollout restarted from a noisy state then misses by
-  sqrt(2 (2 sigma_p^2 + k q)) px after k frames even with the true plant.
+- Noise floor: the position noise sigma_p from second differences of the free cell's track
+  (their variance and lag-1 covariance give sigma_p^2 and the Brownian increment); a rollout
+  restarted from a noisy state then misses by sqrt(2 (2 sigma_p^2 + 2 D k dt)) px after k frames
+  even with the true plant.
 """
 
 from __future__ import annotations
@@ -102,33 +102,28 @@ def _second_diff_stats(x: np.ndarray, use: np.ndarray) -> tuple[float, float, in
     return max(s2, 0.0), max(q, 0.0), int(pair.sum())
 
 
-def noise(tracks: list[Track], fx: Fixed, settle: int = 15) -> dict:
-    """{position_noise (px), q_robot, q_cell (px^2 per frame, per axis), points}: the recording's
-    noise, from the free cell and from the robot where no command has acted for `settle` frames."""
-    s2s, qc, qr, n = [], [], [], 0
+def noise(tracks: list[Track], fx: Fixed) -> dict:
+    """{position_noise (px), q_cell (px^2 per frame, per axis), points}: the recording's position
+    noise and the free cell's Brownian increment, from the free cell's second differences (its
+    motion is the smooth flow alone; the robot's is not, under switching commands)."""
+    s2s, qc, n = [], [], 0
     for tr in tracks:
         free = np.append(_free(tr, fx), False)
-        quiet = np.convolve((np.nan_to_num(tr.freq) > 0).astype(float), np.ones(settle + 1))[: len(tr)] == 0
         for axis in (0, 1):
             s2, q, k = _second_diff_stats(tr.cell[:, axis], free)
             if k:
                 s2s.append(s2)
                 qc.append(q)
                 n += k
-            s2, q, k = _second_diff_stats(tr.robot[:, axis], free & quiet)
-            if k:
-                qr.append(q)
     s2 = float(np.mean(s2s)) if s2s else math.nan
     return {"position_noise": math.sqrt(s2) if s2 == s2 else math.nan, "q_cell": float(np.mean(qc)) if qc else math.nan,
-            "q_robot": float(np.mean(qr)) if qr else math.nan, "points": n}
+            "points": n}
 
 
-def floor(noise_stats: dict, horizon: int) -> float:
-    """The RMS error (px) a perfect deterministic model would have over a window of `horizon`
-    frames, robot and cell points alike: sqrt(mean_k 2 (2 sigma_p^2 + k q))."""
-    s2 = noise_stats["position_noise"] ** 2
+def floor(position_noise: float, diffusion: tuple[float, float], dt: float, horizon: int) -> float:
+    """The RMS error (px) a perfect model would have over a rollout of `horizon` frames, robot and
+    cell points alike, from a start and targets with position noise sigma_p (px) and Brownian motion
+    of D_r, D_c (px^2/s): sqrt(mean_k 2 (2 sigma_p^2 + 2 D k dt))."""
     k = np.arange(1, horizon + 1)
-    q = [noise_stats[key] for key in ("q_robot", "q_cell") if noise_stats[key] == noise_stats[key]]
-    if not q or s2 != s2:
-        return math.nan
-    return float(np.sqrt(np.mean([np.mean(2.0 * (2.0 * s2 + k * qq)) for qq in q])))
+    s2 = position_noise ** 2
+    return float(np.sqrt(np.mean([np.mean(2.0 * (2.0 * s2 + 2.0 * D * k * dt)) for D in diffusion])))

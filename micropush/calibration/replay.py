@@ -101,11 +101,19 @@ class Replay:
 
     Args:
         tracks: the recordings; windows: where rollouts start; fixed: what is not fitted.
-        n_sub: physics substeps per frame (the simulator's, scaled to the frame interval).
+        samples: 0, the expected motion without Brownian motion; K > 0, the mean of K rollouts with
+            it (diffusion: D_r, D_c in px^2/s), the same draws for every candidate and call (common
+            random numbers, so the loss is a deterministic function of the plant). In contact the
+            Brownian motion is rectified (only an approach is removed, so it pushes the bodies
+            apart on average), which a rollout without it cannot show: a fit without it biases the
+            mobility ratio and the friction.
+        seed: the draws' seed.
     """
 
-    def __init__(self, tracks: list[Track], wins: Windows, fixed: Fixed):
+    def __init__(self, tracks: list[Track], wins: Windows, fixed: Fixed, samples: int = 0,
+                 diffusion: tuple[float, float] = (0.0, 0.0), seed: int = 0):
         self.tracks, self.wins, self.fixed = tracks, wins, fixed
+        self.samples, self.diffusion = int(samples), (float(diffusion[0]), float(diffusion[1]))
         H = wins.horizon
         frames = wins.start[:, None] + np.arange(H + 1)[None, :]  # (W, H+1): the start and what follows
         self.frames = frames
@@ -115,6 +123,9 @@ class Replay:
             self.robot_ok, self.cell_ok = get("robot_ok"), get("cell_ok")  # (W, H+1)
             self.flow = get("flow")  # (W, H+1)
         self.dt = tracks[0].dt if tracks else 1.0
+        K = max(self.samples, 1)
+        self.noise = (np.random.default_rng(seed).standard_normal((wins.horizon, fixed.n_sub, 4, len(wins) * K))
+                      if self.samples else None)
 
     def _commands(self, gain: np.ndarray, tau: np.ndarray, latency: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per member: the rolling targets of each window's frames (P, W, H, 2 as tx, ty) and the
@@ -153,6 +164,9 @@ class Replay:
         P, W, H = len(gain), len(self.wins), self.wins.horizon
         tau = np.asarray(params["tau_act"], dtype=float)
         tx, ty, v0 = self._commands(gain, tau, latency)
+        K = max(self.samples, 1)
+        if K > 1:  # each window K times over, its own draws each
+            tx, ty, v0 = np.repeat(tx, K, axis=1), np.repeat(ty, K, axis=1), np.repeat(v0, K, axis=1)
         w_r, w_c = mobility_weights(np.asarray(params["mobility_ratio"], dtype=float)[:, None])
         c_r = np.asarray(params["flow_coupling_robot"], dtype=float)[:, None]
         c_c = np.asarray(params["flow_coupling_cell"], dtype=float)[:, None]
@@ -172,21 +186,25 @@ class Replay:
             q = (-x * dy + (y - y0) * dx) / half_width
             return np.where(q * q < 1.0, 1.0 - q * q, 0.0)
 
-        rx = np.broadcast_to(self.robot[:, 0, 0], (P, W)).copy()
-        ry = np.broadcast_to(self.robot[:, 0, 1], (P, W)).copy()
-        cx = np.broadcast_to(self.cell[:, 0, 0], (P, W)).copy()
-        cy = np.broadcast_to(self.cell[:, 0, 1], (P, W)).copy()
+        start = lambda a: np.broadcast_to(np.repeat(a, K), (P, W * K)).copy()  # noqa: E731
+        rx, ry = start(self.robot[:, 0, 0]), start(self.robot[:, 0, 1])
+        cx, cy = start(self.cell[:, 0, 0]), start(self.cell[:, 0, 1])
+        flow = np.repeat(self.flow, K, axis=0)
+        b_r, b_c = math.sqrt(2.0 * self.diffusion[0] / h), math.sqrt(2.0 * self.diffusion[1] / h)
         vrx, vry = v0[..., 0].copy(), v0[..., 1].copy()
-        out_r, out_c = np.empty((P, W, H, 2)), np.empty((P, W, H, 2))
+        out_r, out_c = np.empty((P, W * K, H, 2)), np.empty((P, W * K, H, 2))
         for k in range(H):
-            u = scale * self.flow[None, :, k]  # (P, W) centreline speed felt during frame k
+            u = scale * flow[None, :, k]  # (P, W) centreline speed felt during frame k
             tkx, tky = tx[:, :, k], ty[:, :, k]
-            for _ in range(n_sub):
+            for j in range(n_sub):
                 vrx = vrx + lag * (tkx - vrx)
                 vry = vry + lag * (tky - vry)
                 mr, mc = u * profile(rx, ry), u * profile(cx, cy)
                 ax, ay = vrx + c_r * mr * dx, vry + c_r * mr * dy
                 bx, by = c_c * mc * dx, c_c * mc * dy
+                if self.noise is not None:
+                    n = self.noise[k, j]
+                    ax, ay, bx, by = ax + b_r * n[0], ay + b_r * n[1], bx + b_c * n[2], by + b_c * n[3]
                 ddx, ddy = cx - rx, cy - ry
                 dist = np.hypot(ddx, ddy)
                 gap = dist - R
@@ -225,6 +243,8 @@ class Replay:
                     ry = np.where(push, ry - (R - dist) * ddy / safe, ry)
             out_r[:, :, k, 0], out_r[:, :, k, 1] = rx, ry
             out_c[:, :, k, 0], out_c[:, :, k, 1] = cx, cy
+        if K > 1:
+            out_r, out_c = out_r.reshape(P, W, K, H, 2).mean(axis=2), out_c.reshape(P, W, K, H, 2).mean(axis=2)
         return out_r, out_c
 
     def errors(self, params: dict[str, np.ndarray], latency: int) -> tuple[np.ndarray, np.ndarray]:

@@ -32,6 +32,7 @@ class CalibrationSchema:
     bounds: Any = MISSING      # {name: [low, high]} for every name of FITTABLE
     horizon: int = _v(ge=1, le=10000, unit="frames")
     stride: int = _v(ge=1, le=10000, unit="frames")
+    samples: int = _v(ge=0, le=1000)
     search: SearchSchema = field(default_factory=SearchSchema)
 
     @staticmethod
