@@ -197,7 +197,7 @@ def precheck(args: list[str]) -> None:
         if o.get_key_element().lstrip("+~") == "controller.nominal":
             # the name must say which MPC controller.mpc is: only its group option sets both
             fail(f"{o.input_line} is not allowed: the nominal MPC is chosen with controller/nominal=<option> "
-                 "(mpc, mpc_stress, mpc_rig), which sets controller.nominal and controller.mpc together")
+                 "(mpc, mpc_stress), which sets controller.nominal and controller.mpc together")
     # hydra.* overrides are Hydra's, but its search path decides which group options exist
     # (a user's own config group files): the check composes with it
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()

@@ -1,13 +1,13 @@
 # @package _global_
 # The sim-to-real recipe's residual (make calibration-training): ResRL-MPC (alpha = 0.30, gated) on
-# the MPC tuned for the calibrated plant (controller/nominal=mpc_rig), trained on the calibrated
-# plant (simulator=rig_calibrated) with the fitted gain and latency drawn from their 95% intervals
-# at every reset, with the cheapest protocol (train=lean), training seeds 0-2, three side by side.
+# the paper's MPC, trained on the calibrated plant (simulator=rig_calibrated, so the MPC's model
+# believes the fitted mobility ratio and flow couplings) with the fitted gain and latency drawn from
+# their 95% intervals at every reset, with the cheapest protocol (train=lean), training seeds 0-2,
+# three side by side.
 # Each writes runs/train/rig_residual_s<seed>; the finished ones ship as micropush/policies/rig_residual_s<seed>.
 #   python -m micropush.run experiment=calibration_training        (a rerun resumes each training)
 defaults:
   - override /controller: resrl
-  - override /controller/nominal: mpc_rig
   - override /simulator: rig_calibrated
   - override /curve: clover
   - override /flow: poiseuille

@@ -95,7 +95,7 @@ class MPCSchema:
 class ResRLSchema:
     _target_: str = "micropush.control.resrl.ResidualMPCController"
     mpc: MPCSchema = MISSING
-    nominal: str = _v(choices=("mpc", "mpc_stress", "mpc_rig"))  # which MPC `mpc` is: set by controller/nominal=<option>
+    nominal: str = _v(choices=("mpc", "mpc_stress"))  # which MPC `mpc` is: set by controller/nominal=<option>
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
     alpha: float = _v(ge=0, le=1)
     policy: str = MISSING
