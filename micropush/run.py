@@ -246,7 +246,7 @@ def check_stress_label(overrides: list[str]) -> None:
 # the groups a user picks, in the order of conf/config.yaml; the studies' own groups come last
 USER_GROUPS = ("simulator", "flow", "sensing", "curve", "task", "controller", "controller/nominal", "eval", "train", "reward",
                "logger", "stress", "experiment", "hydra/launcher", "hydra/sweeper")
-STUDY_GROUPS = ("variant", "contender", "perception")
+STUDY_GROUPS = ("variant", "contender", "perception", "recipe")
 
 
 def print_help() -> None:

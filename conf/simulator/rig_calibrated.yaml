@@ -1,5 +1,5 @@
 # rig_calibrated: the plant fitted by python -m micropush.calibrate to 5 recording(s)
-# (18000 frames at 60 fps; report: runs/calibration/fit).
+# (18000 frames at 60 fps; report: runs/calibration_fit/fit).
 # latency_steps counts frames of the recordings: use it at their frame rate.
 defaults:
   - default

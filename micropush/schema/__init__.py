@@ -58,6 +58,7 @@ from micropush.schema.studies import (  # noqa: F401  (the schemas, importable f
     ContenderSchema,
     EvalSchema,
     PerceptionSchema,
+    RecipeSchema,
     StressSchema,
     VariantSchema,
     check_trained_run,
@@ -77,7 +78,7 @@ from micropush.schema.training import (  # noqa: F401  (the schemas, importable 
 
 # the composed config's top-level keys: the groups of conf/config.yaml's defaults list and `mode`
 TOP_LEVEL = ("simulator", "flow", "sensing", "curve", "task", "controller", "eval", "train", "reward", "logger", "stress",
-             "variant", "contender", "perception", "mode", "hydra")
+             "variant", "contender", "perception", "recipe", "mode", "hydra")
 
 
 def check_across(cfg: DictConfig) -> None:
@@ -160,6 +161,7 @@ def register() -> None:
         ("variant", "default", VariantSchema),
         ("contender", "default", ContenderSchema),
         ("perception", "default", PerceptionSchema),
+        ("recipe", "default", RecipeSchema),
         ("logger", "none", NoLoggerSchema),
         ("logger", "csv", CSVLoggerSchema),
         ("logger", "tensorboard", TensorboardLoggerSchema),

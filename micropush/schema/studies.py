@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
@@ -54,6 +55,19 @@ class PerceptionSchema:
     (state, or a camera at a frame rate and latency) or a camera's optics varied one at a time."""
     name: str = _v()
     about: str = _v()
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        _check_name(node, key)
+
+
+@dataclass
+class RecipeSchema:
+    """A controller of the calibration study (conf/recipe/<name>.yaml): which controller, on which
+    plant, believing which plant (`belief`: a simulator config, whose values its model takes)."""
+    name: str = _v()
+    about: str = _v()
+    belief: Any = None
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:

@@ -1,0 +1,18 @@
+# @package _global_
+# Calibration study (experiment=calibration): the PID on the nominal plant: what it does where its tuning holds (the reference)
+defaults:
+  - /schema/recipe/default@recipe
+  - /simulator/default@recipe.belief
+  - override /simulator: default
+  - override /controller: pid
+  - _self_
+
+recipe:
+  name: on_nominal_pid
+  about: "the PID on the nominal plant: what it does where its tuning holds (the reference)"
+controller:
+  model:                  # what the controller believes: recipe.belief's values
+    mobility_ratio: ${recipe.belief.mobility_ratio}
+    flow_coupling_robot: ${recipe.belief.flow_coupling_robot}
+    flow_coupling_cell: ${recipe.belief.flow_coupling_cell}
+
