@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench calibration-fit calibration-tuning calibration-training baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics test-slurm tables figures video clean
 
 help: ## list the targets (what each costs, as measured: docs/costs.md)
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -45,10 +45,11 @@ mutants: $(STAMP) ## mutation check: apply each one-line bug of tests/mutants.py
 test-slurm: $(STAMP) ## a real single-node SLURM (installs slurm-wlm + munge with apt, as root), a two-job multirun through submitit; not in make test
 	bash tests/slurm/run.sh
 
-bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, the camera per frame vs state sensing, SAC training vs SB3, train=sac vs fast vs lean
+bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, the camera per frame vs state sensing, the calibration replay vs the simulator, SAC training vs SB3, train=sac vs fast vs lean
 	$(BIN)/python bench/sim_step.py
 	$(BIN)/python bench/mpc_step.py
 	$(BIN)/python bench/camera_frame.py
+	$(BIN)/python bench/calibration_replay.py
 	$(BIN)/python bench/train_throughput.py
 
 baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, still and paper's flow, plus the flow-aware MPC
@@ -78,7 +79,7 @@ ship-stress-policy: $(STAMP) ## copy each finished stress training into the pack
 RESULTS := analysis/results
 # The studies (analysis/studies.py declares each once): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
-STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics
+STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics calibration
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -104,6 +105,7 @@ pid-tuning: ## the PID's own parameters tuned as mpc-tuning tunes the MPC's (Opt
 mpc-reference: ## the MPC's paper-flow and stress-tuned parameters on mpc-tuning's 50 validation episodes (2 jobs): the reference rows of tables/mpc_tuning.md
 perception: ## what a camera costs: PID, MPC, stress-tuned MPC, shipped and stress-trained residuals x state / camera at 60, 24 fps, 0-3 frames late x 2 flows x 20 seeds (about an hour)
 perception-optics: ## the tracker's error and misses: the PID with a camera under 9 optics (blur, noise, contrast, motion blur) x 5 seeds
+calibration: ## the sim-to-real recipe: conf/recipe (controllers built for the nominal or the calibrated plant) on the hidden rig x clover, square x 20 seeds; needs calibration-fit, -tuning, -training
 learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); NOMINAL=mpc_stress for residuals on the tuned MPC
 
 alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
@@ -119,6 +121,22 @@ stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (
 
 tables: $(STAMP) ## every study's tables (Markdown + LaTeX) from analysis/results into tables/ (python -m analysis all tables)
 	$(BIN)/python -m analysis all tables
+
+CAL := runs/calibration_fit
+calibration-fit: $(STAMP) ## record the excitation protocol (5 x 1 min) and 4 held-out episodes on the hidden rig, calibrate: conf/simulator/rig_calibrated.yaml, analysis/results/calibration/fit.json
+	$(BIN)/python -m micropush.run controller=excitation simulator=rig_hidden task.max_cte=1e9 task.max_steps=3600 eval.episodes=5 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/excitation
+	$(BIN)/python -m micropush.run controller=pid simulator=rig_hidden curve=square eval.seed=100 eval.episodes=2 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/heldout_pid
+	$(BIN)/python -m micropush.run controller=mpc simulator=rig_hidden curve=circle eval.seed=100 eval.episodes=2 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/heldout_mpc
+	for d in excitation heldout_pid heldout_mpc; do $(BIN)/python -m micropush.record $(CAL)/$$d || exit 1; done
+	$(BIN)/python -m micropush.calibrate "recordings=[$$(ls $(CAL)/excitation/recordings/*.parquet | paste -sd,)]" "heldout=[$$(ls $(CAL)/heldout_*/recordings/*.parquet | paste -sd,)]" name=rig_calibrated overwrite=true out=$(CAL)/fit
+	mkdir -p analysis/results/calibration && cp $(CAL)/fit/calibration.json analysis/results/calibration/fit.json
+
+calibration-tuning: $(STAMP) ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
+	$(BIN)/python -m micropush.run experiment=calibration_mpc_tuning
+
+calibration-training: $(STAMP) ## three train=lean residuals on the calibrated plant (rerun to resume), shipped as micropush/policies/rig_residual_s0-s2
+	$(BIN)/python -m micropush.run experiment=calibration_training
+	for s in 0 1 2; do $(BIN)/python -m micropush.learn.ship runs/train/rig_residual_s$$s rig_residual_s$$s || exit 1; done
 
 figures: $(STAMP) ## every study's figures (PNG + PDF) from analysis/results into figures/ (python -m analysis all figures)
 	$(BIN)/python -m analysis all figures

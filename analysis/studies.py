@@ -85,6 +85,12 @@ def _learning(results: Path, tables: Path | None, figures: Path | None) -> None:
     learning_curve.draw([results / "learning_curve"], results / "stress_eval", tables, figures)
 
 
+def _calibration(results: Path, tables: Path | None, figures: Path | None) -> None:
+    from analysis import calibration
+
+    calibration.draw([results / "calibration"], results / "calibration" / "fit.json", tables, figures)
+
+
 def _curves(results: Path, out: Path) -> None:
     import matplotlib
 
@@ -163,5 +169,8 @@ STUDIES = {s.name: s for s in (
     Study("perception_optics", "the tracker's error and misses under 9 optics (blur, noise, contrast), the PID x 5 seeds",
           _tables_of(_perception_optics), _figures_of(_perception_optics), sweep="runs/perception_optics",
           publish=("--trace-seeds", "")),
+    Study("calibration", "the sim-to-real recipe: controllers built for the nominal and the calibrated plant, on a hidden rig",
+          _tables_of(_calibration), _figures_of(_calibration), sweep="runs/calibration",
+          publish=("--trace-seeds", "", "--format", "parquet", "--keep", "recipe.name"), failed_jobs_ok=True),
     Study("curves", "the reference curves of conf/curve (no experiment)", None, _curves),
 )}

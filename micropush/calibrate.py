@@ -178,7 +178,7 @@ def run(cfg: DictConfig) -> dict:
         "intervals": {k: list(v) for k, v in result.intervals.items()},
         "not_separated": [{"a": a, "b": b, "r": r} for a, b, r in result.correlated], "products": products,
         "identified": {k: identified(values[k], iv) for k, iv in result.intervals.items()},
-        "loss": result.loss, "latency_losses": {str(k): v for k, v in result.latency_losses.items()},
+        "bootstrap": search.bootstrap, "samples": samples, "loss": result.loss, "latency_losses": {str(k): v for k, v in result.latency_losses.items()},
         "rms_error_px": errors, "noise": noise, "noise_floor_px": noise_floor,
         "evaluations": result.evaluations, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
         "simulator": {k: sim[k] for k in ("robot_radius", "cell_radius", "n_sub")},

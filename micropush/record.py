@@ -41,6 +41,21 @@ def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
     })
 
 
+def sidecar_meta(cfg, source: dict) -> dict:
+    """A recording's sidecar from the run's config: px size, frame rate, radii, channel, source."""
+    sim = cfg.simulator
+    sensing = cfg.get("sensing") or {}
+    camera = sensing.get("microscope") is not None
+    dt = 1.0 / float(sensing.frame_rate) if camera else float(sim.dt)
+    flow = cfg.flow
+    return {"px_size_um": float(sensing.microscope.px_size) if camera else UM_PER_PX, "frame_rate": 1.0 / dt,
+            "robot_radius": float(sim.robot_radius), "cell_radius": float(sim.cell_radius),
+            "channel": {"axis_deg": float(flow.axis_deg), "centreline_y": float(flow.centreline_y),
+                        "half_width": float(flow.half_width)},
+            "source": {**source, "controller": str(cfg.controller.get("_target_")),
+                       "sensing": "camera" if camera else "state"}}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m micropush.record", description=__doc__.split("\n\n")[0])
     p.add_argument("run", metavar="RUN_DIR")
@@ -64,25 +79,15 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:
             raise ValueError(f"--seed {unknown[0]} is not allowed: the trace holds seeds "
                              f"{', '.join(map(str, sorted(trace.seed.unique())))}")
-        sim = cfg.simulator
-        sensing = cfg.get("sensing") or {}
-        camera = sensing.get("microscope") is not None
-        dt = 1.0 / float(sensing.frame_rate) if camera else float(sim.dt)
-        flow = cfg.flow
-        meta = {"px_size_um": float(sensing.microscope.px_size) if camera else UM_PER_PX, "frame_rate": 1.0 / dt,
-                "robot_radius": float(sim.robot_radius), "cell_radius": float(sim.cell_radius),
-                "channel": {"axis_deg": float(flow.axis_deg), "centreline_y": float(flow.centreline_y),
-                            "half_width": float(flow.half_width)},
-                "source": {"kind": "micropush.record", "run": str(run), "controller": str(cfg.controller.get("_target_")),
-                           "sensing": "camera" if camera else "state"}}
+        meta = sidecar_meta(cfg, {"kind": "micropush.record", "run": str(run)})
         out = a.out or run / "recordings"
         for seed in seeds:
-            rows = from_trace(trace[trace.seed == seed], float(sim.k_f))
+            rows = from_trace(trace[trace.seed == seed], float(cfg.simulator.k_f))
             recording.write(rows, out / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})
     except (ValueError, recording.RecordingError) as e:
         print(f"micropush: error: {e}", file=sys.stderr)
         return 2
-    print(f"wrote {len(seeds)} recording(s) into {out} at {1.0 / dt:g} fps")
+    print(f"wrote {len(seeds)} recording(s) into {out} at {meta['frame_rate']:g} fps")
     return 0
 
 

@@ -202,7 +202,10 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
         if "latency_steps" in names and not per:  # one candidate: it is the interval
             draws["latency_steps"] = [float(latency)] * search.bootstrap
         out.draws = draws
-        out.intervals = {n: (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5))) for n, v in draws.items()}
+        # an integer's interval is of integers: the draws at or just outside the percentiles
+        out.intervals = {n: (float(np.percentile(v, 2.5, method="lower" if n == "latency_steps" else "linear")),
+                             float(np.percentile(v, 97.5, method="higher" if n == "latency_steps" else "linear")))
+                         for n, v in draws.items()}
         out.correlated = correlated_pairs(draws)
     out.evaluations = obj.evaluations
     return out

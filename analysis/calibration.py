@@ -1,0 +1,153 @@
+"""The sim-to-real recipe in simulation: does calibrating the plant win back what the mismatch cost?
+
+    python -m analysis calibration run          (experiment=calibration: conf/recipe x clover, square x 20 seeds)
+    python -m analysis calibration tables|figures
+
+Two tables. calibration_fit: each fitted quantity's hidden value (conf/simulator/rig_hidden.yaml),
+nominal value, fit and 95% interval, from analysis/results/calibration/fit.json (what
+`make calibration-fit` wrote), and the prediction errors of the fitted and the nominal plant
+against the recordings' noise floor. calibration: per recipe (conf/recipe) and curve, the success
+rate and the whole-episode mean |CTE| with 95% intervals, the paired difference from the same kind
+of controller built for the nominal plant on the hidden rig (what calibration wins back) and, for
+those, from the same controller on the nominal plant (what the mismatch cost). The three residual
+training seeds pool into one row (60 episodes a curve).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from analysis.collect import collect
+from analysis.render import bars, ci_cells, facets, save, write
+from analysis.stats import bootstrap_ci, keyed_rng
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+RESIDUALS = ("residual_s0", "residual_s1", "residual_s2")
+# recipe (or pooled recipes) -> label, its nominal-plant counterpart on the hidden rig, and that
+# counterpart's run on the nominal plant
+RECIPES = {
+    "on_nominal_pid": ("PID on the nominal plant", None, None),
+    "on_nominal_mpc": ("MPC on the nominal plant", None, None),
+    "on_nominal_resrl": ("ResRL-MPC (shipped) on the nominal plant", None, None),
+    "nominal_pid": ("PID, nominal", None, "on_nominal_pid"),
+    "nominal_mpc": ("MPC, nominal", None, "on_nominal_mpc"),
+    "nominal_resrl": ("ResRL-MPC (shipped), nominal", None, "on_nominal_resrl"),
+    "calibrated_mpc": ("MPC, calibrated model", "nominal_mpc", None),
+    "residual": ("ResRL-MPC trained on the calibrated plant (3 seeds)", "nominal_resrl", None),
+}
+FITTED_ORDER = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_coupling_robot", "flow_coupling_cell",
+                "mu_kinetic")
+
+
+def pooled(episodes: pd.DataFrame) -> pd.DataFrame:
+    """The episodes with `recipe`: recipe.name, the residual seeds as one ("residual"); `seed` then
+    numbers each residual training's 20 episodes apart, so that pairing stays per episode."""
+    name = episodes["recipe.name"].astype(str)
+    return episodes.assign(recipe=np.where(name.isin(RESIDUALS), "residual", name))
+
+
+def _paired(cell: pd.DataFrame, base: pd.DataFrame, col: str, key) -> tuple[float, float, float]:
+    """cell - base on the seeds both ran (a pooled cell: each of its runs against the same base episode)."""
+    b = base.set_index("seed")[col]
+    c = cell[cell.seed.isin(b.index)]
+    return bootstrap_ci((c[col].to_numpy(float) - b.loc[c.seed].to_numpy(float)), keyed_rng(*key))
+
+
+def summary(episodes: pd.DataFrame) -> pd.DataFrame:
+    ep = pooled(episodes)
+    rows = []
+    for recipe, (label, counterpart, reference) in RECIPES.items():
+        for curve in ("clover", "square"):
+            cell = ep[(ep.recipe == recipe) & (ep.curve == curve)]
+            if cell.empty:
+                continue
+            row = {"recipe": recipe, "label": label, "curve": curve, "n": len(cell)}
+            for col, name in (("success", "success"), ("cte_mean", "cte")):
+                m, lo, hi = bootstrap_ci(cell[col].to_numpy(float), keyed_rng("calibration", recipe, curve, col))
+                row |= {name: m, f"{name}_lo": lo, f"{name}_hi": hi}
+                for other, tag in ((counterpart, "won"), (reference, "cost")):
+                    base = ep[(ep.recipe == other) & (ep.curve == curve)] if other else ep.iloc[:0]
+                    m = lo = hi = np.nan
+                    if len(base):
+                        m, lo, hi = _paired(cell, base, col, ("calibration-paired", recipe, other, curve, col))
+                    row |= {f"{tag}_{name}": m, f"{tag}_{name}_lo": lo, f"{tag}_{name}_hi": hi}
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def plant(name: str) -> dict:
+    """A simulator option's values (its defaults merged), read from conf/simulator."""
+    node = OmegaConf.load(CONF / "simulator" / f"{name}.yaml")
+    base = OmegaConf.load(CONF / "simulator" / "default.yaml") if name != "default" else OmegaConf.create()
+    merged = OmegaConf.merge(base, node)
+    return {k: v for k, v in OmegaConf.to_container(merged).items() if k != "defaults"}
+
+
+def fit_table(fit: dict) -> pd.DataFrame:
+    hidden = plant("rig_hidden")
+    rows = []
+    for k in FITTED_ORDER:
+        if k not in fit["fit"]:
+            continue
+        v, (lo, hi) = fit["values"][k], fit["intervals"][k]
+        truth = float(hidden[k])
+        fmt = (lambda x: f"{x:.0f}") if k == "latency_steps" else (lambda x: f"{x:.4g}")
+        rows.append({"quantity": k, "hidden rig": fmt(truth), "nominal": fmt(fit["nominal"][k]), "fitted": fmt(v),
+                     "95% interval": f"[{fmt(lo)}, {fmt(hi)}]", "covers": "yes" if lo <= truth <= hi else "no",
+                     "error": "exact" if k == "latency_steps" and v == truth else f"{(v / truth - 1) * 100:+.1f}%"})
+    return pd.DataFrame(rows)
+
+
+def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path | None) -> None:
+    episodes = collect(*roots)
+    t = summary(episodes)
+    fit = json.loads(fit_file.read_text())
+    if tables is not None:
+        err = fit["rms_error_px"]
+        ft = fit_table(fit)
+        note = (f"python -m micropush.calibrate on {len(fit['recordings'])} one-minute recordings of the excitation protocol "
+                f"on the hidden rig ({fit['frames']} frames at {fit['frame_rate']:g} fps, {fit['windows']} rollouts of "
+                f"{fit['horizon']} frames, {fit['cpu_s']:.0f} s of CPU); 95% intervals from {fit['bootstrap']} bootstrap "
+                f"resamples of the rollout windows. RMS prediction error over the rollouts: fitted plant "
+                f"{err['recordings']['fitted']:.3f} px on the fitted recordings and {err['heldout']['fitted']:.3f} px on "
+                f"{len(fit['heldout'])} held-out ones (the PID on square, the MPC on circle), against the nominal plant's "
+                f"{err['recordings']['nominal']:.3f} and {err['heldout']['nominal']:.3f} px, and a noise floor of "
+                f"{fit['noise_floor_px']:.3f} px (position noise {fit['noise']['position_noise']:.3f} px, estimated from the "
+                "recordings).")
+        write(ft, tables / "calibration_fit", note)
+        out = pd.DataFrame({
+            "controller": t.label, "curve": t.curve, "n": t.n,
+            "success [95% CI]": ci_cells(t, "success"),
+            "success - built for nominal [95% CI]": ci_cells(t, "won_success", sign=True),
+            "success - on the nominal plant [95% CI]": ci_cells(t, "cost_success", sign=True),
+            "mean abs CTE, px [95% CI]": ci_cells(t, "cte"),
+            "CTE - built for nominal, px [95% CI]": ci_cells(t, "won_cte", sign=True),
+        })
+        write(out, tables / "calibration", "On the hidden rig (conf/simulator/rig_hidden.yaml) unless said, the paper's "
+              "flow, 20 test seeds per curve (the residual: 3 training seeds x 20). 'built for nominal': paired on the "
+              "seeds against the same kind of controller built for the nominal plant, on the hidden rig (the calibrated "
+              "MPC against the MPC, the calibrated residual against the shipped ResRL-MPC); 'on the nominal plant': "
+              "a nominal controller on the hidden rig against itself on the nominal plant (what the mismatch costs).")
+    if figures is not None:
+        import seaborn as sns
+
+        sns.set_theme(style="whitegrid", context="paper")
+        ep = pooled(episodes)
+        order = [r for r in RECIPES if r in set(ep.recipe)]
+        labels = {r: RECIPES[r][0].replace(" (3 seeds)", "").replace(" on the nominal plant", "\non nominal plant")
+                  for r in order}
+        long = ep.assign(controller=ep.recipe.map(labels))
+        fig, axes = facets(1, 1, (9.0, 3.4))
+        bars(axes[0][0], long, "controller", "success", [labels[r] for r in order], hue="curve",
+             hue_order=["clover", "square"], key="calibration")
+        axes[0][0].set_ylabel("success rate")
+        axes[0][0].set_ylim(0, 1.05)
+        axes[0][0].tick_params(axis="x", labelrotation=25, labelsize=7)
+        axes[0][0].legend(fontsize=8)
+        axes[0][0].set_title("On the hidden rig: built for the nominal plant, or for the calibrated one", fontsize=9)
+        save(fig, figures, "calibration")
