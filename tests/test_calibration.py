@@ -146,7 +146,8 @@ def test_a_magscope_workbook_is_read_with_what_it_assumed(tmp_path):
 
 def test_a_workbook_is_exported_imported_replayed_and_calibrated(perturbed, tmp_path):
     """A recording as a workbook and back, exactly; its actions replayed (Apply Excel Actions) on a
-    plant of another gain and latency in still fluid; the calibration finds that plant."""
+    plant of another gain and latency in still fluid (the replay records its flow: none); the
+    calibration finds that plant."""
     src = sorted((perturbed / "exc" / "recordings").glob("*.parquet"))[0]
     r = run("-m", "micropush.magscope", "export", str(src), "-o", str(tmp_path / "wb.xlsx"))
     assert r.returncode == 0, r.stderr
@@ -163,9 +164,10 @@ def test_a_workbook_is_exported_imported_replayed_and_calibrated(perturbed, tmp_
     r = run("-m", "micropush.calibrate", f"recordings=[{tmp_path / 'replayed.parquet'}]", "fit=[gain_factor,latency_steps]",
             f"out={tmp_path}/cal", "calibration.search.bootstrap=0")
     assert r.returncode == 0, r.stderr[-2000:]
-    v = json.loads((tmp_path / "cal" / "calibration.json").read_text())["values"]
+    rep = json.loads((tmp_path / "cal" / "calibration.json").read_text())
+    v = rep["values"]
     assert v["latency_steps"] == 1 and abs(v["gain_factor"] / 0.8 - 1) < 0.05
-    assert "still fluid" in r.stdout
+    assert rep["rms_error_px"]["recordings"]["fitted"] < rep["rms_error_px"]["recordings"]["nominal"]
 
 
 def recording_file(tmp_path, **edit) -> Path:
@@ -208,3 +210,50 @@ def test_a_workbook_without_the_expected_sheets_is_refused_in_one_line(tmp_path)
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "lacks the sheet(s) 'Magnetic Field Actions', 'Robot 1'" in lines[0]
     assert not (tmp_path / "r.parquet").exists()
+
+
+@pytest.mark.parametrize("recipe", sorted(p.stem for p in (ROOT / "conf" / "recipe").glob("*.yaml")))
+def test_every_recipe_composes_believing_its_plant(recipe):
+    """A recipe names its plant and what its controller believes: the controller's model takes
+    the belief's values, never the plant it runs on."""
+    from micropush.build import nominal_model
+    from micropush.config import compose_config
+    from micropush.schema import validate
+
+    cfg = compose_config([f"+recipe={recipe}"])
+    validate(cfg)
+    assert cfg.recipe.name == recipe and cfg.recipe.about
+    belief = "rig_calibrated" if recipe.startswith(("calibrated", "residual", "tuned")) else "default"
+    expected = compose_config([f"simulator={belief}"]).simulator
+    model = nominal_model(cfg)
+    for key in ("mobility_ratio", "flow_coupling_robot", "flow_coupling_cell"):
+        assert getattr(model, key) == expected[key], key
+    assert (cfg.simulator.gain_factor == 1.0) == recipe.startswith("on_nominal")  # the nominal plant, or the hidden rig
+
+
+def test_the_excitation_protocol_switches_rests_and_pushes_by_its_seed():
+    from micropush.build import build_controller, build_task
+    from micropush.config import compose_config
+
+    cfg = compose_config(["controller=excitation", "task.max_cte=1e9"])
+    task, ctl = build_task(cfg), build_controller(cfg)
+    runs = []
+    for seed in (0, 0, 1):
+        obs = task.reset(np.random.default_rng(5))
+        ctl.reset(np.random.default_rng(seed))
+        phases, us = [], []
+        for _ in range(360):
+            u = ctl.act(obs)
+            phases.append(ctl.phase)
+            us.append(u)
+            task.step(u)
+            obs = task.observe()
+        runs.append((phases, np.array(us)))
+    (p0, u0), (p0b, u0b), (_, u1) = runs
+    assert p0 == p0b and np.array_equal(u0, u0b) and not np.array_equal(u0, u1)
+    # 1.5 s push, 1 s switching, 0.5 s free, in turn, at 60 Hz
+    assert p0[:90] == ["push"] * 90 and p0[90:150] == ["switch"] * 60 and p0[150:180] == ["free"] * 30
+    assert np.all(u0[150:180] == 0) and np.all(np.hypot(*u0.T) <= 50.0 + 1e-9)
+    switch = u0[90:150]
+    assert len({tuple(switch[k]) for k in range(0, 60, 6)}) == 10  # a new command every 0.1 s
+    assert all(np.array_equal(switch[k], switch[k - k % 6]) for k in range(60))

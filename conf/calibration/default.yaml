@@ -28,3 +28,4 @@ search:
   bootstrap: 30           # resamples of the windows for the 95% intervals
   boot_generations: 40    # CMA-ES generations per resample, from the optimum
   seed: 0
+  workers: 2              # processes for the bootstrap (the same intervals whatever the number)

@@ -12,6 +12,8 @@ then the full search at the best.
 from __future__ import annotations
 
 import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +39,7 @@ class Search:
         tol: stop when the best loss improves by less than this (relative) over `patience` generations.
         bootstrap: resamples of the windows for the intervals; boot_generations each.
         seed: the search's and the bootstrap's seed.
+        workers: processes for the bootstrap's resamples (the same draws whatever the number).
     """
 
     delta: float = 1.0
@@ -49,6 +52,7 @@ class Search:
     bootstrap: int = 30
     boot_generations: int = 40
     seed: int = 0
+    workers: int = 1
 
 
 @dataclass
@@ -187,16 +191,21 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
         W = len(replay.wins)
         draws = {n: [] for n in names}
         per = {d: obj.per_window(p[0][None, :], d) for d, p in probes.items()} if len(candidates) > 1 else {}
-        for b in range(search.bootstrap):
-            weights = np.bincount(rng.integers(0, W, W), minlength=W).astype(float)
+        all_weights = [np.bincount(rng.integers(0, W, W), minlength=W).astype(float) for _ in range(search.bootstrap)]
+        job = (obj, x, latency, continuous, per, search)
+        if search.workers > 1:
+            # the resamples are independent: forked workers share the replay's arrays as they are
+            global _JOB
+            _JOB = job
+            with ProcessPoolExecutor(search.workers, mp_context=multiprocessing.get_context("fork")) as pool:
+                results = list(pool.map(_resample, enumerate(all_weights)))
+            _JOB = None
+        else:
+            results = [_resample((b, w), job) for b, w in enumerate(all_weights)]
+        for lat, vb, evaluations in results:
+            obj.evaluations += evaluations
             if per:
-                draws["latency_steps"].append(float(min(per, key=lambda d: float((per[d][0][0] * weights).sum()))))
-            xb = x
-            if continuous:  # from the optimum, a small step: the resample's optimum is near
-                opt = new_cma(x, BOOT_SIGMA, search.seed + 10_000 + b, search.population)
-                xb, _ = cma_run(obj, opt, latency, search.boot_generations, (x, float(obj(x[None, :], latency, weights)[0])),
-                                weights)
-            vb = {k: float(v[0]) for k, v in obj.to_values(xb).items()}
+                draws["latency_steps"].append(lat)
             for n in continuous:
                 draws[n].append(vb[n])
         if "latency_steps" in names and not per:  # one candidate: it is the interval
@@ -209,6 +218,23 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
         out.correlated = correlated_pairs(draws)
     out.evaluations = obj.evaluations
     return out
+
+
+_JOB = None  # the bootstrap's shared inputs, for forked workers
+
+
+def _resample(item, job=None) -> tuple[float, dict, int]:
+    """One bootstrap resample (its index and window weights): the latency chosen among the probes'
+    optima, the continuous quantities searched again from the optimum with a small step."""
+    b, weights = item
+    obj, x, latency, continuous, per, search = job if job is not None else _JOB
+    before = obj.evaluations
+    lat = float(min(per, key=lambda d: float((per[d][0][0] * weights).sum()))) if per else float(latency)
+    xb = x
+    if continuous:  # from the optimum, a small step: the resample's optimum is near
+        opt = new_cma(x, BOOT_SIGMA, search.seed + 10_000 + b, search.population)
+        xb, _ = cma_run(obj, opt, latency, search.boot_generations, (x, float(obj(x[None, :], latency, weights)[0])), weights)
+    return lat, {k: float(v[0]) for k, v in obj.to_values(xb).items()}, obj.evaluations - before
 
 
 def correlated_pairs(draws: dict[str, list[float]], threshold: float = 0.9) -> list[tuple[str, str, float]]:

@@ -126,9 +126,15 @@ def group_defaults(group: str, option: str) -> dict:
     from micropush.config import compose_config
 
     overrides = [f"{group}={option}"]
-    # inside a Hydra job the global config loader composes; outside one, micropush.config does
-    cfg = compose(config_name="config", overrides=overrides) if GlobalHydra.instance().is_initialized() \
-        else compose_config(overrides)
+    # inside a Hydra job the global config loader composes, on the run's search path (a user's own
+    # group option, hydra.searchpath=[file://DIR]); outside one, micropush.config does
+    if GlobalHydra.instance().is_initialized():
+        from hydra.core.hydra_config import HydraConfig
+
+        path = list(HydraConfig.get().searchpath) if HydraConfig.initialized() else []
+        cfg = compose(config_name="config", overrides=overrides + ([f"hydra.searchpath=[{','.join(path)}]"] if path else []))
+    else:
+        cfg = compose_config(overrides)
     return OmegaConf.to_container(cfg[group], resolve=True)
 
 

@@ -175,12 +175,12 @@ def write_workbook(df: pd.DataFrame, meta: dict, path: str | os.PathLike) -> Pat
     sign = 1.0 if y_up else -1.0
     n = len(df)
     frame = df["frame"].to_numpy(int)
-    heading = np.nan_to_num(df["heading"].to_numpy(float))
+    heading = df["heading"].to_numpy(float)  # NaN where no command is known: an empty cell
     actions = pd.DataFrame({c: np.zeros(n) for c in ACTION_COLUMNS})
     actions["Frame"] = frame
     actions["Alpha (rad)"] = sign * heading
     actions["Gamma (rad)"] = math.pi / 2
-    actions["Rolling Frequency (Hz)"] = np.nan_to_num(df["freq"].to_numpy(float))
+    actions["Rolling Frequency (Hz)"] = df["freq"].to_numpy(float)
     actions["Gradient?"] = actions["Equal Field?"] = 0
 
     def sheet(obj: str) -> pd.DataFrame:

@@ -25,6 +25,7 @@ class SearchSchema:
     bootstrap: int = _v(ge=0, le=10000)
     boot_generations: int = _v(ge=0, le=100000)
     seed: int = _v(ge=0)
+    workers: int = _v(ge=1, le=256)
 
 
 @dataclass
