@@ -38,6 +38,7 @@ RECIPES = {
     "nominal_mpc": ("MPC, nominal", None, "on_nominal_mpc"),
     "nominal_resrl": ("ResRL-MPC (shipped), nominal", None, "on_nominal_resrl"),
     "calibrated_mpc": ("MPC, calibrated model", "nominal_mpc", None),
+    "tuned_mpc": ("MPC tuned on the calibrated plant", "nominal_mpc", None),
     "residual": ("ResRL-MPC trained on the calibrated plant (3 seeds)", "nominal_resrl", None),
 }
 FITTED_ORDER = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_coupling_robot", "flow_coupling_cell",
@@ -103,7 +104,29 @@ def fit_table(fit: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path | None) -> None:
+def recovery_table(rec: pd.DataFrame) -> pd.DataFrame:
+    """Per fitted quantity over the synthetic datasets: the relative error, the share within 5%,
+    the share of intervals that cover the truth (with its 95% bootstrap interval over datasets)
+    and the share reported identified."""
+    rows = []
+    for q in [k for k in FITTED_ORDER if k in set(rec.quantity)]:
+        r = rec[rec.quantity == q]
+        err = r.rel_error.abs()
+        exact = q == "latency_steps"
+        within = (err == 0) if exact else (err <= 0.05)
+        m, lo, hi = bootstrap_ci(r.covered.to_numpy(float), keyed_rng("calibration-recovery", q, "covered"))
+        rows.append({"quantity": q, "datasets": len(r),
+                     "median abs error": "exact" if exact and err.max() == 0 else
+                     (f"{err.median():.0f} frame(s)" if exact else f"{err.median() * 100:.1f}%"),
+                     "max abs error": f"{err.max():.0f} frame(s)" if exact else f"{err.max() * 100:.1f}%",
+                     "within 5% (latency: exact)": f"{within.mean():.2f}",
+                     "intervals covering the truth [95% CI]": f"{m:.2f} [{lo:.2f}, {hi:.2f}]",
+                     "reported identified": f"{r.identified.mean():.2f}"})
+    return pd.DataFrame(rows)
+
+
+def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path | None,
+         recovery: Path | None = None) -> None:
     episodes = collect(*roots)
     t = summary(episodes)
     fit = json.loads(fit_file.read_text())
@@ -120,6 +143,18 @@ def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path |
                 f"{fit['noise_floor_px']:.3f} px (position noise {fit['noise']['position_noise']:.3f} px, estimated from the "
                 "recordings).")
         write(ft, tables / "calibration_fit", note)
+        if recovery is not None and recovery.exists():
+            rec = pd.read_csv(recovery)
+            per = rec.drop_duplicates("dataset")
+            ratio = per.heldout_fitted_px / per.noise_floor_px
+            write(recovery_table(rec), tables / "calibration_recovery",
+                  f"python -m micropush.calibration.recovery: {per.dataset.nunique()} synthetic datasets, each a plant drawn "
+                  "from micropush.calibration.recovery.RANGES, one minute of the excitation protocol on it and one "
+                  "held-out PID episode on square, calibrated from the nominal plant with the defaults. Held-out RMS "
+                  f"prediction error over the noise floor: median {ratio.median():.2f}, max {ratio.max():.2f}, at most 1.5 "
+                  f"in {(ratio <= 1.5).mean():.2f} of the datasets (the nominal plant's: median "
+                  f"{(per.heldout_nominal_px / per.noise_floor_px).median():.2f}); CPU per calibration: median "
+                  f"{per.cpu_s.median():.0f} s.")
         out = pd.DataFrame({
             "controller": t.label, "curve": t.curve, "n": t.n,
             "success [95% CI]": ci_cells(t, "success"),

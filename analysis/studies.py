@@ -88,7 +88,8 @@ def _learning(results: Path, tables: Path | None, figures: Path | None) -> None:
 def _calibration(results: Path, tables: Path | None, figures: Path | None) -> None:
     from analysis import calibration
 
-    calibration.draw([results / "calibration"], results / "calibration" / "fit.json", tables, figures)
+    calibration.draw([results / "calibration"], results / "calibration" / "fit.json", tables, figures,
+                     results / "calibration" / "recovery.csv")
 
 
 def _curves(results: Path, out: Path) -> None:
