@@ -119,7 +119,6 @@ def plan(cfg: DictConfig, flows: list[bool]) -> tuple[list[str], list[str]]:
 
 def run(cfg: DictConfig) -> dict:
     """The calibration of a checked config: everything the report holds."""
-    import numpy as np
 
     from micropush.calibration import fit as fitting
     from micropush.calibration import guess

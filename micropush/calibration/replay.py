@@ -22,6 +22,7 @@ from scipy.signal import lfilter
 
 from micropush.sim.simulator import mobility_weights
 
+
 @dataclass(frozen=True)
 class Track:
     """One recording as arrays (px, s, rad, Hz), frame k at row k.
