@@ -106,7 +106,7 @@ def test_validate_names_key_value_and_range():
 
 
 BAD = [
-    ("controller=nosuch", "controller=nosuch", "allowed: excitation, mpc, mpc_measured, mpc_stress, pid, pid_stress, resrl"),
+    ("controller=nosuch", "controller=nosuch", "allowed: excitation, mpc, mpc_measured, mpc_rig, mpc_stress, pid, pid_stress, resrl"),
     ("curve=spiral", "curve=spiral", "circle, circle_large, circle_small, clover, ellipse, file"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),
