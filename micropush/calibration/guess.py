@@ -20,13 +20,13 @@ import numpy as np
 from scipy.signal import lfilter
 
 from micropush.calibration.replay import Fixed, Track
+from micropush.sim.channel import profile_array
 
 
 def _profile(fx: Fixed, xy: np.ndarray) -> tuple[np.ndarray, float, float]:
     half_width, y0, axis = fx.channel
     dx, dy = math.cos(math.radians(axis)), math.sin(math.radians(axis))
-    q = (-xy[:, 0] * dy + (xy[:, 1] - y0) * dx) / half_width
-    return np.where(q * q < 1.0, 1.0 - q * q, 0.0), dx, dy
+    return profile_array(xy[:, 0], xy[:, 1], dx, dy, y0, half_width), dx, dy
 
 
 def _free(tr: Track, fx: Fixed, margin: float = 2.0) -> np.ndarray:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
+from micropush.sim.channel import profile_array
 from micropush.sim.simulator import mobility_weights
 
 
@@ -101,7 +102,7 @@ class Replay:
     """Predicted positions of every window under a population of candidate plants.
 
     Args:
-        tracks: the recordings; windows: where rollouts start; fixed: what is not fitted.
+        tracks: the recordings; wins: where rollouts start; fixed: what is not fitted.
         samples: 0, the expected motion without Brownian motion; K > 0, the mean of K rollouts with
             it (diffusion: D_r, D_c in px^2/s), the same draws for every candidate and call (common
             random numbers, so the loss is a deterministic function of the plant). In contact the
@@ -184,8 +185,7 @@ class Replay:
         h_nf, h_touch, ell = fx.near_field_gap, fx.touch_gap, fx.lubrication_length
 
         def profile(x, y):
-            q = (-x * dy + (y - y0) * dx) / half_width
-            return np.where(q * q < 1.0, 1.0 - q * q, 0.0)
+            return profile_array(x, y, dx, dy, y0, half_width)
 
         start = lambda a: np.broadcast_to(np.repeat(a, K), (P, W * K)).copy()  # noqa: E731
         rx, ry = start(self.robot[:, 0, 0]), start(self.robot[:, 0, 1])

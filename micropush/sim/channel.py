@@ -39,6 +39,14 @@ def profile_at(x: float, y: float, dx: float, dy: float, centreline_y: float, ha
     return poiseuille_profile((-(x) * dy + (y - centreline_y) * dx) / half_width)
 
 
+def profile_array(x, y, dx: float, dy: float, centreline_y: float, half_width: float):
+    """`profile_at` on numpy arrays of positions (px): the calibration's rollouts of many plants."""
+    import numpy as np
+
+    q = (-x * dy + (y - centreline_y) * dx) / half_width
+    return np.where(q * q < 1.0, 1.0 - q * q, 0.0)
+
+
 def poiseuille_profile(q: float) -> float:
     """1 - q^2 for |q| < 1, else 0, where q = s / R is the normalised cross-channel offset."""
     return 1.0 - q * q if q * q < 1.0 else 0.0
