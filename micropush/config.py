@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from micropush.schema import TrainSchema, register
 
@@ -19,6 +19,24 @@ def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     register()
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides))
+
+
+def compose_run(overrides: list[str] | tuple[str, ...] = ()) -> tuple[DictConfig, dict]:
+    """The composed config of `python -m micropush.run <overrides>` and its group choices (Hydra's
+    runtime.choices, in its order), for entries that label rows as a run does (the rig emulator)."""
+    from hydra import compose, initialize_config_dir
+
+    register()
+    from hydra.core.hydra_config import HydraConfig
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+    choices = dict(cfg.hydra.runtime.choices)
+    HydraConfig.instance().set_config(cfg)  # for the ${hydra:...} values (train.dir), resolved now
+    with open_dict(cfg):
+        del cfg["hydra"]
+    OmegaConf.resolve(cfg)
+    return cfg, choices
 
 
 def train_config(preset: str = "sac", **values) -> TrainSchema:

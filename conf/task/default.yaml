@@ -12,4 +12,6 @@ centre_jitter: 20.0       # +- px per axis (training)
 scale_range: [0.9, 1.1]   # curve scale factor (training)
 pose_jitter: 1.0          # +- px per axis on the robot spawn point (training)
 angle_jitter_deg: 10.0    # +- deg on the spawn direction (training)
+judge: truth              # progress and failure judged on the true cell position; seen: on the seen one, as a
+                          # rig (python -m micropush.serve) must
 plant_ranges: null        # {flow_scale, latency_steps, gain_factor: [low, high]} drawn at every reset (mode=train uses train.randomize)

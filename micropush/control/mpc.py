@@ -266,6 +266,13 @@ class MPCController(Controller):
             ref += self.path_point(path or self._path(cx, cy), [step * j for j in range(k, self.H + 1)])
         return "push", PushParams((rx, ry), (cx, cy), (nx, ny), ref, offset, zeros2, no_plane, u_prev, v_r, v_c)
 
+    def set_time_limit(self, seconds: float) -> None:
+        """Bound each solve's time (s; Clarabel's time_limit, a served controller's budget): a solve
+        that reaches it falls back as a failed one does. A solve within it is unchanged."""
+        self.solver_opts["time_limit"] = float(seconds)
+        if self.fast is not None:
+            self.fast.set_settings(time_limit=float(seconds))
+
     # ------------------------------------------------------------------ step
     def solve(self, values: PushParams) -> tuple[str, np.ndarray | None]:
         if self.fast is not None:

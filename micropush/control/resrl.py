@@ -99,6 +99,10 @@ class ResidualMPCController(Controller):
     def episode_stats(self) -> dict:
         return self.mpc.episode_stats()
 
+    def set_time_limit(self, seconds: float) -> None:
+        """Bound the nominal MPC's solves (s; `MPCController.set_time_limit`)."""
+        self.mpc.set_time_limit(seconds)
+
     def act(self, obs: TaskObservation) -> np.ndarray:
         u_mpc, contact = self.nominal_command(obs)
         action = np.zeros(2)

@@ -60,12 +60,13 @@ def check(df: pd.DataFrame, name: str) -> None:
                                  f"but a {obj} position that is not finite")
 
 
-def write(df: pd.DataFrame, path: str | os.PathLike, meta: dict) -> Path:
-    """Write a recording (Parquet or CSV by suffix) and its sidecar, atomically, after `check`."""
+def write(df: pd.DataFrame, path: str | os.PathLike, meta: dict, extra: tuple[str, ...] = ()) -> Path:
+    """Write a recording (Parquet or CSV by suffix) and its sidecar, atomically, after `check`;
+    `extra`: further columns kept after the contract's (a served episode's timings)."""
     path = Path(path)
     if path.suffix not in SUFFIXES:
         raise RecordingError(f"-o {str(path)!r} is not allowed: a recording is .parquet or .csv")
-    df = df[[c for c in COLUMNS + OPTIONAL if c in df.columns]].reset_index(drop=True)
+    df = df[[c for c in COLUMNS + OPTIONAL + tuple(extra) if c in df.columns]].reset_index(drop=True)
     check(df, str(path))
     write_atomic(df, path)
     text = json.dumps(_plain(meta), indent=2, sort_keys=True) + "\n"

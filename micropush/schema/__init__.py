@@ -48,6 +48,7 @@ from micropush.schema.plant import (  # noqa: F401  (the schemas, importable fro
     TaskSchema,
     TurningPoiseuilleFlowSchema,
 )
+from micropush.schema.rig import RigSchema, ServeSchema  # noqa: F401
 from micropush.schema.sensing import (  # noqa: F401  (the schemas, importable from micropush.schema)
     CameraSensingSchema,
     MicroscopeSchema,
@@ -152,6 +153,8 @@ def register() -> None:
         ("controller", "pid", PIDSchema),
         ("controller", "excitation", ExcitationSchema),
         ("calibration", "default", CalibrationSchema),
+        ("serve", "default", ServeSchema),
+        ("rig", "default", RigSchema),
         ("controller", "mpc", MPCSchema),
         ("controller", "resrl", ResRLSchema),
         ("train", "default", TrainSchema),

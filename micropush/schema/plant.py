@@ -186,6 +186,7 @@ class TaskSchema:
     pose_jitter: float = _v(ge=0, unit="px")
     angle_jitter_deg: float = _v(ge=0, unit="deg")
     plant_ranges: Optional[PlantRangesSchema] = None  # plant draws at every reset (null: none; training: train.randomize)
+    judge: str = _v(choices=("truth", "seen"))  # progress and failure on the true cell position, or the seen one (a rig's)
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:

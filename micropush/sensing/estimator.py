@@ -33,10 +33,14 @@ class VelocityFilter:
         self.p = list(p)
         self.v = [0.0] * len(self.p)
 
-    def update(self, p: list[float]) -> list[float]:
-        """Take the next positions (px; the list is kept, not copied: pass a fresh one); returns the
-        filtered velocities [vx0, vy0, ...] (px/s)."""
+    def update(self, p: list[float], frames: int = 1) -> list[float]:
+        """Take the next positions (px; the list is kept, not copied: pass a fresh one), `frames`
+        intervals after the last (a served controller's missed frames); returns the filtered
+        velocities [vx0, vy0, ...] (px/s)."""
         b, dt, v, q = self.beta, self.dt, self.v, self.p
+        if frames != 1:  # the filter's own step over the longer interval
+            dt = frames * self.dt
+            b = 1.0 - math.exp(-dt / self.tau) if self.tau > 0 else 1.0
         for i in range(len(v)):
             v[i] += b * ((p[i] - q[i]) / dt - v[i])
         self.p = p

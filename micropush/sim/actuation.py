@@ -66,6 +66,10 @@ class Actuator:
             raise ValueError(f"simulator.latency_steps={latency_steps!r} is not allowed: must be an integer >= 0")
         self.v_max, self.eps, self.k_f = float(v_max), float(eps), float(k_f)
         self.latency_steps = int(latency_steps)
+        # commands that passed the envelope already (the rig emulator, applying a served
+        # controller's replies): kept as they are where within v_max, since enveloping twice
+        # would shrink a saturated command by a further ~1e-8 of itself
+        self.enveloped = False
         self.reset()
 
     def reset(self, heading: float = 0.0) -> None:
@@ -75,11 +79,17 @@ class Actuator:
         self.u_applied = np.zeros(2)
         self.u_sent = np.zeros(2)
 
+    def enveloped_command(self, u: np.ndarray) -> np.ndarray:
+        """The command u (px/s) as it leaves the envelope, a new array; nothing is stepped."""
+        if self.enveloped and math.hypot(float(u[0]), float(u[1])) <= self.v_max:
+            return np.array((float(u[0]), float(u[1])))
+        return envelope(u, self.v_max, self.eps)
+
     def command(self, u: np.ndarray) -> np.ndarray:
         """Take a controller's command u (px/s): envelope, delay; returns the command applied now
         and sets `heading` (rad) and `frequency` (Hz) of the field. `u_sent` keeps the enveloped
         command before the delay: what a rig's log holds for this frame."""
-        u = self.u_sent = envelope(u, self.v_max, self.eps)
+        u = self.u_sent = self.enveloped_command(u)
         if self.latency_steps:
             self._pending.append(u)
             u = self._pending.popleft()

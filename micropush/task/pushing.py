@@ -79,7 +79,7 @@ class StepResult:
         return self.outcome == TRUNCATED
 
 
-JUDGES = ("true", "seen")
+JUDGES = ("truth", "seen")
 
 
 class PushingTask:
@@ -99,7 +99,7 @@ class PushingTask:
         plant_ranges: {flow_scale, latency_steps, gain_factor: [low, high]} drawn at each reset
             (training under stress); None leaves the plant as built.
         closed: the curve is a loop (success: one lap); open: success on reaching its last waypoint.
-        judge: "true" judges progress and failure on the true cell position (simulation); "seen"
+        judge: "truth" judges progress and failure on the true cell position (simulation); "seen"
             on the position the controller saw, as a rig must (the plant's truth is then only
             recorded).
     """
@@ -119,7 +119,7 @@ class PushingTask:
         angle_jitter_deg: float = 10.0,
         plant_ranges: dict | None = None,
         closed: bool = True,
-        judge: str = "true",
+        judge: str = "truth",
     ):
         if judge not in JUDGES:
             raise ValueError(f"task.judge={judge!r} is not allowed: use one of {', '.join(JUDGES)}")
@@ -209,7 +209,7 @@ class PushingTask:
 
     def judged_cell(self) -> tuple[float, float]:
         """The cell position (px) the task judges on at the current step (`judge`)."""
-        if self.judge == "true":
+        if self.judge == "truth":
             return self.state.cell
         p_c = self.plant.observe().p_c
         return float(p_c[0]), float(p_c[1])
