@@ -167,8 +167,11 @@ def record_dir(cfg: DictConfig) -> Path:
     return Path("runs/serve") / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
 
 
-def serve(cfg: DictConfig, choices: dict, ready=None) -> int:
-    """Bind, answer until SIGTERM or Ctrl-C, write the episode in progress; returns the exit code."""
+def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
+    """Bind, answer until SIGTERM or Ctrl-C (or `stop_event`, for a server in a thread), write the
+    episode in progress; returns the exit code. `ready(endpoint)` is called once bound."""
+    import threading
+
     import zmq
 
     out = record_dir(cfg)
@@ -194,7 +197,8 @@ def serve(cfg: DictConfig, choices: dict, ready=None) -> int:
     def on_signal(signum, frame):
         stop.append(signum)
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)} if in_main else {}
     endpoint = sock.getsockopt(zmq.LAST_ENDPOINT).decode()
     info = served.info
     print(f"micropush.serve: controller={info['controller']} curve={info['curve']} sensing={info['sensing']} "
@@ -204,7 +208,7 @@ def serve(cfg: DictConfig, choices: dict, ready=None) -> int:
         ready(endpoint)
     requests = 0
     try:
-        while not stop:
+        while not stop and not (stop_event is not None and stop_event.is_set()):
             if not sock.poll(POLL_MS):
                 continue
             frames = sock.recv_multipart()

@@ -59,7 +59,7 @@ def decode(data: bytes, max_bytes: int = MAX_BYTES) -> tuple[dict, str]:
         try:
             msg = msgpack.unpackb(data, raw=False, strict_map_key=True, ext_hook=_no_ext, use_list=True,
                                   max_str_len=max_bytes, max_bin_len=0, max_array_len=1024, max_map_len=64,
-                                  max_ext_len=0)
+                                  max_ext_len=max_bytes)  # an extension reaches _no_ext, which refuses it by name
         except ProtocolError:
             raise
         except Exception as e:  # noqa: BLE001 - whatever msgpack says of foreign bytes
