@@ -399,3 +399,19 @@ def test_serve_keys_refuses_a_used_directory(tmp_path):
     (tmp_path / "k" / "x").write_text("")
     assert make_keys(str(tmp_path / "k")) == 2
     assert os.listdir(tmp_path / "k") == ["x"]
+
+
+def test_the_emulator_runs_on_the_frame_clock_at_24_fps_with_a_camera(tmp_path):
+    from micropush.rig.emulator import emulate
+
+    overrides = ["controller=mpc", "sensing=camera", "sensing.frame_rate=24", "task.max_steps=120", "eval.episodes=1"]  # 48 frames
+    with served(overrides, tmp_path / "rec") as endpoint:
+        cfg, choices = compose([*overrides, f"rig.server={endpoint}", f"rig.out={tmp_path / 'rig'}"], "rig")
+        emulate(cfg, choices)
+    timing = pd.read_csv(tmp_path / "rig" / "rig.csv").iloc[0]
+    assert timing.frames == 48 and timing.outcome == "truncated" and timing.server_agrees
+    assert timing.wall_s >= 47 / 24  # frames came on the 24 fps clock, not as fast as the replies
+    # the server filtered the tracker's measurements (a camera rig sends centroids, not estimates)
+    df, _ = recording.read(tmp_path / "rec" / "episode_0001.parquet")
+    trace = pd.read_parquet(tmp_path / "rig" / "trace.parquet")
+    assert len(df) == 49 and not np.allclose(df.robot_x.iloc[1:].to_numpy(), trace.seen_robot_x.to_numpy())

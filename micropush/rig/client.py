@@ -83,11 +83,18 @@ class Connection:
         self.sock.close()
 
 
-def step_message(seq: int, obs) -> dict:
-    """What a rig sends for one frame: the seen positions (px), time (s), detections, flow (px/s)."""
-    msg = {"v": protocol.VERSION, "type": "step", "seq": seq, "t": float(obs.t),
-           "robot": [float(obs.p_r[0]), float(obs.p_r[1])], "cell": [float(obs.p_c[0]), float(obs.p_c[1])],
-           "robot_ok": bool(obs.robot_ok), "cell_ok": bool(obs.cell_ok)}
+def step_message(seq: int, obs, measured: dict | None = None) -> dict:
+    """What a rig sends for one frame: the seen positions (px), time (s), detections, flow (px/s).
+    `measured`: a camera tracker's own measurements ({name: (x, y) or None}), sent instead of the
+    filtered estimate, as a rig's tracker sends its centroids (the server filters them)."""
+    if measured is None:
+        robot, cell = [float(obs.p_r[0]), float(obs.p_r[1])], [float(obs.p_c[0]), float(obs.p_c[1])]
+        robot_ok, cell_ok = bool(obs.robot_ok), bool(obs.cell_ok)
+    else:
+        robot, cell = ([float(v) for v in measured[k]] if measured[k] is not None else None for k in ("robot", "cell"))
+        robot_ok, cell_ok = robot is not None, cell is not None
+    msg = {"v": protocol.VERSION, "type": "step", "seq": seq, "t": float(obs.t), "robot": robot, "cell": cell,
+           "robot_ok": robot_ok, "cell_ok": cell_ok}
     if np.isfinite(obs.flow_speed):
         msg["flow_speed"] = float(obs.flow_speed)
     return msg
@@ -98,6 +105,7 @@ class RemoteController(Controller):
 
     Args:
         conn: the connection.
+        measured: () -> a camera tracker's measurements to send (`step_message`), or None.
         deadline_s: None (lockstep): wait for every reply (up to `timeout_s`, then ServerError);
             else a reply later than this after the request is late: the last command is held,
             and after `zero_after` late frames in a row the field is zeroed.
@@ -105,9 +113,11 @@ class RemoteController(Controller):
         zero_after: see deadline_s.
     """
 
-    def __init__(self, conn: Connection, deadline_s: float | None = None, timeout_s: float = 10.0, zero_after: int = 6):
+    def __init__(self, conn: Connection, deadline_s: float | None = None, timeout_s: float = 10.0, zero_after: int = 6,
+                 measured=None):
         super().__init__()
         self.conn, self.deadline_s, self.timeout_s, self.zero_after = conn, deadline_s, float(timeout_s), int(zero_after)
+        self.measured = measured  # () -> a camera tracker's measurements, or None: send the seen state
         self.seed = 0
         self.stats: dict = {}
 
@@ -130,7 +140,7 @@ class RemoteController(Controller):
     def act(self, obs) -> np.ndarray:
         self.seq += 1
         self.counts["frames"] += 1
-        msg = step_message(self.seq, obs)
+        msg = step_message(self.seq, obs, self.measured() if self.measured is not None else None)
         sent = time.monotonic()
         if self.deadline_s is None:
             reply = self.conn.request(msg, self.timeout_s)
@@ -186,7 +196,8 @@ class RemoteController(Controller):
         and counters (`episode_stats`)."""
         self.seq += 1
         try:
-            reply = self.conn.request(step_message(self.seq, obs), self.timeout_s)
+            reply = self.conn.request(step_message(self.seq, obs, self.measured() if self.measured else None),
+                                      self.timeout_s)
         except ServerError:
             return
         if "error" not in reply:

@@ -1,7 +1,8 @@
 """The rig emulator: the simulator as a separate process that behaves like a rig, calling a served
 controller every frame (`python -m micropush.rig`, docs/rig.md).
 
-Each frame it sends what its sensing saw (noisy state, or the camera's tracked positions) and
+Each frame it sends what its sensing saw (noisy state, or the camera tracker's measurements, which
+the server filters as it would a rig's) and
 applies the reply through its own actuator (the rig's latency included). In real time, frames
 come on a steady clock at the frame rate (1 / the plant's dt: 60 fps, or 24 with
 `sensing.frame_rate=24`); a reply later than the deadline leaves the last command held, and
@@ -93,7 +94,10 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         differ = check_server(info, run)
         dt = task.plant.dt
         deadline = None if rig.lockstep else (float(rig.deadline_ms) / 1e3 if rig.deadline_ms is not None else dt)
-        remote = RemoteController(conn, deadline, float(rig.timeout_s), int(rig.zero_after))
+        # a camera's rig sends its tracker's measurements, which the server filters (not the estimate)
+        camera = getattr(getattr(task.plant, "sensing", None), "microscope", None) is not None
+        measured = (lambda: task.plant.sensing.tracker.measured) if camera else None
+        remote = RemoteController(conn, deadline, float(rig.timeout_s), int(rig.zero_after), measured)
         seeds = [int(cfg.eval.seed) + i for i in range(int(cfg.eval.episodes))]
         columns = config_columns(run, choices)
         out.mkdir(parents=True, exist_ok=True)

@@ -124,7 +124,7 @@ class WirePlant:
                 if m[key] is not None and m[f"{key}_ok"]:
                     out += [m[key][0], m[key][1]]
                 elif frames is None:  # a first frame without the object: where it was placed
-                    out += [self._seen.p_r if i == 0 else self._seen.p_c][0].tolist()
+                    out += (self._seen.p_r if i == 0 else self._seen.p_c).tolist()
                 else:  # predicted from the filter's velocity over the missed interval
                     q = self.filter.p[2 * i:2 * i + 2]
                     out += [q[0] + self.filter.v[2 * i] * frames * self.dt, q[1] + self.filter.v[2 * i + 1] * frames * self.dt]
@@ -240,7 +240,7 @@ class Served:
         else:
             plant.receive(req)
             outcome = task.step(self.u).outcome
-        fallbacks = getattr(controller, "episode_stats", dict)().get("fallbacks", 0)
+        fallbacks = controller.episode_stats().get("fallbacks", 0)
         if outcome:
             u = np.zeros(2)
             self.outcome = outcome
@@ -257,7 +257,7 @@ class Served:
                  "waypoint": task.tracker.index, "done": bool(outcome), "outcome": outcome or None,
                  "u_nominal": [float(x) for x in controller.nominal], "action": [float(x) for x in controller.action],
                  "compute_ms": compute * 1e3,
-                 "fallback": getattr(controller, "episode_stats", dict)().get("fallbacks", 0) > fallbacks}
+                 "fallback": controller.episode_stats().get("fallbacks", 0) > fallbacks}
         if self.budget_s is not None:
             reply["late"] = compute > self.budget_s
         if outcome:

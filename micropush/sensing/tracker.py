@@ -66,6 +66,9 @@ class Tracker:
         self._kf = {"robot": ConstantVelocityKalman(self.dt, accel_sigma, meas_sigma),
                     "cell": ConstantVelocityKalman(self.dt, accel_sigma, meas_sigma)}
         self._misses = {"robot": 0, "cell": 0}
+        # this frame's measurement of each object (simulator px, what its filter was given), None
+        # where it was missed: what a rig's tracker would send a served controller
+        self.measured: dict = {"robot": None, "cell": None}
 
     def start(self, frame: np.ndarray) -> dict:
         """Find both objects in a whole first frame, then refine them in crops; {name: found}.
@@ -86,6 +89,7 @@ class Tracker:
         if region is None:
             for name in self._misses:
                 self._misses[name] += 1
+            self.measured = {"robot": None, "cell": None}
             return {"robot": False, "cell": False}
         return self._track(region, whole)
 
@@ -100,6 +104,7 @@ class Tracker:
         """Locate both objects in crops around their predictions; update their filters."""
         ms = self.fov
         ok = {}
+        self.measured = {"robot": None, "cell": None}
         pred = {name: ms.to_image(*kf.x[:2]) for name, kf in self._kf.items()}
         near = math.hypot(pred["robot"][0] - pred["cell"][0], pred["robot"][1] - pred["cell"][1]) \
             < self.img_r + self.img_c + 8.0
@@ -116,7 +121,8 @@ class Tracker:
                 # a blurred image shows the mean position over the exposure, half an exposure ago
                 lag = 0.5 * min(self.exposure, self.dt)
                 vx, vy = self._kf[name].x[2:]
-                self._kf[name].update((x + vx * lag, y + vy * lag), hit[2] if self.locator == "trackpy" else None)
+                self.measured[name] = (x + vx * lag, y + vy * lag)
+                self._kf[name].update(self.measured[name], hit[2] if self.locator == "trackpy" else None)
                 self._misses[name] = 0
             else:
                 self._misses[name] += 1
@@ -126,6 +132,7 @@ class Tracker:
             for name in ("robot", "cell"):
                 if self._misses[name] >= self.search_after and found[name] is not None:
                     self._kf[name].reset(found[name], pos_sigma=self.meas_sigma)
+                    self.measured[name] = tuple(found[name])
                     self._misses[name] = 0
                     ok[name] = True
         return ok
