@@ -146,6 +146,30 @@ def test_replay_reproduces_a_served_mpc_episode_bit_for_bit(lockstep, tmp_path):
     assert r["max_diff"] > 1.0
 
 
+def test_replay_reproduces_a_served_residual_episode(lockstep, tmp_path):
+    _, _, record = lockstep["resrl"]
+    with served(["controller=resrl", *SHORT], tmp_path / "again") as endpoint:
+        from micropush.replay import replay
+
+        r = replay(str(record / "episode_0001.parquet"), endpoint)
+    assert r["compared"] == r["rows"] and r["max_diff"] <= 1e-6 and r["outcome"] == r["recorded_outcome"]
+
+
+def test_a_solve_past_the_budget_falls_back_and_the_reply_says_so(tmp_path):
+    robot, cell = spawn(0)
+    replies = {}
+    for budget in ("1000", "0.000001"):  # a second, and a nanosecond: no solve finishes in that
+        with served(["controller=mpc", f"serve.budget_ms={budget}"], tmp_path / budget) as endpoint:
+            s = req_socket(endpoint)
+            ask(s, {"v": 1, "type": "reset", "seed": 0})
+            replies[budget] = [ask(s, {"v": 1, "type": "step", "seq": k, "t": k / 60, "robot": robot, "cell": cell})
+                               for k in range(5)]
+            s.close()
+    assert not any(r["fallback"] or r["late"] for r in replies["1000"])
+    assert all(r["fallback"] and r["late"] for r in replies["0.000001"])
+    assert all(math.isfinite(x) for r in replies["0.000001"] for x in r["u"])  # the PID law's command
+
+
 def test_replay_cli_says_what_it_compared(lockstep, tmp_path):
     _, _, record = lockstep["pid"]
     with served(["controller=pid", *SHORT], tmp_path / "s") as endpoint:
