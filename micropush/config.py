@@ -32,10 +32,15 @@ def compose_run(overrides: list[str] | tuple[str, ...] = ()) -> tuple[DictConfig
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
     choices = dict(cfg.hydra.runtime.choices)
-    HydraConfig.instance().set_config(cfg)  # for the ${hydra:...} values (train.dir), resolved now
-    with open_dict(cfg):
-        del cfg["hydra"]
-    OmegaConf.resolve(cfg)
+    hc = HydraConfig.instance()
+    before = hc.cfg
+    hc.set_config(cfg)  # for the ${hydra:...} values (train.dir), resolved now
+    try:
+        with open_dict(cfg):
+            del cfg["hydra"]
+        OmegaConf.resolve(cfg)
+    finally:
+        hc.cfg = before  # no Hydra job is running: leave no trace of one
     return cfg, choices
 
 

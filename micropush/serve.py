@@ -170,12 +170,17 @@ def record_dir(cfg: DictConfig) -> Path:
 def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     """Bind, answer until SIGTERM or Ctrl-C (or `stop_event`, for a server in a thread), write the
     episode in progress; returns the exit code. `ready(endpoint)` is called once bound."""
+    import gc
     import threading
 
     import zmq
 
     out = record_dir(cfg)
     served = build(cfg, choices, out)
+    # what is built lives as long as the server: out of the collector's reach, a full collection
+    # no longer walks the controller's (torch's, cvxpy's) objects in the middle of a request
+    gc.collect()
+    gc.freeze()
     ctx = zmq.Context()
     sock = ctx.socket(zmq.REP)
     sock.setsockopt(zmq.LINGER, 0)
@@ -214,6 +219,8 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
             frames = sock.recv_multipart()
             sock.send(respond(served, frames, max_bytes))
             requests += 1
+            if served.log is not None and served.log.ended:
+                served.log.write_ended()  # in the background: no request waits for a file
     finally:
         if served.log is not None:
             served.log.close()

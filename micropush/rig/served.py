@@ -279,8 +279,9 @@ TIMING = ("seq", "compute_ms", "received_s", "phase", "late", "fallback")
 
 class ServedLog:
     """Every step request and its reply, one recording per episode (docs/rig.md, Contract 1, plus
-    TIMING): `<dir>/episode_<n>.parquet` and its sidecar, written when the episode ends, when the
-    next reset comes, or at `close` (SIGTERM): never half a file.
+    TIMING): `<dir>/episode_<n>.parquet` and its sidecar, for an episode that ended or was left by
+    a reset, written by `write_ended` (the server calls it after sending the reply, so no reply
+    waits for a file) and, for the episode in progress, by `close` (SIGTERM): never half a file.
 
     Args:
         out: the directory (made on the first write).
@@ -293,12 +294,15 @@ class ServedLog:
 
         self.out, self.meta, self.served = Path(out), meta, served
         self.rows: list[dict] = []
+        self.ended: list[tuple[list[dict], int, int]] = []
         self.start = time.monotonic()
         self.written: list = []
 
     def __call__(self, req: dict | None, reply: dict | None, compute: float) -> None:
-        if req is None:
-            self.flush()
+        if req is None:  # the episode ended, or a reset leaves it: written after the reply
+            if self.rows:
+                self.ended.append((self.rows, self.served.episode, self.served.seed))
+            self.rows = []
             return
         r, c = req["robot"], req["cell"]
         self.rows.append({
@@ -311,21 +315,44 @@ class ServedLog:
             "outcome": reply["outcome"] or "",
         })
 
-    def flush(self) -> None:
-        """Write the episode logged so far, if any step was."""
+    def write_ended(self) -> None:
+        """Write the episodes that ended since the last call, in a thread: the writer builds and
+        writes its file between requests (a file is tens of ms of work; the request loop is not
+        held for it, only, at worst, for an interpreter switch)."""
+        import threading
+
+        batch, self.ended = self.ended, []
+        if batch:
+            self._writers = [w for w in getattr(self, "_writers", []) if w.is_alive()]
+            writer = threading.Thread(target=self._write_all, args=(batch,), name="micropush-recording")
+            writer.start()
+            self._writers.append(writer)
+
+    def close(self) -> None:
+        """Write everything logged, the episode in progress included, and wait for the writers."""
+        self(None, None, 0.0)
+        self.write_ended()
+        for w in getattr(self, "_writers", []):
+            w.join()
+
+    def _write_all(self, batch: list) -> None:
+        import sys
+
+        for rows, episode, seed in batch:
+            try:
+                self._write(rows, episode, seed)
+            except (OSError, ValueError) as e:  # the rig's loop goes on; the loss is said
+                print(f"micropush.serve: error: the recording of episode {episode} was not written: {e}",
+                      file=sys.stderr, flush=True)
+
+    def _write(self, rows: list[dict], episode: int, seed: int) -> None:
         import pandas as pd
 
         from micropush.rig import recording
 
-        if not self.rows:
-            return
-        s = self.served
-        outcome = self.rows[-1]["outcome"]
-        df = pd.DataFrame(self.rows)
-        path = self.out / f"episode_{s.episode:04d}.parquet"
-        meta = {**self.meta, "seed": s.seed, "episode": s.episode, "outcome": outcome or None, "steps": len(df)}
+        outcome = rows[-1]["outcome"]
+        df = pd.DataFrame(rows)
+        path = self.out / f"episode_{episode:04d}.parquet"
+        meta = {**self.meta, "seed": seed, "episode": episode, "outcome": outcome or None, "steps": len(df)}
         recording.write(df, path, meta, extra=TIMING)
         self.written.append(path)
-        self.rows = []
-
-    close = flush
