@@ -83,7 +83,8 @@ def stop(p: subprocess.Popen) -> None:
         p.wait()
 
 
-def frames_of(record_dir: Path) -> list[dict]:
+def frames_of(record_dir: Path) -> tuple[list[dict], int]:
+    """The step requests of the first recorded episode, and its seed."""
     from micropush.replay import requests
     from micropush.rig import recording
 

@@ -95,12 +95,9 @@ def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
                      tau=float(sim.velocity_filter_tau), kalman=kalman)
     from hydra.utils import instantiate
 
-    from micropush.task.pushing import PushingTask
-
     step = control_step(run)
     task_kwargs = {"max_steps": step["max_steps"]} if "max_steps" in step else {}
     task = instantiate(run.task, simulator=wire, waypoints=sim_task.base_waypoints, closed=sim_task.closed, **task_kwargs)
-    assert isinstance(task, PushingTask)
     budget_ms = cfg.serve.budget_ms
     budget_s = float(budget_ms) / 1e3 if budget_ms is not None else plant.dt
     served = Served(task, controller, info_fields(cfg, choices, plant.dt, budget_s), budget_s)
@@ -157,14 +154,16 @@ def make_keys(directory: str) -> int:
     return 0
 
 
-def record_dir(cfg: DictConfig) -> Path:
-    if cfg.serve.record is not None:
-        out = Path(cfg.serve.record)
+def fresh_dir(key: str, value: str | None, root: str) -> Path:
+    """An entry's output directory: `value` if it is new or empty (else ServeError, one line: two
+    runs never share a directory), or `<root>/<time>-<pid>`."""
+    if value is not None:
+        out = Path(value)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise ServeError(f"serve.record={str(out)!r} is not allowed: it exists and is not empty (two servers "
-                             "never share a directory)")
+            raise ServeError(f"{key}={str(out)!r} is not allowed: it exists and is not empty (two runs never "
+                             "share a directory)")
         return out
-    return Path("runs/serve") / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
+    return Path(root) / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
 
 
 def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
@@ -175,7 +174,7 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
 
     import zmq
 
-    out = record_dir(cfg)
+    out = fresh_dir("serve.record", cfg.serve.record, "runs/serve")
     served = build(cfg, choices, out)
     # what is built lives as long as the server: out of the collector's reach, a full collection
     # no longer walks the controller's (torch's, cvxpy's) objects in the middle of a request

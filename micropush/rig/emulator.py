@@ -19,10 +19,8 @@ round-trip times (p50, p99, max, ms) and whether the server's judgment agreed.
 
 from __future__ import annotations
 
-import os
 import signal
 import time
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -37,16 +35,6 @@ SHARED = ("curve", "task")
 
 class EmulatorError(ValueError):
     """An emulation that cannot run; one line."""
-
-
-def out_dir(cfg: DictConfig) -> Path:
-    if cfg.rig.out is not None:
-        out = Path(cfg.rig.out)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise EmulatorError(f"rig.out={str(out)!r} is not allowed: it exists and is not empty (two runs never "
-                                "share a directory)")
-        return out
-    return Path("runs/rig") / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
 
 
 def check_server(info: dict, run: DictConfig) -> list[str]:
@@ -74,12 +62,14 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     from micropush.jobs.eval import config_columns, write_results
     from micropush.progress import Progress, config_key
     from micropush.rig.client import Connection, RemoteController, ServerError
-    from micropush.rollout import Episode
-    from micropush.serve import run_config
+    from micropush.serve import ServeError, fresh_dir, run_config
 
     rig = cfg.rig
     run = run_config(cfg, run_group)
-    out = out_dir(cfg)
+    try:
+        out = fresh_dir("rig.out", cfg.rig.out, "runs/rig")
+    except ServeError as e:
+        raise EmulatorError(str(e)) from None
     try:
         task = build_task(run)
     except ValueError as e:
@@ -113,7 +103,7 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         previous = signal.signal(signal.SIGTERM, _terminate)
         try:
             for seed in seeds:
-                timing.append(_episode(task, remote, seed, cfg, progress, Episode, dt))
+                timing.append(_episode(task, remote, seed, cfg, progress, dt))
         except KeyboardInterrupt:
             print(f"micropush.rig: interrupted after {len(timing)} of {len(seeds)} episode(s)", flush=True)
         finally:
@@ -138,8 +128,9 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def _episode(task, remote, seed: int, cfg: DictConfig, progress, Episode, dt: float) -> dict:
+def _episode(task, remote, seed: int, cfg: DictConfig, progress, dt: float) -> dict:
     from micropush.rig.client import ServerError
+    from micropush.rollout import Episode
 
     episode = Episode(task, remote.start(seed), seed, trace=bool(cfg.eval.trace))
     lockstep = bool(cfg.rig.lockstep)
