@@ -11,7 +11,7 @@ import argparse
 import pandas as pd
 
 from analysis.collect import collect
-from micropush.results import summary_table
+from micropush.summary import summary_table
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from micropush.progress import read_status
+from micropush.resume_store import read_status
 
 MANIFEST = "manifest.json"
 
@@ -27,7 +27,7 @@ def manifest(path: Path, study: str, rows: int) -> dict:
 
 
 def write_manifest(path: Path, study: str, rows: int) -> Path:
-    from micropush.results import atomic
+    from micropush.atomic import atomic
 
     text = json.dumps(manifest(path, study, rows), indent=2) + "\n"
     return atomic(path.parent / MANIFEST, lambda tmp: Path(tmp).write_text(text))
@@ -60,7 +60,7 @@ def collect(*roots: str | Path) -> pd.DataFrame:
         for f in files:
             status = read_status(f.parent)
             if status is not None and not status.get("complete", True):
-                # a run in progress or interrupted (micropush.progress): its rows are not a result yet
+                # a run in progress or interrupted (micropush.resume_store): its rows are not a result yet
                 print(f"left out {f.parent}: incomplete ({status.get('done')} of {status.get('of')} episodes; "
                       "rerun its command with eval.resume=true to finish it)", file=sys.stderr)
                 continue

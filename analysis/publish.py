@@ -13,8 +13,7 @@ committed place every table and figure is drawn from (so a fresh clone redraws t
 Writes, per study: episodes.csv or, with --format parquet, episodes.parquet (every episode row, the config columns included, in a stable
 order), failed.csv (the jobs that left an error.txt), and for an evaluation study trace.parquet
 holding only the seeds the figures draw. `training` copies each train.dir's eval.csv, validation.csv
-and validation_reference.csv (eval_reference.csv for logs from before the paired validation) to
-training/<train dir name>/. Files are written
+and validation_reference.csv to training/<train dir name>/. Files are written
 atomically; a rerun with the same runs writes the same bytes.
 """
 
@@ -26,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.collect import collect
-from micropush.results import write_atomic
+from micropush.atomic import write_atomic
 
 RESULTS = Path(__file__).resolve().parent / "results"
 ORDER = ["controller", "curve", "controller.alpha", "train.seed", "seed"]
@@ -100,8 +99,7 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
         for log in sorted(Path(root).rglob("eval.csv")):
             if Path(log.parent.name).match(pattern):
                 # the log, the validation's episodes and the MPC alone on the same episodes
-                # (eval_reference.csv: the unpaired reference of logs written before the validation)
-                for name in ("eval.csv", "validation.csv", "validation_reference.csv", "eval_reference.csv"):
+                for name in ("eval.csv", "validation.csv", "validation_reference.csv"):
                     if log.with_name(name).exists():
                         written.append(write_atomic(pd.read_csv(log.with_name(name)), out / study / log.parent.name / name))
     if not written:

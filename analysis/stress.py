@@ -247,7 +247,8 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
 
 def training_figure(root: Path, out: Path) -> None:
     logs = [(d.name, pd.read_csv(d / "eval.csv")) for d in sorted(root.glob("stress_*")) if (d / "eval.csv").exists()]
-    # the paired validation's logs get their own figure; the older unpaired ones keep theirs
+    # two kinds of log: the paired validation's (val_success_diff; train=fast and lean) and the paper
+    # protocol's six trainings, validated unpaired against eval_reference.csv (their own figure)
     paired = {name.removeprefix("stress_"): log for name, log in logs if "val_success_diff" in log}
     if paired:
         cells = pd.read_csv(next(root.glob("stress_*/validation_reference.csv")))

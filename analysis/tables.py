@@ -62,7 +62,7 @@ def failed_jobs(roots) -> pd.DataFrame:
     """The jobs that left an error.txt, one row each: the job's directory name, its controller and
     curve, its own overrides (`overrides.yaml`: whatever keys its sweep varied, a contender, a
     flow scale, an alpha, a snapshot) and the last line of its reason; a published study's
-    failed.csv is read back as it is (older ones hold only controller and curve)."""
+    failed.csv is read back as it is."""
     from omegaconf import OmegaConf
 
     rows = []

@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from micropush.calibration.replay import Fixed, Replay, Track, windows
+from micropush.config import make, option_values
 from micropush.sim.flow import RecordedFlow
-from micropush.sim.simulator import Simulator
 
 N, HORIZON, POP = 3600, 30, 10  # one minute at 60 fps
 
@@ -26,7 +26,8 @@ def recording(seed: int = 0) -> tuple[Track, float]:
     """A one-minute recording of the simulator under switching commands; the simulator's rate (frames/s)."""
     rng = np.random.default_rng(seed)
     speeds = 8 * np.sin(np.arange(N + 1) / 70.0)
-    sim = Simulator(flow=RecordedFlow(speeds))
+    channel = {k: v for k, v in option_values("flow", "none").items() if k != "_target_"}  # the shipped channel
+    sim = make("simulator", flow=RecordedFlow(speeds, **channel))
     sim.reset(np.array([-20.0, 0.0]), np.array([0.0, 0.0]), rng)
     commands = [rng.normal(0, 30, 2) if (k // 6) % 3 else 30 * (sim.cell - sim.robot) / 17 for k in range(N)]
     robot, cell, freq, heading = [sim.robot], [sim.cell], [], []

@@ -19,19 +19,15 @@ import time
 
 import numpy as np
 
-from micropush.control.mpc import MPCController
+from micropush.config import make
 from micropush.seeding import episode_rngs
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 TARGET_MS = 0.5
 
 
 def record(steps: int = 1200) -> list:
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover())
-    ctl = MPCController()
+    task = make("task", simulator=make("simulator", flow="poiseuille"), waypoints=make("curve", "clover"))
+    ctl = make("controller", "mpc")
     task_rng, ctl_rng = episode_rngs(0)
     obs = task.reset(task_rng)
     ctl.reset(ctl_rng)
@@ -61,7 +57,7 @@ def time_steps(ctl, observations: list) -> tuple[np.ndarray, np.ndarray]:
 
 def accuracy(observations: list) -> tuple[list, list]:
     """Max |u - u*| (px/s) of the fast path and of cvxpy's solve, u* the certified optimum."""
-    ctl, tight = MPCController(), MPCController(solver_tol=1e-9)
+    ctl, tight = make("controller", "mpc"), make("controller", "mpc", solver_tol=1e-9)
     fast_err, cvxpy_err = [], []
     for obs in observations:
         _, values = ctl.parameters(obs)
@@ -85,13 +81,13 @@ def main() -> None:
 
     from micropush.control.policy_file import resolve_policy
     from micropush.control.residual import observation
-    from micropush.control.resrl import ResidualMPCController
 
     observations = record()
-    step, clarabel_solve, clarabel_update = time_steps(MPCController(), observations)
-    plain, _, _ = time_steps(MPCController(fast_path=False), observations)
+    step, clarabel_solve, clarabel_update = time_steps(make("controller", "mpc"), observations)
+    plain, _, _ = time_steps(make("controller", "mpc", fast_path=False), observations)
     python = step - clarabel_solve - clarabel_update
-    print(f"MPC step on {len(observations)} recorded observations (clover, paper's flow, H={MPCController().H})")
+    horizon = make("controller", "mpc").H
+    print(f"MPC step on {len(observations)} recorded observations (clover, paper's flow, H={horizon})")
     print(line("controller step, fast path", step))
     print(line("  Clarabel's solve", clarabel_solve))
     print(line("  Clarabel's data update (q, A, b)", clarabel_update))
@@ -106,9 +102,9 @@ def main() -> None:
           f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.1f}% with Clarabel's data "
           f"update counted outside; step {'meets' if np.median(step) <= TARGET_MS else 'misses'} the {TARGET_MS} ms target")
 
-    res = ResidualMPCController(MPCController(), alpha=0.15, policy=resolve_policy("resrl_clover_a015").as_posix())
+    res = make("controller", "resrl", mpc=make("controller", "mpc"), alpha=0.15, policy=resolve_policy("resrl_clover_a015").as_posix())
     res_step, _, _ = time_steps(res, observations)
-    mpc_step, _, _ = time_steps(MPCController(), observations)
+    mpc_step, _, _ = time_steps(make("controller", "mpc"), observations)
     extra = np.median(res_step) - np.median(mpc_step)
     obs_vec = [observation(o, np.zeros(2), True, 50.0) for o in observations]
     t_np, t_torch = [], []

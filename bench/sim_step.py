@@ -10,8 +10,7 @@ import time
 
 import numpy as np
 
-from micropush.sim.flow import NoFlow, PoiseuilleFlow
-from micropush.sim.simulator import Simulator
+from micropush.config import make
 
 TARGET = 20_000.0  # steps/s
 
@@ -23,7 +22,7 @@ def steps_per_second(flow, n: int = 30_000, repeats: int = 5) -> float:
     commands = rng.uniform(-50, 50, size=(n, 2))
     commands[:, 0] = np.abs(commands[:, 0]) + 20  # mostly pushing: the contact branch runs
     for _ in range(repeats):
-        sim = Simulator(flow=flow)
+        sim = make("simulator", flow=flow)
         sim.reset(np.array((-19.0, 0.0)), np.array((0.0, 0.0)), np.random.default_rng(1))
         t0 = time.perf_counter()
         for u in commands:
@@ -34,7 +33,7 @@ def steps_per_second(flow, n: int = 30_000, repeats: int = 5) -> float:
 
 def main() -> None:
     print("simulator step loop (one env, 4 substeps, sensing; median of 5 x 30k steps)")
-    for name, flow in (("flow=none", NoFlow()), ("flow=poiseuille", PoiseuilleFlow())):
+    for name, flow in (("flow=none", make("flow", "none")), ("flow=poiseuille", make("flow", "poiseuille"))):
         rate = steps_per_second(flow)
         verdict = "meets" if rate >= TARGET else "BELOW"
         print(f"  {name:16s} {rate:10,.0f} steps/s  ({1e6 / rate:6.1f} us/step; {verdict} the target "

@@ -27,22 +27,18 @@ from tempfile import TemporaryDirectory
 import numpy as np
 import torch
 
-from micropush.config import train_config
-from micropush.control.mpc import MPCController
+from micropush.config import make, train_config
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import native_bf16, tanh_normal_log_prob
 from micropush.learn.sac import SACTrainer
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 WARMUP = 1000
 
 
 def make_env(seed: int = 0) -> ResidualPushEnv:
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
-    return ResidualPushEnv(task, MPCController(), alpha=0.15, seed=seed)
+    task = make("task", simulator=make("simulator", flow="poiseuille"), waypoints=make("curve", "clover"), randomize=True)
+    return ResidualPushEnv(task, make("controller", "mpc"), alpha=0.15, weights=make("reward", "paper"), gate=True,
+                           observe_flow=False, seed=seed)
 
 
 def ours(steps: int, loss: str, precision: str = "fp32", preset: str = "sac", **values) -> tuple[float, dict]:

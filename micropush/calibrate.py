@@ -240,7 +240,7 @@ def simulator_yaml(rep: dict, name: str) -> str:
 
 
 def write(rep: dict, cfg: DictConfig) -> Path:
-    from micropush.results import atomic
+    from micropush.atomic import atomic
 
     out = Path(cfg.out) if cfg.out is not None else Path("runs") / "calibrate" / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
     out.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
@@ -44,6 +46,51 @@ def compose_run(overrides: list[str] | tuple[str, ...] = ()) -> tuple[DictConfig
     return cfg, choices
 
 
+@lru_cache(maxsize=None)
+def _option_node(group: str, option: str | None) -> DictConfig:
+    node = compose_config([] if option is None else [f"{group}={option}"])[group]
+    OmegaConf.set_readonly(node, True)
+    return node
+
+
+def option_values(group: str, option: str | None = None) -> dict:
+    """The values `group=option` sets (None: the group's default option), resolved, as plain data."""
+    return OmegaConf.to_container(_option_node(group, option), resolve=True)
+
+
+@lru_cache(maxsize=None)
+def nominal():
+    """What a controller believes of the shipped plant (`micropush.build.nominal_model` of the
+    default config): a `micropush.control.model.NominalModel`."""
+    from micropush.build import nominal_model
+
+    return nominal_model(compose_config())
+
+
+def make(group: str, option: str | None = None, /, **kwargs: Any) -> Any:
+    """The object that `group=option` configures (None: the group's default option), built from
+    its YAML with `kwargs` replacing or adding constructor arguments. Constructors hold no values of
+    their own: this is how code outside a run (tests, benchmarks, notebooks) gets the shipped ones.
+    A controller gets the shipped nominal model unless `model` is given; a simulator's `flow` may
+    be a flow option's name.
+
+        make("simulator", flow="poiseuille", position_noise=0.0)
+        make("task", simulator=sim, waypoints=make("curve", "clover"), max_steps=400)
+        make("controller", "mpc", horizon=4)
+    """
+    from hydra.utils import instantiate
+
+    if group == "controller":
+        kwargs.setdefault("model", nominal())
+    if group == "simulator" and isinstance(kwargs.get("flow"), str):
+        kwargs["flow"] = make("flow", kwargs["flow"])
+    node = _option_node(group, option)
+    missing = {k: kwargs.pop(k) for k in list(kwargs) if k in node and OmegaConf.is_missing(node, k)}
+    if missing:  # a value the option leaves to the user (a file curve's path)
+        node = OmegaConf.merge(node, missing)
+    return instantiate(node, _partial_=True)(**kwargs)
+
+
 def train_config(preset: str = "sac", **values) -> TrainSchema:
     """The `train=<preset>` settings as a `TrainSchema`, with `values` replacing fields."""
     node = compose_config([f"train={preset}", "train.dir=runs/train/unnamed"]).train
@@ -64,3 +111,18 @@ def one_line(e: BaseException) -> str:
         lines += [s.strip() for s in str(e.__cause__).splitlines() if s.strip()]
     skip = ("full_key", "object_type", "reference_type", "To append", "Available options")
     return " ".join(line for line in lines if not line.startswith(skip))
+
+
+def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested dict/list config -> {dotted.key: scalar}; lists become strings, `_target_` is dropped."""
+    out: dict[str, Any] = {}
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            if k == "_target_":
+                continue
+            out.update(flatten(v, f"{prefix}{k}."))
+    elif isinstance(tree, (list, tuple)):
+        out[prefix[:-1]] = str(list(tree))
+    else:
+        out[prefix[:-1]] = tree
+    return out

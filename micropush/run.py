@@ -104,7 +104,7 @@ def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float 
         # imported here, not at the top: a refused command line never pays for cvxpy, torch or pandas
         from micropush.build import Builder
         from micropush.jobs.eval import evaluate, non_defaults, objective
-        from micropush.results import summary_table
+        from micropush.summary import summary_table
 
         try:
             Builder(cfg)()  # surfaces a bad controller or policy before any episode runs
@@ -115,7 +115,7 @@ def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float 
             if isinstance(cause, (FileNotFoundError, ValueError)):
                 fail(str(cause).strip('"'))
             raise
-        from micropush.progress import ResumeError
+        from micropush.resume_store import ResumeError
 
         try:
             tracking.check(cfg)  # a logger that cannot be made is refused before anything is written
@@ -196,8 +196,9 @@ def precheck(args: list[str]) -> None:
                 fail(str(e))
         if o.get_key_element().lstrip("+~") == "controller.nominal":
             # the name must say which MPC controller.mpc is: only its group option sets both
+            names = ", ".join(sorted(f.stem for f in (Path(CONF_DIR) / "controller" / "nominal").glob("*.yaml")))
             fail(f"{o.input_line} is not allowed: the nominal MPC is chosen with controller/nominal=<option> "
-                 "(mpc, mpc_stress), which sets controller.nominal and controller.mpc together")
+                 f"({names}), which sets controller.nominal and controller.mpc together")
     # hydra.* overrides are Hydra's, but its search path decides which group options exist
     # (a user's own config group files): the check composes with it
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()
@@ -228,7 +229,7 @@ def check_stress_label(overrides: list[str]) -> None:
     an override of one of those values would leave the label untrue, so it is refused."""
     from omegaconf import OmegaConf
 
-    from micropush.results import flatten
+    from micropush.config import flatten
 
     choice = next((o.split("=", 1)[1] for o in reversed(overrides) if o.split("=", 1)[0] == "stress"), None)
     path = Path(CONF_DIR) / "stress" / f"{choice}.yaml"

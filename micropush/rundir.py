@@ -75,7 +75,7 @@ def exclusive(directory: str | os.PathLike, key: str = "hydra.run.dir", what: st
 
 def record(directory: str | os.PathLike, cfg: DictConfig, hydra_cfg: DictConfig | None, overrides: list[str]) -> None:
     """Hydra's record of an accepted run in `directory`/.hydra (what Hydra itself writes, unresolved)."""
-    from micropush.results import atomic
+    from micropush.atomic import atomic
 
     out = Path(directory) / RECORD
     files = {"config.yaml": OmegaConf.to_yaml(cfg), "overrides.yaml": OmegaConf.to_yaml(OmegaConf.create(list(overrides)))}

@@ -78,7 +78,7 @@ def reference(cols: Mapping[str, np.ndarray], cfg=None) -> np.ndarray:
 
             w = np.asarray(instantiate(cfg["curve"]), dtype=float)
             return np.vstack([w, w[:1]])
-        except Exception:  # noqa: BLE001 - a flat result row or an older config: the visited waypoints
+        except Exception:  # noqa: BLE001 - a curve that cannot be built here (its file moved): the visited waypoints
             pass
     _, first = np.unique(np.asarray(cols["waypoint"]), return_index=True)
     pts = np.stack([np.asarray(cols["goal_x"])[first], np.asarray(cols["goal_y"])[first]], axis=1)

@@ -23,25 +23,31 @@ from micropush.rig import recording
 from micropush.sensing.frames import FramesError, read_frames, video_fps
 from micropush.sensing.render import FieldOfView
 from micropush.sensing.tracker import LOCATORS, Tracker, frame_region, min_crop
-from micropush.task.curves import UM_PER_PX
 
 RIG_FPS = 24.0  # the authors' rig's camera (docs/rig.md)
 
 
 def parse(argv: list[str] | None) -> argparse.Namespace:
+    """The options; their defaults are the shipped config's (conf/simulator/default.yaml and
+    conf/sensing/camera.yaml: the radii, the camera's optics and its tracker)."""
+    from micropush.config import option_values
+
+    sim, cam = option_values("simulator"), option_values("sensing", "camera")
     p = argparse.ArgumentParser(prog="python -m micropush.track", description=__doc__.split("\n\n")[0])
     p.add_argument("frames", metavar="FRAMES", help="a video, a TIFF stack or a folder of images")
     p.add_argument("-o", "--output", required=True, help="the recording to write (.parquet or .csv)")
-    p.add_argument("--px-size", type=float, default=UM_PER_PX, help="um per image px (default: the rig's 0.345)")
-    p.add_argument("--fps", type=float, default=None, help="frame rate (Hz; default: the video's, else 24)")
-    p.add_argument("--robot-radius", type=float, default=7.0, help="a_r in simulator px (default 7)")
-    p.add_argument("--cell-radius", type=float, default=10.0, help="a_c in simulator px (default 10)")
-    p.add_argument("--locator", choices=LOCATORS, default="opencv")
-    p.add_argument("--crop", type=int, default=48, help="crop side, image px (default 48)")
-    p.add_argument("--robot-depth", type=float, default=0.35)
-    p.add_argument("--cell-depth", type=float, default=0.06)
-    p.add_argument("--exposure", type=float, default=0.005, help="s (default: the rig's 5 ms)")
-    return p.parse_args(argv)
+    p.add_argument("--px-size", type=float, default=cam["microscope"]["px_size"], help="um per image px (default %(default)s)")
+    p.add_argument("--fps", type=float, default=None, help=f"frame rate (Hz; default: the video's, else {RIG_FPS:g})")
+    p.add_argument("--robot-radius", type=float, default=sim["robot_radius"], help="a_r in simulator px (default %(default)s)")
+    p.add_argument("--cell-radius", type=float, default=sim["cell_radius"], help="a_c in simulator px (default %(default)s)")
+    p.add_argument("--locator", choices=LOCATORS, default=cam["locator"])
+    p.add_argument("--crop", type=int, default=cam["crop"], help="crop side, image px (default %(default)s)")
+    p.add_argument("--robot-depth", type=float, default=cam["robot_depth"], help="(default %(default)s)")
+    p.add_argument("--cell-depth", type=float, default=cam["cell_depth"], help="(default %(default)s)")
+    p.add_argument("--exposure", type=float, default=cam["microscope"]["exposure"], help="s (default %(default)s)")
+    a = p.parse_args(argv)
+    a.filter = {k: cam[k] for k in ("search_after", "accel_sigma", "meas_sigma")}  # the camera's Kalman filter
+    return a
 
 
 def check_args(a: argparse.Namespace) -> None:
@@ -68,8 +74,8 @@ def track(frames, fps: float, px_size: float, robot_radius: float, cell_radius: 
         if tracker is None:
             fov = FieldOfView(frame.shape[1], frame.shape[0], px_size)
             need = min_crop(cell_radius * fov.scale)
-            if tracking.get("crop", 48) < need or min(frame.shape) < tracking.get("crop", 48):
-                raise ValueError(f"--crop={tracking.get('crop', 48)} is not allowed with --cell-radius={cell_radius:g} "
+            if tracking["crop"] < need or min(frame.shape) < tracking["crop"]:
+                raise ValueError(f"--crop={tracking['crop']} is not allowed with --cell-radius={cell_radius:g} "
                                  f"and frames of {frame.shape[1]}x{frame.shape[0]} px: it must hold the cell "
                                  f"({need:.0f} image px) and fit the frame")
             tracker = Tracker(fov, robot_radius, cell_radius, 1.0 / fps, **tracking)
@@ -91,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         check_args(a)
         fps = a.fps or video_fps(a.frames) or RIG_FPS
         df = track(read_frames(a.frames), fps, a.px_size, a.robot_radius, a.cell_radius, locator=a.locator,
-                   crop=a.crop, robot_depth=a.robot_depth, cell_depth=a.cell_depth, exposure=a.exposure)
+                   crop=a.crop, robot_depth=a.robot_depth, cell_depth=a.cell_depth, exposure=a.exposure, **a.filter)
         meta = {"px_size_um": a.px_size, "frame_rate": fps, "robot_radius": a.robot_radius,
                 "cell_radius": a.cell_radius, "channel": None,
                 "source": {"kind": "micropush.track", "frames": str(a.frames), "locator": a.locator}}

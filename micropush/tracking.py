@@ -101,7 +101,7 @@ def log_config(logger, cfg: DictConfig) -> None:
     """The run's config, flattened (`train.lr`, ...), as the logger's hyperparameters."""
     if logger is None:
         return
-    from micropush.results import flatten
+    from micropush.config import flatten
 
     tree = OmegaConf.to_container(cfg, resolve=True)
     flat = flatten({k: v for k, v in tree.items() if k not in ("hydra", "logger")})

@@ -1,14 +1,28 @@
 import numpy as np
 import pytest
 
-from micropush.sim.flow import NoFlow
-from micropush.sim.simulator import Simulator
+from micropush.config import make
+
+
+def make_controller(option: str, **kw):
+    """controller=<option> (pid, mpc, excitation, resrl) with the shipped values and nominal model."""
+    return make("controller", option, **kw)
+
+
+def make_task(simulator, waypoints, **kw):
+    """The shipped task (conf/task/default.yaml) on `waypoints`, with `kw` replacing its values."""
+    return make("task", simulator=simulator, waypoints=waypoints, **kw)
+
+
+def make_sim(flow="none", **kw):
+    """The shipped simulator in flow=<flow> (or a flow object), with `kw` replacing its values."""
+    return make("simulator", flow=flow, **kw)
 
 
 @pytest.fixture
 def quiet_sim():
     """A simulator with no flow, no Brownian motion and no sensing noise."""
-    return Simulator(flow=NoFlow(), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
+    return make_sim(diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
 
 
 def place(sim, robot, cell, seed=0):

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import make_sim
 from openpyxl import Workbook
 
 from micropush.calibration.replay import Fixed, Replay, Track, windows
 from micropush.rig import magscope, recording
 from micropush.sim.flow import RecordedFlow
-from micropush.sim.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANT = dict(gain_factor=1.3, tau_act=0.08, mobility_ratio=0.4, flow_coupling_robot=0.6, flow_coupling_cell=0.9,
@@ -34,7 +34,7 @@ def test_the_replay_is_the_simulator_without_brownian_motion():
     rng = np.random.default_rng(0)
     n, latency = 400, 2
     speeds = 8 * np.sin(np.arange(n + 1) / 40.0)
-    sim = Simulator(flow=RecordedFlow(speeds, half_width=200.0, centreline_y=10.0, axis_deg=20.0), diffusion_robot=0.0,
+    sim = make_sim(flow=RecordedFlow(speeds, half_width=200.0, centreline_y=10.0, axis_deg=20.0, scale=1.0), diffusion_robot=0.0,
                     diffusion_cell=0.0, position_noise=0.0, latency_steps=latency, **PLANT)
     sim.reset(np.array([-20.0, 0.0]), np.array([0.0, 1.0]), rng)
     robot, cell, freq, heading = [sim.robot], [sim.cell], [], []

@@ -12,9 +12,7 @@ import pandas as pd
 import pytest
 
 from micropush.build import build_controller, build_task
-from micropush.config import compose_config
-from micropush.sensing.camera import CameraSensing
-from micropush.sensing.render import Microscope
+from micropush.config import compose_config, make
 from micropush.sensing.tracker import Tracker, frame_region
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +37,7 @@ def push_path(n=300, speed=40.0, seed=0):
 
 
 def run_camera(path, locator="opencv", drop_frames=(), **kw):
-    cam = CameraSensing(Microscope(), locator=locator, **kw)
+    cam = make("sensing", "camera", locator=locator, **kw)
     cam.reset(np.random.default_rng(1), Plant)
     seen = []
     for k, p in enumerate(path):
@@ -83,7 +81,7 @@ def test_a_ten_frame_dropout_is_recovered_within_three_frames():
 
 def test_a_lost_object_is_found_again_by_a_whole_frame_search():
     path = push_path(80)
-    cam = CameraSensing(Microscope(), search_after=2)
+    cam = make("sensing", "camera", search_after=2)
     cam.reset(np.random.default_rng(1), Plant)
     for k, p in enumerate(path[:40]):
         cam.measure(*p, first=(k == 0))
@@ -95,7 +93,7 @@ def test_a_lost_object_is_found_again_by_a_whole_frame_search():
 
 
 def test_a_region_renders_the_same_pixels_as_the_whole_frame():
-    ms = Microscope()
+    ms = make("sensing", "camera").microscope
     ms.reset(np.random.default_rng(3))
     scene = {"robot": [(10.3, -4.2)] * 3, "cell": [(28.0, -4.0)] * 3, "robot_radius": 7.0, "cell_radius": 10.0}
     params = ms.frame_params(0.5)
@@ -157,7 +155,7 @@ def test_the_track_cli_reads_saved_frames_tiff_stacks_and_videos(tmp_path):
 def test_the_track_cli_refuses_bad_input_in_one_line(tmp_path, args, names):
     (tmp_path / "notavideo.avi").write_text("not a video")
     (tmp_path / "frames").mkdir()
-    ms = Microscope()
+    ms = make("sensing", "camera").microscope
     ms.reset(np.random.default_rng(0))
     scene = {"robot": [(0.0, 0.0)], "cell": [(40.0, 0.0)], "robot_radius": 7.0, "cell_radius": 10.0}
     cv2.imwrite(str(tmp_path / "frames" / "f0.png"), ms.render(scene, ms.frame_params(0.0)))
@@ -186,7 +184,8 @@ def test_state_sensing_is_the_simulators_own():
 
 def test_a_tracker_on_frames_without_the_objects_says_so():
     frame = np.full((480, 640), 190, np.uint8)
-    tracker = Tracker(Microscope(), 7.0, 10.0, 1 / 24)
+    cam = make("sensing", "camera")
+    tracker = Tracker(cam.microscope, 7.0, 10.0, 1 / 24, exposure=cam.microscope.exposure, **cam.tracking)
     with pytest.raises(ValueError, match="the robot is not in the first frame"):
         tracker.start(frame)
     assert frame_region(frame)((-5, 10, 630, 700)).shape == (10, 10)

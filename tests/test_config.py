@@ -160,23 +160,28 @@ def test_slurm_launcher_composes_and_instantiates():
 
 
 def _targets():
+    from omegaconf import DictConfig
+
     from micropush.config import compose_config
 
     cases, seen = [], set()  # each target once, from its base option (mpc, not its variant mpc_measured)
-    for group in ("simulator", "flow", "curve", "task", "controller"):
+    for group in ("simulator", "flow", "curve", "task", "controller", "reward", "sensing"):
         for option in options(group):
             extra = [f"curve.path={CURVE_FILE}"] if option == "file" else []
             node = compose_config([f"{group}={option}", *extra])[group]
-            if node._target_ not in seen:
-                seen.add(node._target_)
-                cases.append((f"{group}={option}", node))
+            nodes = [(f"{group}={option}", node)] + [(f"{group}={option} {k}", v) for k, v in node.items()
+                                                      if isinstance(v, DictConfig) and v.get("_target_")]
+            for name, n in nodes:
+                if n.get("_target_") and n._target_ not in seen:
+                    seen.add(n._target_)
+                    cases.append((name, n))
     return cases
 
 
 @pytest.mark.parametrize("name,node", _targets(), ids=lambda v: v if isinstance(v, str) else "")
-def test_python_defaults_equal_the_yaml(name, node):
-    """Where a constructor has a default for a value its YAML sets, the two agree (one number, two
-    places, checked): a library user calling the class directly gets the configured physics."""
+def test_constructors_hold_no_values_of_their_own(name, node):
+    """Every value a YAML sets is defined there alone: the constructor it is passed to has no
+    default for it (micropush.config.make builds a component with the shipped values)."""
     import inspect
 
     from hydra.utils import get_class, get_method
@@ -186,23 +191,24 @@ def test_python_defaults_equal_the_yaml(name, node):
     obj = get_class(target) if target.rsplit(".", 1)[1][0].isupper() else get_method(target)
     params = inspect.signature(obj).parameters
     values = OmegaConf.to_container(node, resolve=True)
-    checked = 0
-    for key, value in values.items():
-        p = params.get(key)
-        if key.startswith("_") or p is None or p.default is inspect.Parameter.empty or isinstance(value, dict):
-            continue
-        default = list(p.default) if isinstance(p.default, tuple) else p.default
-        assert default == value, f"{name}: {target}({key}={p.default!r}) but the YAML says {value!r}"
-        checked += 1
-    assert checked > 0 or not params
+    passed = [k for k, v in values.items() if not k.startswith("_") and k in params and not isinstance(v, dict)]
+    assert passed, f"{name}: none of its values reaches {target}"
+    defaulted = [k for k in passed if params[k].default is not inspect.Parameter.empty]
+    assert not defaulted, f"{name}: {target} has its own defaults for {', '.join(defaulted)}, which the YAML sets"
 
 
-def test_the_nominal_models_defaults_are_the_shipped_plant():
-    from micropush.build import nominal_model
-    from micropush.config import compose_config
+def test_the_nominal_model_and_the_envelope_have_no_values_of_their_own():
+    import dataclasses
+    import inspect
+
     from micropush.control.model import NominalModel
+    from micropush.sim.actuation import Actuator, envelope
+    from micropush.sim.channel import Channel
 
-    assert nominal_model(compose_config(["controller=mpc"])) == NominalModel()
+    for cls in (NominalModel, Channel):
+        assert all(f.default is dataclasses.MISSING for f in dataclasses.fields(cls) if f.init), cls
+    for fn in (Actuator, envelope):
+        assert all(p.default is inspect.Parameter.empty for p in inspect.signature(fn).parameters.values()), fn
 
 
 def test_the_controller_keeps_its_belief_when_the_plant_changes():

@@ -6,7 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import make_controller, make_sim, make_task
 
+from micropush.config import make
 from micropush.task import curves
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -17,11 +19,16 @@ def spacing(w):
     return np.hypot(*np.diff(np.vstack([w, w[:1]]), axis=0).T)
 
 
-@pytest.mark.parametrize("make", [lambda: curves.ellipse(140, 100, 50), lambda: curves.lemniscate(140, 90),
-                                  lambda: curves.rose(140, 5, 90, 0.5), lambda: curves.rounded_polygon(140, 3, 90, 20),
-                                  lambda: curves.from_file(str(KIDNEY))])
-def test_families_are_closed_and_equally_spaced_by_arc_length(make):
-    w = make()
+def from_file(path, **kw):
+    """curve=file's values (conf/curve/file.yaml) on `path`, with `kw` replacing them."""
+    return make("curve", "file", path=str(path), **kw)
+
+
+@pytest.mark.parametrize("build", [lambda: curves.ellipse(140, 100, 50), lambda: curves.lemniscate(140, 90),
+                                   lambda: curves.rose(140, 5, 90, 0.5), lambda: curves.rounded_polygon(140, 3, 90, 20),
+                                   lambda: from_file(KIDNEY)])
+def test_families_are_closed_and_equally_spaced_by_arc_length(build):
+    w = build()
     assert w.shape == (140, 2) and np.isfinite(w).all()
     d = spacing(w)
     assert d.std() / d.mean() < 0.02  # arc-length resampling (chords of a curved path vary a little)
@@ -40,12 +47,12 @@ def test_family_shapes():
 
 
 def test_a_file_curve_in_micrometres_centred_and_fitted(tmp_path):
-    px = curves.from_file(str(KIDNEY))
+    px = from_file(KIDNEY)
     um = tmp_path / "um.npy"
     np.save(um, np.loadtxt(KIDNEY, delimiter=",", skiprows=2) * 0.345 + 40.0)
-    w = curves.from_file(str(um), units="um", centre=True)
+    w = from_file(um, units="um", centre=True)
     assert np.allclose(w, px - (px.min(0) + px.max(0)) / 2 + (w.min(0) + w.max(0)) / 2, atol=0.05)
-    fitted = curves.from_file(str(KIDNEY), centre=True, fit=50.0)
+    fitted = from_file(KIDNEY, centre=True, fit=50.0)
     assert np.max(fitted.max(0) - fitted.min(0)) / 2 == pytest.approx(50.0, rel=0.02)
 
 
@@ -64,7 +71,7 @@ def test_bad_curve_files_fail_in_one_line_naming_the_file(tmp_path, name, text, 
     if text is not None:
         path.write_text(text)
     with pytest.raises(ValueError, match=message) as e:
-        curves.from_file(str(path))
+        from_file(path)
     assert name in str(e.value) and "\n" not in str(e.value)
 
 
@@ -86,24 +93,19 @@ def test_curve_files_through_the_entry_point(tmp_path):
 
 
 def test_an_open_curve_ends_at_its_last_waypoint(tmp_path):
-    from micropush.control.mpc import MPCController
-    from micropush.control.pid import PIDController
     from micropush.rollout import run_episode
-    from micropush.sim.flow import NoFlow
-    from micropush.sim.simulator import Simulator
-    from micropush.task.pushing import PushingTask
     from micropush.task.waypoints import WaypointTracker
 
     arc = tmp_path / "arc.csv"
     t = np.linspace(0, np.pi, 40)
     arc.write_text("x,y\n" + "\n".join(f"{80 * np.cos(s):.3f},{80 * np.sin(s):.3f}" for s in t))
-    w = curves.from_file(str(arc), n_waypoints=50, closed=False)
+    w = from_file(arc, n_waypoints=50, closed=False)
     assert np.allclose(w[0], (80, 0), atol=1e-3) and np.allclose(w[-1], (-80, 0), atol=1e-3)  # both ends kept
-    tr = WaypointTracker(w, closed=False)
+    tr = WaypointTracker(w, 2.0, closed=False)
     tr.reset(1)
     assert tr.target == 49 and np.allclose(tr.tangents[-1], tr.tangents[-2])
-    for controller in (PIDController(), MPCController()):
-        task = PushingTask(Simulator(flow=NoFlow()), w, closed=False)
+    for controller in (make_controller("pid"), make_controller("mpc")):
+        task = make_task(make_sim(flow=make("flow", "none")), w, closed=False)
         row, trace = run_episode(task, controller, seed=0)
         assert row["outcome"] == "success" and row["progress"] == 1.0
         assert trace["waypoint"].max() == 49  # no wrap-around to the start

@@ -9,21 +9,18 @@ import os
 from pathlib import Path
 
 import pandas as pd
+from conftest import make_controller, make_sim, make_task
 
-from micropush.control.pid import PIDController
+from micropush.config import make
 from micropush.rollout import run_episode
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 GOLDEN = Path(__file__).parent / "golden" / "pid_clover_poiseuille_seed3.csv"
 COLUMNS = ["step", "robot_x", "robot_y", "cell_x", "cell_y", "waypoint", "cte", "u_x", "u_y", "flow_speed"]
 
 
 def trajectory() -> pd.DataFrame:
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=400)
-    _, trace = run_episode(task, PIDController(), seed=3)
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"), max_steps=400)
+    _, trace = run_episode(task, make_controller("pid"), seed=3)
     return pd.DataFrame(trace)[COLUMNS]
 
 

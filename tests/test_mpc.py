@@ -4,16 +4,14 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_controller, make_sim, make_task
 
+from micropush.config import make
 from micropush.control.geometry import alignment_gate
 from micropush.control.mpc import MPCController, flow_aware_direction
 from micropush.control.mpc_problem import PushProblem, Weights
 from micropush.rollout import run_episode
 from micropush.seeding import episode_rngs
-from micropush.sim.flow import NoFlow, PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 
 def line(n=100, spacing=4.0):
@@ -41,8 +39,8 @@ def test_problem_is_dpp():
 
 
 def test_typical_states_solve_optimally_within_the_cone():
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover())
-    ctl = MPCController()
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"))
+    ctl = make_controller("mpc")
     log = rollout(task, ctl, seed=1, steps=600)
     assert ctl.solves == len(log) and ctl.fallbacks == 0
     speeds = [np.linalg.norm(u) for _, u, _ in log]
@@ -51,9 +49,9 @@ def test_typical_states_solve_optimally_within_the_cone():
 
 
 def test_pushes_a_cell_along_a_straight_line():
-    sim = Simulator(flow=NoFlow())
-    task = PushingTask(sim, line())
-    ctl = MPCController()
+    sim = make_sim(flow=make("flow", "none"))
+    task = make_task(sim, line())
+    ctl = make_controller("mpc")
     log = rollout(task, ctl, seed=0, steps=240)  # 4 s
     assert sim.cell_xy[0] - (-150.0) > 100.0  # more than 25 px/s on average
     assert abs(sim.cell_xy[1]) < 2.0
@@ -62,9 +60,9 @@ def test_pushes_a_cell_along_a_straight_line():
 
 
 def test_goes_round_a_cell_approached_from_the_wrong_side():
-    sim = Simulator(flow=NoFlow(), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
-    task = PushingTask(sim, line())
-    ctl = MPCController()
+    sim = make_sim(flow=make("flow", "none"), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
+    task = make_task(sim, line())
+    ctl = make_controller("mpc")
     task_rng, ctl_rng = episode_rngs(0)
     task.reset(task_rng)
     ctl.reset(ctl_rng)
@@ -89,8 +87,8 @@ def test_goes_round_a_cell_approached_from_the_wrong_side():
 
 def episode_parameters(flow_model: str, every: int = 10) -> tuple[MPCController, list]:
     """The MPC's problem parameters at every `every`-th state of a square episode (all phases)."""
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.square())
-    ctl = MPCController(flow_model=flow_model)
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "square"))
+    ctl = make_controller("mpc", flow_model=flow_model)
     log = rollout(task, ctl, seed=2, steps=400)
     return ctl, [ctl.parameters(obs) for obs, _, _ in log[::every]]
 
@@ -156,7 +154,7 @@ def test_fast_path_and_cvxpy_reach_the_same_optimum(flow_model):
     differ from it by up to ~1e-3 px/s at 1e-9: the cost is flat along the plan's tail. At 1e-9
     either one stops at AlmostSolved on about one state in 700, in a different one: skipped.)"""
     ctl, states = episode_parameters(flow_model)
-    tight = MPCController(flow_model=flow_model, solver_tol=1e-9)
+    tight = make_controller("mpc", flow_model=flow_model, solver_tol=1e-9)
     checked = 0
     for _, values in states:
         assert ctl.fast.solve(values)[0] == "Solved"
@@ -177,8 +175,8 @@ def test_fast_path_and_cvxpy_reach_the_same_optimum(flow_model):
 
 
 def test_solver_failures_fall_back_to_shifted_plan_then_pid():
-    task = PushingTask(Simulator(flow=NoFlow()), curves.circle(), max_steps=300)
-    ctl = MPCController()
+    task = make_task(make_sim(flow=make("flow", "none")), make("curve", "circle"), max_steps=300)
+    ctl = make_controller("mpc")
     task_rng, ctl_rng = episode_rngs(0)
     obs = task.reset(task_rng)
     ctl.reset(ctl_rng)
@@ -201,8 +199,8 @@ def test_solver_failures_fall_back_to_shifted_plan_then_pid():
 
 
 def test_episode_completes_and_counts_fallbacks_when_every_solve_fails():
-    task = PushingTask(Simulator(flow=NoFlow()), curves.circle(), max_steps=400)
-    ctl = MPCController(solver_max_iter=1)
+    task = make_task(make_sim(flow=make("flow", "none")), make("curve", "circle"), max_steps=400)
+    ctl = make_controller("mpc", solver_max_iter=1)
     row, _ = run_episode(task, ctl, seed=0, trace=False)
     assert row["outcome"] in ("success", "failure", "truncated")
     assert row["fallbacks"] == row["steps"] == row["fallbacks_pid"]
@@ -219,8 +217,8 @@ def test_flow_aware_direction_cancels_the_drift():
 
 @pytest.mark.parametrize("curve", ["circle", "clover", "square"])
 def test_mpc_succeeds_without_flow_quick(curve):
-    task = PushingTask(Simulator(flow=NoFlow()), getattr(curves, curve)())
-    ctl = MPCController()
+    task = make_task(make_sim(flow=make("flow", "none")), make("curve", curve))
+    ctl = make_controller("mpc")
     rows = [run_episode(task, ctl, seed=s, trace=False)[0] for s in range(3)]
     assert all(r["outcome"] == "success" for r in rows), [r["outcome"] for r in rows]
 
@@ -228,8 +226,8 @@ def test_mpc_succeeds_without_flow_quick(curve):
 @pytest.mark.slow
 @pytest.mark.parametrize("curve", ["circle", "clover", "square"])
 def test_mpc_competence_without_flow(curve):
-    task = PushingTask(Simulator(flow=NoFlow()), getattr(curves, curve)())
-    ctl = MPCController()
+    task = make_task(make_sim(flow=make("flow", "none")), make("curve", curve))
+    ctl = make_controller("mpc")
     outcomes = [run_episode(task, ctl, seed=s, trace=False)[0]["outcome"] for s in range(20)]
     assert outcomes.count("success") >= 19, outcomes
 
@@ -239,8 +237,8 @@ def test_push_direction_and_reference_follow_the_path(curve):
     """In every push state (not bringing the cell back): d points at the path point aim_distance
     ahead, and the cell's reference r_k lies k steps of v_ref * gate * dt along the path, the
     general polyline walk, whatever shortcut `parameters` takes when the waypoint is far enough."""
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), getattr(curves, curve)())
-    ctl = MPCController()
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", curve))
+    ctl = make_controller("mpc")
     log = rollout(task, ctl, seed=1, steps=1500)
     checked = near = 0
     for obs, _, _ in log:
@@ -274,7 +272,7 @@ def test_turned_plan_reads_as_its_array():
     with pytest.raises(IndexError, match="out of range"):
         plan[ctl.H]
     # the same optimum as a tight world-frame solve: the turn back is the right way round
-    tight = MPCController(solver_tol=1e-9)
+    tight = make_controller("mpc", solver_tol=1e-9)
     tight.problem.set(values)
     _, ref_u = tight.problem.solve(**tight.solver_opts)
     assert np.abs(whole - ref_u).max() <= 1e-2

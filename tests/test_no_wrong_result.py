@@ -14,12 +14,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import ctrl_c_delivered
+from conftest import ctrl_c_delivered, make_sim, make_task
 
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
+from micropush.config import make
 from micropush.task.curves import circle
-from micropush.task.pushing import FAILURE, INVALID, SUCCESS, PushingTask
+from micropush.task.pushing import FAILURE, INVALID, SUCCESS
 from micropush.task.waypoints import WaypointTracker
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,9 +45,9 @@ def test_a_nan_position_reaches_no_waypoint():
 
 
 def test_a_non_finite_flow_ends_the_episode_as_invalid_never_success():
-    flow = PoiseuilleFlow()
+    flow = make("flow", "poiseuille")
     flow.scale = 1e308  # the flow's speed overflows: the bodies' positions become inf or NaN
-    task = PushingTask(Simulator(flow=flow), circle(n_waypoints=140, radius=90.0))
+    task = make_task(make_sim(flow=flow), circle(n_waypoints=140, radius=90.0))
     task.reset(np.random.default_rng(0))
     result = task.step(np.zeros(2))
     assert result.outcome == INVALID and result.terminated and task.invalid
@@ -56,7 +55,7 @@ def test_a_non_finite_flow_ends_the_episode_as_invalid_never_success():
 
 
 def test_a_non_finite_command_is_never_sent():
-    task = PushingTask(Simulator(), circle(n_waypoints=140, radius=90.0))
+    task = make_task(make_sim(), circle(n_waypoints=140, radius=90.0))
     task.reset(np.random.default_rng(0))
     before = task.plant.robot_xy
     result = task.step(np.array([math.nan, 0.0]))
@@ -77,7 +76,7 @@ def test_an_invalid_episode_is_a_row_with_its_quantity_and_counts_as_failure(tmp
     assert p.returncode == 0, p.stderr[-2000:]
     row = pd.read_csv(tmp_path / "run" / "episodes.csv").iloc[0]
     assert row.outcome == "invalid" and row.success == 0 and row.steps == 1 and isinstance(row.invalid, str)
-    from micropush.results import summary_table
+    from micropush.summary import summary_table
 
     assert summary_table(pd.read_csv(tmp_path / "run" / "episodes.csv"), ["controller"]).success.iloc[0] == 0
 

@@ -4,19 +4,19 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_sim
 
+from micropush.config import make
 from micropush.sim.actuation import envelope
-from micropush.sim.flow import NoFlow, PoiseuilleFlow
-from micropush.sim.simulator import Simulator
 from tests.conftest import place
 
 
 def test_envelope_clips_norm_and_keeps_direction():
-    u = envelope(np.array([300.0, -400.0]), v_max=50.0)
+    u = envelope(np.array([300.0, -400.0]), 50.0, 1e-6)
     assert np.linalg.norm(u) == pytest.approx(50.0, abs=1e-5)
     assert u[0] / u[1] == pytest.approx(300.0 / -400.0)
     small = np.array([3.0, 4.0])
-    assert np.allclose(envelope(small, 50.0), small, atol=1e-6)
+    assert np.allclose(envelope(small, 50.0, 1e-6), small, atol=1e-6)
 
 
 def test_no_command_no_noise_no_motion(quiet_sim):
@@ -64,7 +64,7 @@ PENETRATION_TOL = 1e-6  # px, in the open workspace; a body wedged between a wal
 
 
 def test_no_penetration_under_flow_and_noise():
-    sim = Simulator(flow=PoiseuilleFlow())
+    sim = make_sim(flow=make("flow", "poiseuille"))
     rng = np.random.default_rng(0)
     worst, touches = np.inf, 0
     for episode in range(25):  # 2 s pushes from the centre, so no wall is reached
@@ -79,7 +79,7 @@ def test_no_penetration_under_flow_and_noise():
 
 
 def test_wedged_at_a_wall_overlap_stays_small():
-    sim = Simulator(flow=PoiseuilleFlow())
+    sim = make_sim(flow=make("flow", "poiseuille"))
     place(sim, (150.0, 0.0), (170.0, 0.0))
     worst = np.inf
     for k in range(600):
@@ -108,7 +108,7 @@ def test_stick_and_slip_regimes(quiet_sim, lateral, regime):
 
 
 def test_walls_keep_bodies_inside():
-    sim = Simulator(flow=NoFlow())
+    sim = make_sim(flow=make("flow", "none"))
     place(sim, (150.0, 150.0), (0.0, -150.0))
     for _ in range(400):
         sim.step(np.array([50.0, 50.0]))
@@ -118,7 +118,7 @@ def test_walls_keep_bodies_inside():
 
 
 def test_brownian_mean_square_displacement():
-    sim = Simulator(flow=NoFlow(), position_noise=0.0)
+    sim = make_sim(flow=make("flow", "none"), position_noise=0.0)
     rng = np.random.default_rng(7)
     disp = []
     for i in range(200):
@@ -131,9 +131,8 @@ def test_brownian_mean_square_displacement():
 
 
 def test_flow_drifts_free_bodies_by_their_coupling():
-    from micropush.sim.flow import ConstantFlow
 
-    sim = Simulator(flow=ConstantFlow(speed=10.0), diffusion_robot=0.0, diffusion_cell=0.0)
+    sim = make_sim(flow=make("flow", "constant", speed=10.0), diffusion_robot=0.0, diffusion_cell=0.0)
     place(sim, (0.0, -100.0), (0.0, 0.0))
     assert sim.cell_drift == pytest.approx((sim.c_c * 10.0, 0.0))  # what the step below moves it by
     sim.step(np.zeros(2))
@@ -143,7 +142,7 @@ def test_flow_drifts_free_bodies_by_their_coupling():
 
 @pytest.mark.parametrize("d", [1, 3])
 def test_latency_applies_the_command_computed_d_steps_earlier(d):
-    sim = Simulator(flow=NoFlow(), latency_steps=d)
+    sim = make_sim(flow=make("flow", "none"), latency_steps=d)
     sim.reset(np.array((-50.0, 0.0)), np.array((0.0, 0.0)), np.random.default_rng(0))
     commands = [np.array((4.0 * k, -2.0 * k)) for k in range(1, 8)]  # inside the envelope
     applied = [sim.step(u).copy() for u in commands]
@@ -156,4 +155,4 @@ def test_latency_applies_the_command_computed_d_steps_earlier(d):
 
 def test_latency_must_be_a_whole_number_of_steps():
     with pytest.raises(ValueError, match="simulator.latency_steps=1.5 is not allowed"):
-        Simulator(latency_steps=1.5)
+        make_sim(latency_steps=1.5)

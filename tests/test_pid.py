@@ -2,22 +2,19 @@
 
 import numpy as np
 import pytest
+from conftest import make_controller, make_sim, make_task
 
-from micropush.control.pid import PIDController
+from micropush.config import make
 from micropush.rollout import run_episode
-from micropush.sim.flow import NoFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 
-def make(curve="clover", flow=None, **task_kw):
-    sim = Simulator(flow=flow or NoFlow())
-    return PushingTask(sim, getattr(curves, curve)(), **task_kw), PIDController()
+def episode_setup(curve="clover", flow=None, **task_kw):
+    sim = make_sim(flow=flow or "none")
+    return make_task(sim, make("curve", curve), **task_kw), make_controller("pid")
 
 
 def test_pushing_reaches_touch_with_both_stick_and_slip():
-    task, pid = make("clover")
+    task, pid = episode_setup("clover")
     row, _ = run_episode(task, pid, seed=0, trace=False)
     sim = task.plant
     assert row["outcome"] == "success"
@@ -30,9 +27,9 @@ def test_pushing_reaches_touch_with_both_stick_and_slip():
 
 def test_goes_round_a_cell_that_slid_past_its_waypoint():
     line = np.stack([np.arange(0.0, 400.0, 4.0) - 150.0, np.zeros(100)], axis=1)
-    sim = Simulator(flow=NoFlow(), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
-    task = PushingTask(sim, line)
-    pid = PIDController()
+    sim = make_sim(flow=make("flow", "none"), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
+    task = make_task(sim, line)
+    pid = make_controller("pid")
     obs = task.reset(np.random.default_rng(0))
     pid.reset(np.random.default_rng(0))
     # the cell has slid 6 px past waypoint 1 and 3 px to the side: the goal is behind it
@@ -57,6 +54,6 @@ def test_goes_round_a_cell_that_slid_past_its_waypoint():
 
 @pytest.mark.parametrize("curve", ["circle", "clover", "square"])
 def test_competence_without_flow(curve):
-    task, pid = make(curve)
+    task, pid = episode_setup(curve)
     outcomes = [run_episode(task, pid, seed=s, trace=False)[0]["outcome"] for s in range(20)]
     assert outcomes.count("success") >= 19, outcomes

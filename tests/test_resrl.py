@@ -6,27 +6,23 @@ import math
 import numpy as np
 import pytest
 import torch
+from conftest import make_controller, make_sim, make_task
 from torchrl.envs.utils import check_env_specs
 
-from micropush.config import train_config
-from micropush.control.mpc import MPCController
+from micropush.config import make, train_config
 from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy, save_policy
 from micropush.control.residual import OBS_DIM, compose
-from micropush.control.resrl import ResidualMPCController
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.networks import make_actor, policy_from_actor
 from micropush.learn.normalize import ObservationNorm
-from micropush.learn.reward import RewardWeights, reward
+from micropush.learn.reward import reward
 from micropush.rollout import run_episode
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 
 def make_env(alpha=0.15, randomize=True, max_steps=3000):
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=randomize, max_steps=max_steps)
-    return ResidualPushEnv(task, MPCController(), alpha, seed=0)
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"), randomize=randomize, max_steps=max_steps)
+    return ResidualPushEnv(task, make_controller("mpc"), alpha, weights=make("reward", "paper"), gate=True, observe_flow=False,
+                           seed=0)
 
 
 def test_env_specs():
@@ -46,7 +42,7 @@ def test_terminated_and_truncated_are_apart():
 
 def test_gate_blocks_the_residual_without_contact():
     u_mpc = np.array([10.0, -5.0])
-    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False)
+    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False, eps=1e-6, gate=True)
     assert np.array_equal(u, u_mpc) and np.all(du == 0.0)
     env = make_env(randomize=False)
     env.reset_to(0)
@@ -68,24 +64,24 @@ def test_residual_bound_before_the_envelope(alpha):
     for _ in range(200):
         u_mpc = rng.uniform(-50, 50, 2)
         a = rng.uniform(-3, 3, 2)  # out-of-range actions are clipped to [-1, 1]
-        u, du = compose(u_mpc, a, alpha, 50.0, contact=True)
+        u, du = compose(u_mpc, a, alpha, 50.0, contact=True, eps=1e-6, gate=True)
         assert np.linalg.norm(u - u_mpc) <= alpha * 50.0 * math.sqrt(2) + 1e-12
         assert np.linalg.norm(u_mpc + du) <= 50.0 + 1e-9  # du is what survives the envelope
 
 
 def test_alpha_zero_reproduces_the_mpc_exactly():
     def trace(controller):
-        task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.square(), max_steps=600)
+        task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "square"), max_steps=600)
         return run_episode(task, controller, seed=4)[1]
 
-    mpc = trace(MPCController())
-    res = trace(ResidualMPCController(MPCController(), alpha=0.0))
+    mpc = trace(make_controller("mpc"))
+    res = trace(make_controller("resrl", mpc=make_controller("mpc"), alpha=0.0))
     for key in ("u_x", "u_y", "cell_x", "cell_y"):
         assert np.array_equal(mpc[key], res[key])
 
 
 def test_reward_terms_on_hand_made_transitions():
-    w, z = RewardWeights(), np.zeros(2)
+    w, z = make("reward", "paper"), np.zeros(2)
     base = -w.time
     # 1 px closer to the waypoint, on the curve, no residual
     assert reward(w, 3.0, 2.0, 0, 0.0, z, z, "", 50.0) == pytest.approx(base + 5.0)
@@ -174,10 +170,10 @@ def test_residual_controller_uses_policy_only_in_contact(tmp_path):
         policy.mlp[-1].bias[:2] = 5.0  # a policy that always pushes +x, +y
     path = save_policy(policy, tmp_path / "p.pt")  # no sidecar: nothing records its training's settings ...
     with pytest.raises(ValueError, match="has no sidecar p.json"):
-        ResidualMPCController(MPCController(), alpha=0.15, policy=str(path))
+        make_controller("resrl", mpc=make_controller("mpc"), alpha=0.15, policy=str(path))
     # ... so it runs only when the user states that these are its settings
-    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(path), unrecorded_policy=True)
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.circle(), max_steps=300)
+    ctl = make_controller("resrl", mpc=make_controller("mpc"), alpha=0.15, policy=str(path), unrecorded_policy=True)
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "circle"), max_steps=300)
     _, tr = run_episode(task, ctl, seed=0)
     du = np.stack([tr["u_x"] - tr["u_nom_x"], tr["u_y"] - tr["u_nom_y"]], axis=1)
     pushing = tr["phase"] == "push"
@@ -278,9 +274,10 @@ def test_the_numpy_forward_equals_the_torch_forward():
 
 def test_the_ungated_ablation_acts_in_every_phase_and_the_flow_observation_is_the_17th_input():
     u_mpc = np.array([10.0, -5.0])
-    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False, gate=False)
+    u, du = compose(u_mpc, np.array([1.0, 1.0]), 0.3, 50.0, contact=False, eps=1e-6, gate=False)
     assert np.allclose(du, [15.0, 15.0])
-    env = ResidualPushEnv(make_env(randomize=False).task, MPCController(), 0.3, observe_flow=True, gate=False)
+    env = ResidualPushEnv(make_env(randomize=False).task, make_controller("mpc"), 0.3, weights=make("reward", "paper"),
+                          observe_flow=True, gate=False)
     check_env_specs(env)
     o = env.reset_to(0)["observation"].numpy()  # the evaluation reset: a 2 px gap, the MPC approaches
     assert o.shape == (17,) and o[16] == pytest.approx(env.task.plant.flow.speed / 50.0, abs=1e-6)
@@ -325,11 +322,11 @@ def test_the_documented_stable_baselines3_example_trains_a_few_steps():
 def test_the_validation_pairs_the_policy_with_the_mpc_alone_on_the_same_episodes():
     from micropush.learn.validation import Cell, Validation
 
-    task = PushingTask(Simulator(flow=PoiseuilleFlow(scale=1.5)), curves.clover(), max_steps=300)
-    val = Validation([Cell("clover_1.5", task, MPCController())], [1000, 1001], alpha=0.3, gate=True,
-                     observe_flow=False, weights=RewardWeights(), v_max=50.0)
+    task = make_task(make_sim(flow=make("flow", "poiseuille", scale=1.5)), make("curve", "clover"), max_steps=300)
+    val = Validation([Cell("clover_1.5", task, make_controller("mpc"))], [1000, 1001], alpha=0.3, gate=True,
+                     observe_flow=False, weights=make("reward", "paper"), v_max=50.0, seed=0, n_resamples=2000)
     ref = val.episodes(None)
-    rows = [run_episode(task, MPCController(), s, trace=False)[0] for s in (1000, 1001)]
+    rows = [run_episode(task, make_controller("mpc"), s, trace=False)[0] for s in (1000, 1001)]
     assert [r["cte"] for r in ref] == [r["cte_mean"] for r in rows]  # alpha = 0 is the MPC alone
     assert [r["seed"] for r in ref] == [1000, 1001] and {r["cell"] for r in ref} == {"clover_1.5"}
     # the MPC against itself: every paired difference is zero, its interval the point
@@ -367,10 +364,10 @@ def test_the_reward_weights_are_the_papers():
     from micropush.config import compose_config
 
     # the reward group a training builds its weights from, and the dataclass's defaults
-    for w in (instantiate(compose_config(["mode=train"]).reward), RewardWeights()):
+    for w in (instantiate(compose_config(["mode=train"]).reward), make("reward", "paper")):
         assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
         assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
-    w = RewardWeights()
+    w = make("reward", "paper")
     z = np.zeros(2)
     # a step that moves nothing costs exactly the time penalty; each other term one at a time
     assert reward(w, 2.0, 2.0, 0, 0.0, z, z, "", 50.0) == -0.002

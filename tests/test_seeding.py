@@ -1,7 +1,9 @@
 """The episode's random streams come from its seed alone."""
 
 import numpy as np
+from conftest import make_controller, make_sim, make_task
 
+from micropush.config import make
 from micropush.seeding import episode_rngs
 
 
@@ -16,15 +18,10 @@ def test_two_seeds_draw_differently_and_one_seed_draws_the_same():
 
 
 def test_an_episode_is_its_seeds_and_two_seeds_are_two_episodes():
-    from micropush.control.pid import PIDController
     from micropush.rollout import run_episode
-    from micropush.sim.flow import PoiseuilleFlow
-    from micropush.sim.simulator import Simulator
-    from micropush.task import curves
-    from micropush.task.pushing import PushingTask
 
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.circle(), max_steps=20)
-    ctl = PIDController()
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "circle"), max_steps=20)
+    ctl = make_controller("pid")
     runs = [run_episode(task, ctl, seed)[1] for seed in (0, 1, 0)]
     first, other, again = (np.stack([r["cell_x"], r["cell_y"], r["flow_speed"]]) for r in runs)
     assert np.array_equal(first, again) and not np.array_equal(first, other)

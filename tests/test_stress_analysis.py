@@ -55,12 +55,14 @@ def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
 
     for name in ("stress_a030_s0", "clover_alpha0.15_seed0"):
         (tmp_path / "train" / name).mkdir(parents=True)
-        pd.DataFrame({"step": [5000], "eval_success": [0.5]}).to_csv(tmp_path / "train" / name / "eval.csv", index=False)
-    pd.DataFrame({"reference": ["mpc"], "eval_success": [0.6]}).to_csv(
-        tmp_path / "train" / "stress_a030_s0" / "eval_reference.csv", index=False)
+        pd.DataFrame({"step": [5000], "val_success": [0.5]}).to_csv(tmp_path / "train" / name / "eval.csv", index=False)
+        pd.DataFrame({"step": [5000], "seed": [1000]}).to_csv(tmp_path / "train" / name / "validation.csv", index=False)
+    pd.DataFrame({"seed": [1000], "success": [1]}).to_csv(
+        tmp_path / "train" / "stress_a030_s0" / "validation_reference.csv", index=False)
     written = publish_training([str(tmp_path / "train")], tmp_path / "out", "stress_training", "stress_*")
-    assert [(p.parent.name, p.name) for p in written] == [("stress_a030_s0", "eval.csv"), ("stress_a030_s0", "eval_reference.csv")]
-    assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "eval_reference.csv").exists()
+    assert [(p.parent.name, p.name) for p in written] == [
+        ("stress_a030_s0", name) for name in ("eval.csv", "validation.csv", "validation_reference.csv")]
+    assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "validation_reference.csv").exists()
 
 
 def test_training_figure_shows_a_single_logged_row_and_the_mpc_reference(tmp_path, monkeypatch):

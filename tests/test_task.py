@@ -3,16 +3,16 @@
 
 import numpy as np
 import pytest
+from conftest import make_sim, make_task
 
-from micropush.sim.flow import NoFlow
-from micropush.sim.simulator import Simulator
+from micropush.config import make
 from micropush.task import curves
-from micropush.task.pushing import FAILURE, SUCCESS, TRUNCATED, PushingTask
+from micropush.task.pushing import FAILURE, SUCCESS, TRUNCATED
 from micropush.task.waypoints import WaypointTracker
 
 
 def test_circle_geometry():
-    w = curves.circle()
+    w = make("curve", "circle")
     assert w.shape == (140, 2)
     assert np.allclose(np.linalg.norm(w, axis=1), 90.0)
     assert np.allclose(w[0], [90.0, 0.0])
@@ -20,7 +20,7 @@ def test_circle_geometry():
 
 
 def test_clover_geometry():
-    w = curves.clover()
+    w = make("curve", "clover")
     assert w.shape == (140, 2)
     assert np.allclose(w[0], 0.0) and np.allclose(w[70], 0.0)  # both lemniscates start at the origin
     # the second half is the first rotated by 90 degrees
@@ -32,7 +32,7 @@ def test_clover_geometry():
 
 
 def test_square_geometry():
-    w = curves.square()
+    w = make("curve", "square")
     assert w.shape == (140, 2)
     assert np.allclose(w[0], [75.0, -75.0])
     for corner, i in (((75, 75), 35), ((-75, 75), 70), ((-75, -75), 105)):
@@ -43,7 +43,7 @@ def test_square_geometry():
 @pytest.mark.parametrize("bad", [2, 0, -5])
 def test_too_few_waypoints_rejected(bad):
     with pytest.raises(ValueError, match="n_waypoints"):
-        curves.circle(n_waypoints=bad)
+        make("curve", "circle", n_waypoints=bad)
 
 
 def test_cte_sign_is_positive_left_of_travel():
@@ -64,7 +64,7 @@ def test_multiple_advances_in_one_step():
 
 
 def test_advances_wrap_and_stop_at_target():
-    w = curves.circle(n_waypoints=8, radius=1.0)
+    w = make("curve", "circle", n_waypoints=8, radius=1.0)
     tr = WaypointTracker(w, reach_radius=5.0)
     tr.reset(3)
     assert tr.update((0.0, 0.0)) == 8 and tr.done
@@ -72,12 +72,12 @@ def test_advances_wrap_and_stop_at_target():
 
 
 def quiet_task(waypoints, **kw):
-    sim = Simulator(flow=NoFlow(), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
-    return PushingTask(sim, waypoints, **kw)
+    sim = make_sim(flow=make("flow", "none"), diffusion_robot=0.0, diffusion_cell=0.0, position_noise=0.0)
+    return make_task(sim, waypoints, **kw)
 
 
 def test_evaluation_reset_is_deterministic_and_behind_the_cell():
-    task = quiet_task(curves.circle())
+    task = quiet_task(make("curve", "circle"))
     obs = task.reset(np.random.default_rng(0))
     assert np.allclose(task.plant.cell, [90.0, 0.0])
     assert task.tracker.index == 1 and obs.index == 1
@@ -89,7 +89,7 @@ def test_evaluation_reset_is_deterministic_and_behind_the_cell():
 
 
 def test_training_reset_randomises_within_ranges():
-    task = quiet_task(curves.clover(), randomize=True)
+    task = quiet_task(make("curve", "clover"), randomize=True)
     starts, gaps = set(), []
     for s in range(50):
         task.reset(np.random.default_rng(s))
@@ -102,7 +102,7 @@ def test_training_reset_randomises_within_ranges():
 
 
 def test_termination_kinds_are_distinct():
-    w = curves.circle()
+    w = make("curve", "circle")
     task = quiet_task(w, max_steps=5)
     task.reset(np.random.default_rng(0))
     outcomes = [task.step(np.zeros(2)).outcome for _ in range(5)]
@@ -124,10 +124,9 @@ def test_termination_kinds_are_distinct():
 
 
 def test_training_plant_ranges_are_drawn_per_reset_from_the_episode_seed():
-    from micropush.sim.flow import PoiseuilleFlow
 
     ranges = {"flow_scale": [1.0, 2.5], "latency_steps": [0, 2], "gain_factor": [0.8, 1.0]}
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True, plant_ranges=ranges)
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"), randomize=True, plant_ranges=ranges)
     draws = []
     for seed in range(40):
         task.reset(np.random.default_rng(seed))
@@ -139,7 +138,7 @@ def test_training_plant_ranges_are_drawn_per_reset_from_the_episode_seed():
     task.reset(np.random.default_rng(7))
     assert task.drawn == draws[7]  # the same seed, the same plant
     # the draws take their own stream: the reset geometry and physics of a seed do not move
-    plain = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), randomize=True)
+    plain = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"), randomize=True)
     a, b = plain.reset(np.random.default_rng(3)), task.reset(np.random.default_rng(3))
     assert np.array_equal(a.p_c, b.p_c) and np.array_equal(a.p_r, b.p_r)
 
@@ -160,7 +159,7 @@ def test_a_waypoint_is_reached_at_exactly_the_reach_radius_and_not_beyond():
 
 
 def test_a_cell_at_one_and_a_half_reach_radii_never_advances_the_task():
-    task = quiet_task(curves.circle(), max_steps=5)
+    task = quiet_task(make("curve", "circle"), max_steps=5)
     task.reset(np.random.default_rng(0))
     goal = task.tracker.goal
     start = task.tracker.index

@@ -11,15 +11,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import torch
+from conftest import make_controller, make_sim, make_task
 
-from micropush.control.mpc import MPCController
+from micropush.config import make
 from micropush.control.policy_file import load_policy, policy_columns
-from micropush.control.resrl import ResidualMPCController
 from micropush.rollout import run_episode
-from micropush.sim.flow import PoiseuilleFlow
-from micropush.sim.simulator import Simulator
-from micropush.task import curves
-from micropush.task.pushing import PushingTask
 
 ROOT = Path(__file__).resolve().parent.parent
 METRICS = ["step", "episodes", "updates", "val_return", "val_success", "val_success_diff", "val_cte", "val_cte_diff",
@@ -58,8 +54,8 @@ def test_smoke_training_writes_a_loadable_policy(tmp_path):
     assert sidecar["config"]["controller"]["policy"] is None  # not the composed default: a training reads none
     test_eval = sidecar["test_eval"]
     assert test_eval["seeds"] == [0, 1] and test_eval["n"] == 2 and 0.0 <= test_eval["progress"] <= 1.0
-    ctl = ResidualMPCController(MPCController(), alpha=0.15, policy=str(out / "policy.pt"))
-    task = PushingTask(Simulator(flow=PoiseuilleFlow()), curves.clover(), max_steps=100)
+    ctl = make_controller("resrl", mpc=make_controller("mpc"), alpha=0.15, policy=str(out / "policy.pt"))
+    task = make_task(make_sim(flow=make("flow", "poiseuille")), make("curve", "clover"), max_steps=100)
     row, _ = run_episode(task, ctl, seed=0, trace=False)
     assert row["steps"] > 0
 
@@ -128,7 +124,7 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     assert [s["from_step"] for s in sidecar["segments"]][0] == 0 and len(sidecar["segments"]) == 2
     # the kill can land between the eval row of step 200 and its checkpoint: then it resumes from 100
     assert sidecar["segments"][1]["from_step"] in (100, 200, 300, 400, 500)
-    assert sidecar["wall_from_step"] == 0 and sidecar["wall_s"] > 0 and sidecar["steps"] == 600
+    assert sidecar["wall_s"] > 0 and sidecar["cpu_s"] > 0 and sidecar["steps"] == 600
 
 
 def test_a_second_training_in_the_same_directory_is_refused(tmp_path):

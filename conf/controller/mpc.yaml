@@ -37,3 +37,10 @@ flow_model: none          # none: the paper's nominal MPC; measured: uses the me
 fast_path: true           # direct Clarabel on the condensed problem (same problem as the cvxpy one, ~20x faster)
 solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
 solver_tol: 1.0e-8        # Clarabel gap and feasibility tolerances (plan within ~5e-3 px/s of the optimum)
+fallback:                 # the PID it falls back to once no plan is left (its gate and way round are the MPC's)
+  v_push: 50.0            # px/s
+  kp: 15.0                # 1/s
+  ki: 2.0                 # 1/s^2
+  kd: 0.3
+  integral_limit: 2.0     # px s
+  orbit_gain: 10.0        # 1/s

@@ -3,7 +3,7 @@
 # flow-aware MPC, the shipped nominally trained ResRL-MPC and each stress-trained policy of
 # experiment=stress_training) on the robustness study's flow axis (the paper's flow and its bounds
 # x1.25-3), on clover (the training curve) and square, circle (unseen), 20 test seeds each.
-#   python -m micropush.run experiment=stress_eval        (150 jobs, 2 at a time; about 15 min)
+#   python -m micropush.run experiment=stress_eval        (15 jobs a contender, 2 at a time; docs/costs.md)
 # A contender whose policy.pt does not exist yet fails in one line; the other jobs' rows are kept.
 mode: eval
 eval:

@@ -90,7 +90,7 @@ def _one(args) -> tuple[int, list[dict] | str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from micropush.results import write_atomic
+    from micropush.atomic import write_atomic
 
     p = argparse.ArgumentParser(prog="python -m micropush.calibration.recovery", description=__doc__.split("\n\n")[0])
     p.add_argument("--datasets", type=int, default=20)

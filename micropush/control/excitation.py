@@ -41,9 +41,9 @@ class ExcitationController(Controller):
         offset: the push's aim off the cell centre, at most this fraction of the contact distance.
     """
 
-    def __init__(self, model: NominalModel, hold_s: float = 0.1, switch_s: float = 1.0, free_s: float = 0.5,
-                 push_s: float = 1.5, speed_min: float = 0.2, speed_max: float = 1.0, spread_deg: float = 90.0,
-                 push_speed: float = 0.6, offset: float = 0.5):
+    def __init__(self, model: NominalModel, *, hold_s: float, switch_s: float, free_s: float,
+                 push_s: float, speed_min: float, speed_max: float, spread_deg: float,
+                 push_speed: float, offset: float):
         super().__init__()
         self.model = model
         dt = float(model.dt)

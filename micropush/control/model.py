@@ -9,7 +9,7 @@ non-null `controller.model.*` values overriding.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -23,21 +23,23 @@ class NominalModel:
 
     Attributes:
         robot_radius, cell_radius: a_r, a_c (px).
-        v_max: the speed the controller plans with (px/s).
+        v_max: the speed the controller plans with (px/s); envelope_eps: its envelope's
+            regulariser (px/s), with which the residual's applied part is computed.
         dt: the control step (s).
         mobility_ratio: mu_r / mu_c of the push model (`weights` gives w_r, w_c).
         flow_coupling_robot, flow_coupling_cell: c_r, c_c of the drift model.
         channel: the channel geometry of the flow model.
     """
 
-    robot_radius: float = 7.0
-    cell_radius: float = 10.0
-    v_max: float = 50.0
-    dt: float = 1.0 / 60.0
-    mobility_ratio: float = 0.25
-    flow_coupling_robot: float = 0.5
-    flow_coupling_cell: float = 1.0
-    channel: Channel = field(default_factory=Channel)
+    robot_radius: float
+    cell_radius: float
+    v_max: float
+    envelope_eps: float
+    dt: float
+    mobility_ratio: float
+    flow_coupling_robot: float
+    flow_coupling_cell: float
+    channel: Channel
 
     @property
     def contact_distance(self) -> float:

@@ -23,6 +23,7 @@ the PID law; `episode_stats()` counts both.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -70,35 +71,39 @@ class MPCController(Controller):
         flow_model: "none" or "measured".
         fast_path: solve with `CondensedFastPath` (True) or through cvxpy's `solve` (False).
         solver_max_iter: Clarabel's iteration limit; solver_tol: its gap and feasibility tolerance.
+        fallback: the gains of the PID it falls back to once no plan is left (`PIDController`'s
+            v_push, kp, ki, kd, integral_limit, orbit_gain).
     """
 
     def __init__(
         self,
-        model: NominalModel | None = None,
-        horizon: int = 6,
-        model_dt: float = 1.0 / 60.0,
-        weight_cell: float = 1.0,
-        weight_robot: float = 0.5,
-        weight_effort: float = 1e-4,
-        weight_smooth: float = 1e-3,
-        v_ref: float = 40.0,
-        path_points: int = 6,
-        aim_distance: float = 5.0,
-        return_gain: float = 10.0,
-        gate_deg: float = 20.0,
-        orbit_angle_deg: float = 40.0,
-        clearance: float = 4.0,
-        orbit_step_deg: float = 40.0,
-        contact_gap: float = 1.5,
-        flow_model: str = "none",
-        fast_path: bool = True,
-        solver_max_iter: int = 50,
-        solver_tol: float = 1e-8,
+        *,
+        model: NominalModel,
+        horizon: int,
+        model_dt: float,
+        weight_cell: float,
+        weight_robot: float,
+        weight_effort: float,
+        weight_smooth: float,
+        v_ref: float,
+        path_points: int,
+        aim_distance: float,
+        return_gain: float,
+        gate_deg: float,
+        orbit_angle_deg: float,
+        clearance: float,
+        orbit_step_deg: float,
+        contact_gap: float,
+        flow_model: str,
+        fast_path: bool,
+        solver_max_iter: int,
+        solver_tol: float,
+        fallback: Mapping[str, float],
     ):
         super().__init__()
         if flow_model not in FLOW_MODELS:
             raise ValueError(f"controller.flow_model={flow_model!r} is not allowed: must be one of {', '.join(FLOW_MODELS)}")
-        self.model = model = model if model is not None else NominalModel()
+        self.model = model
         self.R = model.contact_distance
         self.v_max = float(model.v_max)
         self.w_r, self.w_c = model.weights
@@ -117,7 +122,7 @@ class MPCController(Controller):
                     "tol_feas": solver_tol}
         self.solver_opts = settings
         self.fast = CondensedFastPath(self.problem, settings) if fast_path else None
-        self.pid = PIDController(model, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
+        self.pid = PIDController(model=model, **fallback, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
         # constants of every step (tuples: read-only), built once, not per call

@@ -39,20 +39,21 @@ class PIDController(Controller):
 
     def __init__(
         self,
-        model: NominalModel | None = None,
-        v_push: float = 50.0,
-        kp: float = 15.0,
-        ki: float = 2.0,
-        kd: float = 0.3,
-        integral_limit: float = 2.0,
-        gate_deg: float = 20.0,
-        orbit_angle_deg: float = 40.0,
-        clearance: float = 4.0,
-        orbit_gain: float = 10.0,
-        orbit_step_deg: float = 40.0,
+        *,
+        model: NominalModel,
+        v_push: float,
+        kp: float,
+        ki: float,
+        kd: float,
+        integral_limit: float,
+        gate_deg: float,
+        orbit_angle_deg: float,
+        clearance: float,
+        orbit_gain: float,
+        orbit_step_deg: float,
     ):
         super().__init__()
-        self.model = model = model if model is not None else NominalModel()
+        self.model = model
         self.R = model.contact_distance
         self.v_max, self.v_push = float(model.v_max), float(v_push)
         self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)

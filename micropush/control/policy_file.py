@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from micropush.results import atomic
+from micropush.atomic import atomic
 
 SHIPPED = Path(__file__).resolve().parent.parent / "policies"
 FORMAT_KEYS = ("state_dict", "hidden", "obs_dim")
@@ -218,7 +218,7 @@ def update_sidecar(policy_path: str | os.PathLike, **fields) -> dict:
 def policy_settings(policy_path: str | os.PathLike) -> dict:
     """The residual settings a policy was trained with (gate, observe_flow: bools; nominal: the
     name of the MPC it corrects), from its sidecar; a setting the sidecar does not record is absent
-    (policies before it: gated, 16 inputs, on the paper-flow MPC)."""
+    (then the run's own setting is taken as given)."""
     ctl = (read_sidecar(policy_path) or {}).get("config", {}).get("controller", {})
     for key, kind in (("gate", bool), ("observe_flow", bool), ("nominal", str)):
         if key in ctl and not isinstance(ctl[key], kind):  # "false" would read as True

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from micropush.sim.actuation import ENVELOPE_EPS, envelope
+from micropush.sim.actuation import envelope
 from micropush.task.pushing import TaskObservation
 from micropush.task.waypoints import signed_cte
 
@@ -24,14 +24,14 @@ def obs_dim(observe_flow: bool) -> int:
     return OBS_DIM_FLOW if observe_flow else OBS_DIM
 
 
-def compose(u_mpc: np.ndarray, action: np.ndarray, alpha: float, v_max: float, contact: bool,
-            eps: float = ENVELOPE_EPS, gate: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def compose(u_mpc: np.ndarray, action: np.ndarray, alpha: float, v_max: float, contact: bool, *,
+            eps: float, gate: bool) -> tuple[np.ndarray, np.ndarray]:
     """u = u_mpc + I_ct alpha v_max a (the simulator then applies the shared envelope).
 
     Args:
         u_mpc: nominal command (px/s).
         action: policy action, clipped to [-1, 1]^2.
-        alpha: residual bound fraction; v_max: the envelope (px/s).
+        alpha: residual bound fraction; v_max, eps: the envelope (px/s).
         contact: the contact indicator I_ct gating the residual.
         gate: False for the ablation without the contact gate (the residual acts in every phase).
 

@@ -34,7 +34,7 @@ class ResidualMPCController(Controller):
         alpha: residual bound fraction; 0 gives the MPC exactly (no policy is loaded).
         policy: path to a policy.pt, or the name of a shipped policy; or a `ResidualPolicy`; None:
             no policy (the actions come from outside, through `apply`: the training environment).
-        model: the nominal model (for a factory `mpc`; default: the shipped nominal values).
+        model: the nominal model a factory `mpc` is built with.
         gate: the contact gate (False: the ablation whose residual acts in every phase).
         observe_flow: the policy also sees the measured centreline speed (a 17-d observation).
         unrecorded_policy: accept a policy file without its sidecar (whose alpha, gate and
@@ -43,16 +43,17 @@ class ResidualMPCController(Controller):
             on another one is refused, since its residual corrects that MPC's commands.
     """
 
-    def __init__(self, mpc: MPCController | Callable[..., MPCController], alpha: float = 0.15,
-                 policy: str | ResidualPolicy = "resrl_clover_a015", model: NominalModel | None = None,
-                 gate: bool = True, observe_flow: bool = False, unrecorded_policy: bool = False,
-                 nominal: str = "mpc"):
+    def __init__(self, mpc: MPCController | Callable[..., MPCController], *, alpha: float,
+                 policy: str | ResidualPolicy | None, gate: bool, observe_flow: bool, unrecorded_policy: bool,
+                 nominal: str, model: NominalModel | None = None):
         super().__init__()
-        self.mpc = mpc if isinstance(mpc, MPCController) else mpc(model=model if model is not None else NominalModel())
+        if not isinstance(mpc, MPCController) and model is None:
+            raise TypeError("a factory mpc needs the nominal model it is built with (model=...)")
+        self.mpc = mpc if isinstance(mpc, MPCController) else mpc(model=model)
         self.model = self.mpc.model
         self.alpha, self.v_max = float(alpha), float(self.model.v_max)
         self.gate, self.observe_flow = bool(gate), bool(observe_flow)
-        self.nominal = str(nominal)
+        self.nominal_name = str(nominal)  # (self.nominal is the MPC's command of the step)
         self.policy: ResidualPolicy | None = None
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
@@ -76,8 +77,8 @@ class ResidualMPCController(Controller):
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
             settings = policy_settings(path)
             trained_on = settings.get("nominal", "mpc")
-            if trained_on != self.nominal:
-                raise ValueError(f"controller/nominal={self.nominal} is not allowed with controller.policy={policy!r}: it was "
+            if trained_on != self.nominal_name:
+                raise ValueError(f"controller/nominal={self.nominal_name} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained on controller/nominal={trained_on} (pass controller/nominal={trained_on})")
             for key, value in (("gate", self.gate), ("observe_flow", self.observe_flow)):
                 if key in settings and settings[key] != value:
@@ -89,6 +90,14 @@ class ResidualMPCController(Controller):
         # the control path runs the frozen MLP in numpy: a torch call per step costs more than the net
         self.forward = NumpyPolicy(self.policy) if self.policy is not None else None
         self.residual = np.zeros(2)
+
+    @classmethod
+    def around(cls, mpc: MPCController, *, alpha: float, policy: ResidualPolicy | None, gate: bool,
+               observe_flow: bool) -> "ResidualMPCController":
+        """The residual over a built MPC with a policy in memory, or None (the actions then come
+        through `apply`): how training and its validation run it. No file, so no sidecar to check."""
+        return cls(mpc, alpha=alpha, policy=policy, gate=gate, observe_flow=observe_flow, unrecorded_policy=True,
+                   nominal="")
 
     def reset(self, rng: np.random.Generator) -> None:
         self.mpc.reset(rng)
@@ -122,7 +131,8 @@ class ResidualMPCController(Controller):
     def apply(self, u_mpc: np.ndarray, action: np.ndarray, contact: bool) -> np.ndarray:
         """The command u = u_mpc + I_ct alpha v_max a for the action a in [-1, 1]^2 (before the
         envelope); records the applied residual, the nominal command, the action and the phase."""
-        u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact, gate=self.gate)
+        u, self.residual = compose(u_mpc, action, self.alpha, self.v_max, contact, eps=self.model.envelope_eps,
+                                   gate=self.gate)
         self.nominal = u_mpc
         self.action = np.clip(action, -1.0, 1.0) if (contact or not self.gate) else np.zeros(2)
         self.phase = self.mpc.phase

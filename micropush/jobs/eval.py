@@ -12,10 +12,11 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from micropush.atomic import write_atomic
 from micropush.build import Builder
+from micropush.config import flatten
 from micropush.control.policy_file import policy_columns
-from micropush.progress import Progress, config_key
-from micropush.results import flatten, write_atomic
+from micropush.resume_store import ResumeStore, config_key
 from micropush.rollout import iter_episodes
 from micropush.sweep_report import in_multirun
 from micropush.task.metrics import objective  # noqa: F401  (the sweeper's score, imported from here by the entry point)
@@ -50,18 +51,18 @@ def _terminate(signum, frame):  # SIGTERM as Ctrl-C, so that one handler keeps w
 def evaluate(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> pd.DataFrame:
     """Roll out `eval.episodes` seeded episodes; write episodes.csv (and trace.parquet) atomically.
 
-    Each finished episode is kept as it arrives (micropush.progress). A Ctrl-C or SIGTERM writes
+    Each finished episode is kept as it arrives (micropush.resume_store). A Ctrl-C or SIGTERM writes
     the episodes finished so far, marks the run incomplete (status.json) and exits in one line;
     the same command with eval.resume=true in the same directory runs only the missing seeds and
     writes what an uninterrupted run would have. With eval.resume=true a complete run of the same
     config is kept as it is (a rerun sweep skips its finished jobs)."""
     seeds = [cfg.eval.seed + i for i in range(cfg.eval.episodes)]
     columns = config_columns(cfg, choices)
-    progress = Progress(out_dir, config_key(columns), len(seeds))
-    if cfg.eval.resume and progress.finished(seeds):
+    store = ResumeStore(out_dir, config_key(columns), len(seeds))
+    if cfg.eval.resume and store.finished(seeds):
         print(f"complete already (eval.resume=true): kept {out_dir / 'episodes.csv'}")
         return pd.read_csv(out_dir / "episodes.csv")
-    done = set(progress.start(cfg.eval.resume, seeds))
+    done = set(store.start(cfg.eval.resume, seeds))
     if accepted is not None:
         accepted()
     todo = [s for s in seeds if s not in done]
@@ -81,14 +82,14 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> pd
     try:
         frames = str(out_dir / "frames") if cfg.get("sensing", {}).get("save_frames") else None
         for row, trace in iter_episodes(Builder(cfg), todo, cfg.eval.workers, cfg.eval.trace, frames):
-            progress.add(row, pd.DataFrame(trace) if trace is not None else None)
+            store.add(row, pd.DataFrame(trace) if trace is not None else None)
             bar.update(1)
             n += 1
             if lines and (n % every == 0 or n == len(seeds)):
                 print(f"{label}: {n}/{len(seeds)} episodes, {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         bar.close()
-        n = write_results(progress, seeds, columns, choices, out_dir)
+        n = write_results(store, seeds, columns, choices, out_dir)
         print(f"micropush: interrupted: kept {n} of {len(seeds)} episodes in {out_dir / 'episodes.csv'} (marked "
               f"incomplete in status.json); to finish, rerun with eval.resume=true hydra.run.dir={out_dir}", file=sys.stderr)
         raise Interrupted(130) from None
@@ -96,24 +97,24 @@ def evaluate(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> pd
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     bar.close()
-    write_results(progress, seeds, columns, choices, out_dir)
+    write_results(store, seeds, columns, choices, out_dir)
     return pd.read_csv(out_dir / "episodes.csv")
 
 
-def write_results(progress: Progress, seeds: list[int], columns: dict, choices: dict, out_dir: Path) -> int:
+def write_results(store: ResumeStore, seeds: list[int], columns: dict, choices: dict, out_dir: Path) -> int:
     """episodes.csv (and trace.parquet) from the finished episodes, in seed order; the status says
     whether every seed is in. Returns the number of episodes written."""
-    by_seed = {r["seed"]: r for r in progress.rows()}
+    by_seed = {r["seed"]: r for r in store.rows()}
     finished = [s for s in seeds if s in by_seed]
     episodes = pd.DataFrame([{**columns, "episode": seeds.index(s), **by_seed[s]} for s in finished])
     write_atomic(episodes, out_dir / "episodes.csv")
-    traces = progress.traces(finished)
+    traces = store.traces(finished)
     if traces:
         trace_df = pd.concat(traces, ignore_index=True)
         for g in ("controller", "curve", "flow"):
             trace_df.insert(0, g, choices.get(g))
         write_atomic(trace_df, out_dir / "trace.parquet")
-    progress.finish(len(finished), complete=len(finished) == len(seeds))
+    store.finish(len(finished), complete=len(finished) == len(seeds))
     return len(finished)
 
 

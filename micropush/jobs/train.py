@@ -19,7 +19,7 @@ from micropush.learn.assemble import make_env, make_validation
 from micropush.learn.env import DivergedError
 from micropush.learn.fused_loss import native_bf16
 from micropush.learn.sac import SACTrainer
-from micropush.results import summary_table
+from micropush.summary import summary_table
 
 
 class TrainJobError(ValueError):

@@ -13,6 +13,7 @@ import torch
 
 STATE_FILE = "state.pt"
 LOCK_FILE = "train.lock"
+FORMAT = 2  # of trainer_state; a resume refuses any other rather than guess what a missing record held
 
 
 class InUseError(RuntimeError):
@@ -59,7 +60,8 @@ def save(directory: Path, state: dict, extra: Callable[[Path], None] | None = No
 
 
 def load(directory: Path) -> dict | None:
-    """The saved state, or None when there is no complete checkpoint (falls back to `.old`).
+    """The saved state, or None when there is no complete checkpoint (falls back to `.old`); a
+    checkpoint of another format is refused (ValueError).
 
     A checkpoint is this project's own working state (optimisers, numpy RNG states), loaded with
     `weights_only=False`: it unpickles, so load only checkpoints you wrote. Policies, the files
@@ -68,6 +70,10 @@ def load(directory: Path) -> dict | None:
     for d in (directory, directory.with_name(directory.name + ".old")):
         if (d / STATE_FILE).exists():
             state = torch.load(d / STATE_FILE, weights_only=False)
+            if not isinstance(state, dict) or state.get("format") != FORMAT:
+                found = state.get("format") if isinstance(state, dict) else type(state).__name__
+                raise ValueError(f"{str(d)!r} is not allowed: it holds a checkpoint of format {found!r}, this "
+                                 f"version reads format {FORMAT}; start the training afresh in another train.dir")
             state["_dir"] = d
             return state
     return None
@@ -76,15 +82,14 @@ def load(directory: Path) -> dict | None:
 def trainer_state(trainer) -> dict:
     """Everything a resume of `trainer` (a `micropush.learn.sac.SACTrainer`) needs, but the buffer."""
     return {
-        "step": trainer.step, "episodes": trainer.episodes, "updates": trainer.updates,
+        "format": FORMAT, "step": trainer.step, "episodes": trainer.episodes, "updates": trainer.updates,
         "loss": trainer.loss.state_dict(),
         "opt_actor": trainer.opt_actor.state_dict(), "opt_critic": trainer.opt_critic.state_dict(),
         "opt_alpha": trainer.opt_alpha.state_dict(),
         "obs_norm": trainer.obs_norm.state_dict(), "rew_scale": trainer.rew_scale.state_dict(),
         "rng": trainer.rng.bit_generator.state, "env_rng": trainer.env.episode_stream_state,
         "torch_rng": torch.get_rng_state(), "sample_gen": trainer.sample_gen.get_state(),
-        "log": trainer.log, "val_rows": trainer.val_rows, "wall_s": trainer.wall_s, "wall_from_step": trainer.wall_from_step,
-        "cpu_s": trainer.cpu_s, "cpu_from_step": trainer.cpu_from_step,
+        "log": trainer.log, "val_rows": trainer.val_rows, "wall_s": trainer.wall_s, "cpu_s": trainer.cpu_s,
         "segments": trainer.segments,
     }
 
@@ -96,9 +101,6 @@ def restore_trainer(trainer, state: dict) -> None:
     trainer.opt_actor.load_state_dict(state["opt_actor"])
     trainer.opt_critic.load_state_dict(state["opt_critic"])
     trainer.opt_alpha.load_state_dict(state["opt_alpha"])
-    for opt in (trainer.opt_actor, trainer.opt_critic, trainer.opt_alpha):
-        for group in opt.param_groups:  # checkpoints written before fused Adam carry fused=None
-            group["fused"], group["foreach"] = True, None
     trainer.obs_norm.load_state_dict(state["obs_norm"])
     trainer.rew_scale.load_state_dict(state["rew_scale"])
     trainer.rng.bit_generator.state = state["rng"]
@@ -107,10 +109,5 @@ def restore_trainer(trainer, state: dict) -> None:
     trainer.sample_gen.set_state(state["sample_gen"])
     trainer.buffer.loads(state["_dir"] / "buffer")
     trainer.log = [row for row in state["log"] if row["step"] <= trainer.step]
-    trainer.val_rows = [row for row in state.get("val_rows", []) if row["step"] <= trainer.step]
-    # checkpoints from before these records: the wall time and code of those steps are unknown
-    trainer.wall_s = state.get("wall_s", 0.0)
-    trainer.wall_from_step = state.get("wall_from_step", trainer.step)
-    trainer.cpu_s = state.get("cpu_s", 0.0)
-    trainer.cpu_from_step = state.get("cpu_from_step", trainer.step)
-    trainer.segments = state.get("segments", [{"from_step": 0, "commit": "unrecorded", "loss": "unrecorded"}])
+    trainer.val_rows = [row for row in state["val_rows"] if row["step"] <= trainer.step]
+    trainer.wall_s, trainer.cpu_s, trainer.segments = state["wall_s"], state["cpu_s"], state["segments"]

@@ -39,11 +39,11 @@ class ResidualPushEnv(EnvBase):
     """
 
     def __init__(self, task: PushingTask, mpc: MPCController, alpha: float,
-                 weights: RewardWeights = RewardWeights(), seed: int = 0, gate: bool = True, observe_flow: bool = False):
+                 *, weights: RewardWeights, gate: bool, observe_flow: bool, seed: int = 0):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.task, self.mpc = task, mpc
         # the controller evaluation runs, with the learner's action in place of its policy's
-        self.controller = ResidualMPCController(mpc, alpha, policy=None, gate=gate, observe_flow=observe_flow)
+        self.controller = ResidualMPCController.around(mpc, alpha=alpha, policy=None, gate=gate, observe_flow=observe_flow)
         self.alpha = float(alpha)
         self.v_max = mpc.model.v_max  # the bound alpha v_max and the observation scale are the controller's belief
         self.weights = weights

@@ -37,9 +37,8 @@ def export_checkpoint(run_dir: Path, out: Path | None = None) -> tuple[Path, dic
     trained = read_sidecar(run_dir / "policy.pt") or {}
     sidecar = {**{k: trained[k] for k in ("config", "commit", "command") if k in trained},
                "source": str(run_dir / "checkpoint"), "finished": False, "steps": state["step"],
-               "updates": state["updates"], "episodes": state["episodes"], "segments": state.get("segments"),
-               "wall_s": state.get("wall_s"), "wall_from_step": state.get("wall_from_step"),
-               "cpu_s": state.get("cpu_s"), "cpu_from_step": state.get("cpu_from_step"),
+               "updates": state["updates"], "episodes": state["episodes"], "segments": state["segments"],
+               "wall_s": state["wall_s"], "cpu_s": state["cpu_s"],
                "last_eval": state["log"][-1] if state["log"] else None}
     save_policy(policy, out, sidecar)
     return out, sidecar

@@ -13,14 +13,14 @@ class RewardWeights:
     smoothness (per (px/s / v_max)^2), success and failure terminals. A training builds them from
     the `reward` config group (conf/reward/paper.yaml); the defaults here are the same values."""
 
-    progress: float = 5.0
-    waypoint: float = 3.0
-    track: float = 0.12
-    time: float = 0.002
-    residual: float = 0.005
-    residual_smooth: float = 0.002
-    success: float = 8.0
-    failure: float = 2.0
+    progress: float
+    waypoint: float
+    track: float
+    time: float
+    residual: float
+    residual_smooth: float
+    success: float
+    failure: float
 
 
 def reward(w: RewardWeights, d_prev: float, d_now: float, advances: int, cte: float,

@@ -40,6 +40,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SACLoss, SoftUpdate
 from tqdm import tqdm
 
+from micropush.atomic import write_atomic
 from micropush.control.policy_file import ResidualPolicy, save_policy
 from micropush.learn import checkpoint, provenance
 from micropush.learn.env import DivergedError, ResidualPushEnv
@@ -48,7 +49,6 @@ from micropush.learn.hooks import Hook, default_hooks
 from micropush.learn.networks import make_actor, make_qvalue, policy_from_actor
 from micropush.learn.normalize import ObservationNorm, RewardScale
 from micropush.learn.validation import Validation
-from micropush.results import write_atomic
 from micropush.schema import TrainSchema
 from micropush.sweep_report import in_multirun
 
@@ -125,10 +125,8 @@ class SACTrainer:
         self.step = 0
         self.episodes = 0
         self.updates = 0
-        self.wall_s = 0.0  # training wall time up to the last checkpoint, over all resumed segments (s) ...
-        self.wall_from_step = 0  # ... counted from this step (later than 0 for runs begun before the record)
-        self.cpu_s = 0.0  # the process's CPU time over the same steps (s), counted from cpu_from_step
-        self.cpu_from_step = 0
+        self.wall_s = 0.0  # training wall time up to the last checkpoint, over all resumed segments (s)
+        self.cpu_s = 0.0  # the process's CPU time over the same steps (s)
         # one entry per start or resume: from which step, with which code and loss implementation
         self.segments: list[dict] = []
         self.log: list[dict] = []  # eval.csv: one summary row per validation
@@ -157,8 +155,7 @@ class SACTrainer:
 
     def export(self, path: Path, final_eval: dict) -> None:
         counters = {"steps": self.step, "updates": self.updates, "episodes": self.episodes, "seed": self.cfg.seed,
-                    "wall_s": self.wall_s, "wall_from_step": self.wall_from_step,
-                    "cpu_s": self.cpu_s, "cpu_from_step": self.cpu_from_step}
+                    "wall_s": self.wall_s, "cpu_s": self.cpu_s}
         # building the exported MLP draws torch's RNG: forked, so that exporting changes nothing
         with torch.random.fork_rng(devices=[]):
             save_policy(self.policy(), path, provenance.policy_sidecar(self.meta, self.segments, counters, final_eval))

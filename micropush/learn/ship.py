@@ -25,8 +25,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from micropush.atomic import atomic
 from micropush.control.policy_file import SHIPPED, PolicyFileError, load_policy, read_sidecar, sidecar_path
-from micropush.results import atomic
 
 NAME = re.compile(r"[a-z0-9_]+")
 

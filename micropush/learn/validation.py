@@ -46,7 +46,7 @@ class Cell:
     mpc: MPCController
 
 
-def interval(x: np.ndarray, seed: int, n_resamples: int = 2000) -> tuple[float, float]:
+def interval(x: np.ndarray, seed: int, n_resamples: int) -> tuple[float, float]:
     """95% percentile-bootstrap interval of the mean of `x` (NaN for no data; the point for no
     spread): micropush.stats.bootstrap_ci, the studies' own, on the stream of `seed`."""
     x = np.asarray(x, dtype=float)
@@ -70,7 +70,7 @@ class Validation:
     """
 
     def __init__(self, cells: Sequence[Cell], seeds: Sequence[int], alpha: float, gate: bool, observe_flow: bool,
-                 weights: RewardWeights, v_max: float, seed: int = 0, n_resamples: int = 2000):
+                 weights: RewardWeights, v_max: float, *, seed: int, n_resamples: int):
         self.cells, self.seeds = list(cells), [int(s) for s in seeds]
         self.alpha, self.gate, self.observe_flow = float(alpha), bool(gate), bool(observe_flow)
         self.weights, self.v_max = weights, float(v_max)
@@ -81,8 +81,8 @@ class Validation:
         `policy=None`: the MPC alone (alpha = 0 reproduces it exactly)."""
         rows = []
         for cell in self.cells:
-            controller = (ResidualMPCController(cell.mpc, 0.0) if policy is None else
-                          ResidualMPCController(cell.mpc, self.alpha, policy, gate=self.gate, observe_flow=self.observe_flow))
+            controller = ResidualMPCController.around(cell.mpc, alpha=0.0 if policy is None else self.alpha, policy=policy,
+                                                      gate=self.gate, observe_flow=self.observe_flow)
             meter = ReturnMeter(self.weights, self.v_max)
             for s in self.seeds:
                 row, _ = run_episode(cell.task, controller, s, trace=False, meters=[meter])

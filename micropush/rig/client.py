@@ -113,8 +113,7 @@ class RemoteController(Controller):
         zero_after: see deadline_s.
     """
 
-    def __init__(self, conn: Connection, deadline_s: float | None = None, timeout_s: float = 10.0, zero_after: int = 6,
-                 measured=None):
+    def __init__(self, conn: Connection, deadline_s: float | None, timeout_s: float, zero_after: int, measured=None):
         super().__init__()
         self.conn, self.deadline_s, self.timeout_s, self.zero_after = conn, deadline_s, float(timeout_s), int(zero_after)
         self.measured = measured  # () -> a camera tracker's measurements, or None: send the seen state

@@ -27,7 +27,8 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from micropush.results import flatten, write_atomic
+from micropush.atomic import write_atomic
+from micropush.config import flatten
 
 # what must be the same on both sides for the served task to be the emulator's
 SHARED = ("curve", "task")
@@ -60,7 +61,7 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     """Run eval.episodes episodes against the server; returns the run directory."""
     from micropush.build import build_task
     from micropush.jobs.eval import config_columns, write_results
-    from micropush.progress import Progress, config_key
+    from micropush.resume_store import ResumeStore, config_key
     from micropush.rig.client import Connection, RemoteController, ServerError
     from micropush.serve import ServeError, fresh_dir, run_config
 
@@ -93,8 +94,8 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         out.mkdir(parents=True, exist_ok=True)
         (out / ".hydra").mkdir(exist_ok=True)
         OmegaConf.save(run, out / ".hydra" / "config.yaml")
-        progress = Progress(out, config_key(columns), len(seeds))
-        progress.start(False, seeds)
+        store = ResumeStore(out, config_key(columns), len(seeds))
+        store.start(False, seeds)
         mode = "lockstep" if rig.lockstep else f"real time, {1.0 / dt:g} fps, deadline {deadline * 1e3:.3g} ms"
         print(f"micropush.rig: {len(seeds)} episode(s) against {info.get('controller')} at {rig.server} ({mode})"
               + (f"; the server's config differs in {', '.join(differ[:6])}{' ...' if len(differ) > 6 else ''}"
@@ -103,12 +104,12 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         previous = signal.signal(signal.SIGTERM, _terminate)
         try:
             for seed in seeds:
-                timing.append(_episode(task, remote, seed, cfg, progress, dt))
+                timing.append(_episode(task, remote, seed, cfg, store, dt))
         except KeyboardInterrupt:
             print(f"micropush.rig: interrupted after {len(timing)} of {len(seeds)} episode(s)", flush=True)
         finally:
             signal.signal(signal.SIGTERM, previous)
-        done = write_results(progress, seeds, columns, choices, out)
+        done = write_results(store, seeds, columns, choices, out)
         write_atomic(pd.DataFrame(timing), out / "rig.csv")
         _recordings(out, run)
     finally:
@@ -128,7 +129,7 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def _episode(task, remote, seed: int, cfg: DictConfig, progress, dt: float) -> dict:
+def _episode(task, remote, seed: int, cfg: DictConfig, store, dt: float) -> dict:
     from micropush.rig.client import ServerError
     from micropush.rollout import Episode
 
@@ -150,7 +151,7 @@ def _episode(task, remote, seed: int, cfg: DictConfig, progress, dt: float) -> d
         raise ServerError(f"seed {seed}: the server judged {remote.server_outcome!r}, this rig {outcome!r}: the two "
                           "do not serve the same task")
     row = episode.row()
-    progress.add(row, pd.DataFrame(episode.trace_columns()) if episode.trace is not None else None)
+    store.add(row, pd.DataFrame(episode.trace_columns()) if episode.trace is not None else None)
     rtt = np.asarray(remote.rtt) * 1e3 if remote.rtt else np.full(1, np.nan)
     return {"seed": seed, "outcome": outcome, "server_outcome": remote.server_outcome, "server_agrees": agrees,
             **remote.counts, "late_share": remote.counts["late"] / max(1, remote.counts["frames"]),

@@ -167,7 +167,7 @@ def read_workbook(path: str | os.PathLike, px_size: float = UM_PER_PX, fps: floa
 
 def write_workbook(df: pd.DataFrame, meta: dict, path: str | os.PathLike) -> Path:
     """A recording as a MagScope workbook (um, image frame: y down, Alpha = -heading), atomically."""
-    from micropush.results import atomic
+    from micropush.atomic import atomic
 
     px = float(meta.get("px_size_um", UM_PER_PX))
     origin = meta.get("origin_um") or (0.0, 0.0)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from micropush.results import atomic, write_atomic
+from micropush.atomic import atomic, write_atomic
 
 COLUMNS = ("t", "frame", "robot_x", "robot_y", "cell_x", "cell_y", "robot_ok", "cell_ok", "heading", "freq")
 OPTIONAL = ("u_x", "u_y", "flow_speed", "waypoint")

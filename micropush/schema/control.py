@@ -29,18 +29,24 @@ class NominalModelSchema:
 
 
 @dataclass
-class PIDSchema:
-    _target_: str = "micropush.control.pid.PIDController"
-    model: NominalModelSchema = field(default_factory=NominalModelSchema)
+class PIDGainsSchema:
+    """The PID's gains: controller=pid's, and controller.fallback of the MPC (the PID it falls back to)."""
+
     v_push: float = _v(ge=0, unit="px/s")
     kp: float = _v(ge=0, unit="1/s")
     ki: float = _v(ge=0, unit="1/s^2")
     kd: float = _v(ge=0)
     integral_limit: float = _v(ge=0, unit="px s")
+    orbit_gain: float = _v(gt=0, unit="1/s")
+
+
+@dataclass
+class PIDSchema(PIDGainsSchema):
+    _target_: str = "micropush.control.pid.PIDController"
+    model: NominalModelSchema = field(default_factory=NominalModelSchema)
     gate_deg: float = _v(gt=0, le=180, unit="deg")
     orbit_angle_deg: float = _v(gt=0, le=180, unit="deg")
     clearance: float = _v(ge=0, unit="px")
-    orbit_gain: float = _v(gt=0, unit="1/s")
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
 
 
@@ -89,13 +95,14 @@ class MPCSchema:
     fast_path: bool = MISSING
     solver_max_iter: int = _v(ge=1, le=100_000)
     solver_tol: float = _v(gt=0)
+    fallback: PIDGainsSchema = field(default_factory=PIDGainsSchema)
 
 
 @dataclass
 class ResRLSchema:
     _target_: str = "micropush.control.resrl.ResidualMPCController"
     mpc: MPCSchema = MISSING
-    nominal: str = _v(choices=("mpc", "mpc_stress"))  # which MPC `mpc` is: set by controller/nominal=<option>
+    nominal: str = MISSING  # which MPC `mpc` is: set only by controller/nominal=<option> (run.precheck)
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
     alpha: float = _v(ge=0, le=1)
     policy: str = MISSING

@@ -33,10 +33,10 @@ class CameraSensing:
             accel_sigma, meas_sigma.
     """
 
-    def __init__(self, microscope: Microscope, frame_rate: float = 60.0, latency: int = 0, drop: float = 0.0,
-                 locator: str = "opencv", crop: int = 48, robot_depth: float = 0.35, cell_depth: float = 0.06,
-                 search_after: int = 3, accel_sigma: float = 600.0, meas_sigma: float = 0.15,
-                 save_frames: bool = False):
+    def __init__(self, microscope: Microscope, *, frame_rate: float, latency: int, drop: float,
+                 locator: str, crop: int, robot_depth: float, cell_depth: float,
+                 search_after: int, accel_sigma: float, meas_sigma: float,
+                 save_frames: bool):
         self.microscope = microscope
         self.frame_rate, self.latency, self.drop = float(frame_rate), int(latency), float(drop)
         self.tracking = {"locator": locator, "crop": int(crop), "robot_depth": float(robot_depth),
@@ -55,7 +55,8 @@ class CameraSensing:
         self.microscope.reset(render_rng)
         self.dt = float(plant.dt)
         self.a_r, self.a_c = float(plant.robot_radius), float(plant.cell_radius)
-        self.tracker = Tracker(self.microscope, self.a_r, self.a_c, self.dt, self.microscope.exposure, **self.tracking)
+        self.tracker = Tracker(self.microscope, self.a_r, self.a_c, self.dt, exposure=self.microscope.exposure,
+                               **self.tracking)
         self._history: deque = deque(maxlen=self.latency + 2)
         self.frames = []
         self.frame_count = 0

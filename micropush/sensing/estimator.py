@@ -60,7 +60,7 @@ class ConstantVelocityKalman:
         meas_sigma: default position measurement noise (px), for a locate without its own.
     """
 
-    def __init__(self, dt: float, accel_sigma: float = 400.0, meas_sigma: float = 0.2):
+    def __init__(self, dt: float, accel_sigma: float, meas_sigma: float):
         self.dt, self.q, self.r = float(dt), float(accel_sigma) ** 2, float(meas_sigma) ** 2
         self.x = np.zeros(4)
         self.p = self.c = 0.0

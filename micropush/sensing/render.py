@@ -38,7 +38,7 @@ class FieldOfView:
         width, height: field of view (image px); px_size: um per image px.
     """
 
-    def __init__(self, width: int = 640, height: int = 480, px_size: float = UM_PER_PX):
+    def __init__(self, width: int, height: int, px_size: float):
         self.width, self.height, self.px_size = int(width), int(height), float(px_size)
         self.scale = UM_PER_PX / self.px_size
         self.x0, self.y0 = (self.width - 1) / 2.0, (self.height - 1) / 2.0
@@ -72,11 +72,11 @@ class Microscope(FieldOfView):
         blur_samples: positions averaged over the exposure.
     """
 
-    def __init__(self, width: int = 640, height: int = 480, px_size: float = UM_PER_PX, bit_depth: int = 8, background: float = 0.75,
-                 vignetting: float = 0.15, drift: float = 0.03, drift_period: float = 20.0, psf_sigma: float = 1.2,
-                 exposure: float = 0.005, robot_contrast: float = 0.7, cell_contrast: float = 0.12,
-                 ring_contrast: float = 0.25, ring_width: float = 0.8, full_well: float = 10000.0,
-                 read_noise: float = 1.0, blur_samples: int = 3):
+    def __init__(self, *, width: int, height: int, px_size: float, bit_depth: int, background: float,
+                 vignetting: float, drift: float, drift_period: float, psf_sigma: float,
+                 exposure: float, robot_contrast: float, cell_contrast: float,
+                 ring_contrast: float, ring_width: float, full_well: float,
+                 read_noise: float, blur_samples: int):
         if bit_depth not in (8, 12):
             raise ValueError(f"sensing.bit_depth={bit_depth!r} is not allowed: use 8 or 12")
         super().__init__(width, height, px_size)

@@ -28,7 +28,7 @@ class StateSensing:
         velocity_filter_tau: the velocity filter's time constant (s).
     """
 
-    def __init__(self, position_noise: float = 0.25, velocity_filter_tau: float = 0.1):
+    def __init__(self, position_noise: float, velocity_filter_tau: float):
         self.sigma_p, self.tau = float(position_noise), float(velocity_filter_tau)
         self.filter: VelocityFilter | None = None
         self._noise: NormalStream | None = None

@@ -50,9 +50,9 @@ class Tracker:
         accel_sigma: the filters' white acceleration (px/s^2); meas_sigma: their measurement noise (px).
     """
 
-    def __init__(self, fov, robot_radius: float, cell_radius: float, dt: float, exposure: float = 0.0,
-                 locator: str = "opencv", crop: int = 48, robot_depth: float = 0.35, cell_depth: float = 0.06,
-                 search_after: int = 3, accel_sigma: float = 600.0, meas_sigma: float = 0.15):
+    def __init__(self, fov, robot_radius: float, cell_radius: float, dt: float, *, exposure: float,
+                 locator: str, crop: int, robot_depth: float, cell_depth: float,
+                 search_after: int, accel_sigma: float, meas_sigma: float):
         if locator not in LOCATORS:
             raise ValueError(f"sensing.locator={locator!r} is not allowed: use one of {', '.join(LOCATORS)}")
         self.fov, self.dt, self.exposure = fov, float(dt), float(exposure)

@@ -12,11 +12,8 @@ from collections import deque
 
 import numpy as np
 
-V_MAX = 50.0  # px/s, the paper's shared envelope
-ENVELOPE_EPS = 1e-6  # px/s, the paper's epsilon
 
-
-def envelope(u: np.ndarray, v_max: float = V_MAX, eps: float = ENVELOPE_EPS) -> np.ndarray:
+def envelope(u: np.ndarray, v_max: float, eps: float) -> np.ndarray:
     """Clip a planar command to the shared speed envelope: u * min(1, v_max / (|u| + eps)).
 
     Args:
@@ -61,7 +58,7 @@ class Actuator:
             commands before the first.
     """
 
-    def __init__(self, v_max: float = V_MAX, eps: float = ENVELOPE_EPS, k_f: float = 3.85, latency_steps: int = 0):
+    def __init__(self, v_max: float, eps: float, k_f: float, latency_steps: int):
         if int(latency_steps) != latency_steps or latency_steps < 0:
             raise ValueError(f"simulator.latency_steps={latency_steps!r} is not allowed: must be an integer >= 0")
         self.v_max, self.eps, self.k_f = float(v_max), float(eps), float(k_f)

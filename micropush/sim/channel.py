@@ -15,9 +15,9 @@ class Channel:
     """A straight channel of half-width R (px) whose centreline passes through (0, y0) along the
     axis d = (cos, sin) of `axis_deg`."""
 
-    half_width: float = 200.0
-    centreline_y: float = 0.0
-    axis_deg: float = 0.0
+    half_width: float
+    centreline_y: float
+    axis_deg: float
     dx: float = field(init=False, repr=False)
     dy: float = field(init=False, repr=False)
 

@@ -31,8 +31,8 @@ from micropush.sim.noise import NormalStream
 class Flow:
     """Channel geometry and the spatial profile; subclasses evolve the centreline speed."""
 
-    def __init__(self, half_width: float = 200.0, centreline_y: float = 0.0, axis_deg: float = 0.0,
-                 scale: float = 1.0):
+    def __init__(self, *, half_width: float, centreline_y: float, axis_deg: float,
+                 scale: float):
         if not scale >= 0:
             raise ValueError(f"flow.scale={scale} is not allowed: must be >= 0")
         self.channel = Channel(half_width, centreline_y, axis_deg)
@@ -71,7 +71,7 @@ class NoFlow(Flow):
 class ConstantFlow(Flow):
     """A steady flow: u_k = scale * `speed` (px/s) at every step."""
 
-    def __init__(self, speed: float = 5.0, **channel):
+    def __init__(self, *, speed: float, **channel):
         super().__init__(**channel)
         self.constant = float(speed)
         self.speed = self.scale * self.constant
@@ -141,7 +141,7 @@ class PoiseuilleFlow(Flow):
         sigma: noise intensity of the target at scale 1 (px/s per sqrt(s)).
     """
 
-    def __init__(self, u_min: float = -10.8, u_max: float = 10.8, tau: float = 1.2, sigma: float = 2.0, **channel):
+    def __init__(self, *, u_min: float, u_max: float, tau: float, sigma: float, **channel):
         super().__init__(**channel)
         if not u_min <= u_max:
             raise ValueError(f"flow.u_min={u_min} must be <= flow.u_max={u_max}")
@@ -172,7 +172,7 @@ class TurningPoiseuilleFlow(PoiseuilleFlow):
         angle_sigma: noise intensity of the angle's target (deg per sqrt(s)).
     """
 
-    def __init__(self, angle_range_deg: float = 45.0, angle_tau: float = 1.2, angle_sigma: float = 20.0, **kw):
+    def __init__(self, *, angle_range_deg: float, angle_tau: float, angle_sigma: float, **kw):
         super().__init__(**kw)
         self.angle_range_deg, self.angle_tau, self.angle_sigma = float(angle_range_deg), float(angle_tau), float(angle_sigma)
         self.turn = RelaxationProcess(-angle_range_deg, angle_range_deg, angle_tau, angle_sigma)

@@ -14,14 +14,14 @@ def _check_n(n_waypoints: int) -> int:
     return int(n_waypoints)
 
 
-def circle(n_waypoints: int = 140, radius: float = 90.0) -> np.ndarray:
+def circle(n_waypoints: int, radius: float) -> np.ndarray:
     """Circle of `radius` px, counter-clockwise from (radius, 0)."""
     n = _check_n(n_waypoints)
     t = 2.0 * np.pi * np.arange(n) / n
     return radius * np.stack([np.cos(t), np.sin(t)], axis=1)
 
 
-def clover(n_waypoints: int = 140, a: float = 50.0, b: float = 50.0) -> np.ndarray:
+def clover(n_waypoints: int, a: float, b: float) -> np.ndarray:
     """Two orthogonal lemniscates joined at the origin (the paper's training curve).
 
     gamma0(t) = [a sin t, b sin t cos t] for t in [0, 2 pi), then R90 gamma0(t); half of the
@@ -36,7 +36,7 @@ def clover(n_waypoints: int = 140, a: float = 50.0, b: float = 50.0) -> np.ndarr
     return np.concatenate([g0, g1])
 
 
-def square(n_waypoints: int = 140, side: float = 150.0) -> np.ndarray:
+def square(n_waypoints: int, side: float) -> np.ndarray:
     """Square of `side` px, counter-clockwise from the corner (side/2, -side/2); corners are waypoints."""
     n = _check_n(n_waypoints)
     if n % 4:
@@ -58,20 +58,20 @@ def tangents(waypoints: np.ndarray, closed: bool = True) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- families
-def ellipse(n_waypoints: int = 140, a: float = 100.0, b: float = 50.0) -> np.ndarray:
+def ellipse(n_waypoints: int, a: float, b: float) -> np.ndarray:
     """Ellipse of semi-axes a (x) and b (y) px, counter-clockwise from (a, 0), resampled by arc length."""
     t = np.linspace(0.0, 2.0 * np.pi, 2000, endpoint=False)
     return resample(np.stack([a * np.cos(t), b * np.sin(t)], axis=1), _check_n(n_waypoints))
 
 
-def lemniscate(n_waypoints: int = 140, a: float = 90.0) -> np.ndarray:
+def lemniscate(n_waypoints: int, a: float) -> np.ndarray:
     """Figure-eight (lemniscate of Gerono) of half-width a px: [a sin t, a sin t cos t], from the
     crossing at the origin, resampled by arc length."""
     t = np.linspace(0.0, 2.0 * np.pi, 4000, endpoint=False)
     return resample(np.stack([a * np.sin(t), a * np.sin(t) * np.cos(t)], axis=1), _check_n(n_waypoints))
 
 
-def rose(n_waypoints: int = 140, petals: int = 5, radius: float = 90.0, inner: float = 0.5) -> np.ndarray:
+def rose(n_waypoints: int, petals: int, radius: float, inner: float) -> np.ndarray:
     """A rose of `petals` lobes, r(t) = radius (inner + (1 - inner) (1 + cos(petals t)) / 2): the
     lobes reach `radius` px and the valleys `inner` radius (0-1), which keeps the curve off the
     origin so that it stays pushable; counter-clockwise, resampled by arc length."""
@@ -84,7 +84,7 @@ def rose(n_waypoints: int = 140, petals: int = 5, radius: float = 90.0, inner: f
     return resample(np.stack([r * np.cos(t), r * np.sin(t)], axis=1), _check_n(n_waypoints))
 
 
-def rounded_polygon(n_waypoints: int = 140, sides: int = 3, radius: float = 90.0, corner_radius: float = 20.0) -> np.ndarray:
+def rounded_polygon(n_waypoints: int, sides: int, radius: float, corner_radius: float) -> np.ndarray:
     """Regular polygon of `sides` with circumradius `radius` px and corners rounded to
     `corner_radius` px, counter-clockwise, resampled by arc length."""
     if int(sides) != sides or sides < 3:
@@ -121,8 +121,8 @@ UM_PER_PX = 0.345
 MAX_FILE_BYTES = 50_000_000
 
 
-def from_file(path: str, n_waypoints: int = 140, units: str = "px", closed: bool = True, centre: bool = False,
-              fit: float | None = None) -> np.ndarray:
+def from_file(path: str, *, n_waypoints: int, units: str, closed: bool, centre: bool,
+              fit: float | None) -> np.ndarray:
     """A curve from a CSV (columns x, y, with or without a header) or a .npy (N, 2) file.
 
     Args:

@@ -28,7 +28,7 @@ class WaypointTracker:
         closed: the list is a loop; an open one ends at its last waypoint (no wrap-around).
     """
 
-    def __init__(self, waypoints: np.ndarray, reach_radius: float = 2.0, target: int | None = None,
+    def __init__(self, waypoints: np.ndarray, reach_radius: float, target: int | None = None,
                  closed: bool = True):
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.n = len(self.waypoints)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from micropush.results import atomic, write_atomic
+from micropush.atomic import atomic, write_atomic
 
 STATUS = "status.json"
 
@@ -57,7 +57,7 @@ def read_status(run_dir: Path) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-class Progress:
+class ResumeStore:
     """The finished episodes of one run directory."""
 
     def __init__(self, run_dir: Path, key: str, total: int):
