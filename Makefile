@@ -28,15 +28,17 @@ setup: $(STAMP) ## create .venv and install micropush with its pinned dependenci
 run: $(STAMP) ## run the main job on its defaults (python -m micropush.run)
 	$(BIN)/python -m micropush.run
 
-test: $(STAMP) ## run the default test suite (no slow tests); fails if no test ran
-	@$(PYTEST) -m "not slow" -q; rc=$$?; \
+# the suite on every core: tests one at a time per worker, an idle worker taking a waiting test
+XDIST   := -n auto --dist worksteal
+test: $(STAMP) ## run the default test suite (no slow tests) on every core; fails if no test ran
+	@$(PYTEST) -m "not slow" -q $(XDIST); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests"; exit 1; fi; exit $$rc
 
 lint: $(STAMP) ## ruff: syntax errors, pyflakes and import order (pyproject's [tool.ruff])
 	$(BIN)/ruff check .
 
-test-slow: $(STAMP) ## run only the slow tests
-	@$(PYTEST) -m slow -q; rc=$$?; \
+test-slow: $(STAMP) ## run only the slow tests (on every core)
+	@$(PYTEST) -m slow -q $(XDIST); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no slow tests"; exit 1; fi; exit $$rc
 
 mutants: $(STAMP) ## mutation check: apply each one-line bug of tests/mutants.py, run the tests aimed at it, restore; prints the kill rate

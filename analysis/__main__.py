@@ -1,5 +1,5 @@
 """`python -m analysis <study|all> <run|publish|tables|figures>`: each stage of each study of
-analysis.studies, the one place the studies are declared (`python -m analysis list` names them)."""
+analysis.studies (`python -m analysis list` names them)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from analysis.studies import RESULTS, STUDIES
+from analysis.collect import RESULTS
+from analysis.studies import STUDIES
 
 STAGES = ("run", "publish", "tables", "figures")
 
@@ -21,10 +22,13 @@ def fail(message: str) -> None:
 
 
 def publish(study) -> None:
-    """The study's rows (and its trainings' logs) into analysis/results, with its publish flags."""
+    """The study's rows (and its trainings' logs) into analysis/results, as the study says."""
     from analysis import publish as publisher
 
-    publisher.main([study.name, study.sweep, *study.publish, "--out", str(RESULTS)])
+    how = study.publish
+    for path in publisher.publish_eval(study.name, [study.sweep], list(how.trace_seeds), RESULTS, how.format, how.keep,
+                                       how.phases):
+        print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
     if study.trainings is not None:
         subdir, pattern = study.trainings
         if any(Path("runs/train").glob(f"{pattern}/eval.csv")):

@@ -25,11 +25,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
-from analysis.figures import validation_curves  # noqa: E402
-from analysis.render import ci_cells, write  # noqa: E402
+from analysis.collect import collect, steps_label  # noqa: E402
+from analysis.render import ci_cells, validation_curves, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
-from analysis.stress import steps_label  # noqa: E402
+from analysis.study import Publish, Study  # noqa: E402
 
 ALPHAS = (0.05, 0.15, 0.30)
 TASKS = ("clover",)
@@ -143,3 +142,16 @@ def draw(roots, base_root: Path, training: Path | None, tables: Path | None, fig
     if figures is not None and training is not None:
         training_figure(training, figures)
     return shown(t)
+
+
+def _draw(results: Path, tables: Path | None, figures: Path | None) -> None:
+    training = results / "training"
+    draw([results / "alpha_sweep"], results / "main_table", training if training.exists() else None, tables, figures)
+
+
+STUDIES = (
+    Study("alpha_sweep", "the paper's alpha sweep: ResRL-MPC trained on clover per alpha, 20 seeds each",
+          tables=lambda results, out: _draw(results, out, None), figures=lambda results, out: _draw(results, None, out),
+          sweep="runs/alpha_sweep", publish=Publish(keep="controller.alpha,policy.protocol,policy.seed"),
+          trainings=("training", "clover_alpha*"), needs=("main_table",)),
+)

@@ -25,6 +25,7 @@ from omegaconf import OmegaConf
 from analysis.collect import collect
 from analysis.render import bars, ci_cells, facets, save, write
 from analysis.stats import bootstrap_ci, keyed_rng
+from analysis.study import Publish, Study
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 RESIDUALS = ("residual_s0", "residual_s1", "residual_s2")
@@ -186,3 +187,15 @@ def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path |
         axes[0][0].legend(fontsize=8)
         axes[0][0].set_title("On the hidden rig: built for the nominal plant, or for the calibrated one", fontsize=9)
         save(fig, figures, "calibration")
+
+
+def _draw(results: Path, tables: Path | None, figures: Path | None) -> None:
+    root = results / "calibration"
+    draw([root], root / "fit.json", tables, figures, root / "recovery.csv")
+
+
+STUDIES = (
+    Study("calibration", "the sim-to-real recipe: controllers built for the nominal and the calibrated plant, on a hidden rig",
+          tables=lambda results, out: _draw(results, out, None), figures=lambda results, out: _draw(results, None, out),
+          sweep="runs/calibration", publish=Publish(format="parquet", keep="recipe.name"), failed_jobs_ok=True),
+)

@@ -1,11 +1,12 @@
 """Collect every `episodes.csv` (or a published study's `episodes.parquet`) under run directories
-into one tidy table."""
+into one tidy table; the jobs that failed; what a study swept; a contender's method."""
 
 from __future__ import annotations
 
 import argparse
 import hashlib
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -14,6 +15,8 @@ import pandas as pd
 from micropush.resume_store import read_status
 
 MANIFEST = "manifest.json"
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "analysis" / "results"  # the committed tidy results every table and figure is drawn from
 
 
 def refuse(message: str) -> None:
@@ -70,6 +73,67 @@ def collect(*roots: str | Path) -> pd.DataFrame:
     if not frames:
         raise SystemExit(f"no episodes.csv under {', '.join(map(str, roots))}")
     return pd.concat(frames, ignore_index=True)
+
+
+def swept(study: str, key: str) -> list[str]:
+    """The values of `key` that the study's experiment (conf/experiment/<study>.yaml) sweeps, in its
+    order: what the study ran is what its tables and figures list."""
+    from omegaconf import OmegaConf
+
+    params = OmegaConf.load(ROOT / "conf" / "experiment" / f"{study}.yaml").hydra.sweeper.params
+    return [v.strip() for v in str(params[key]).split(",")]
+
+
+FAILED_COLUMNS = ["job", "controller", "curve", "overrides", "reason"]
+
+
+def failed_jobs(roots) -> pd.DataFrame:
+    """The jobs that left an error.txt, one row each: the job's directory name, its controller and
+    curve, its own overrides (`overrides.yaml`: whatever keys its sweep varied, a contender, a
+    flow scale, an alpha, a snapshot) and the last line of its reason; a published study's
+    failed.csv is read back as it is."""
+    from omegaconf import OmegaConf
+
+    rows = []
+    for root in roots:
+        for listed in sorted(Path(root).rglob("failed.csv")):  # a published study's record of its failed jobs
+            rows += pd.read_csv(listed).to_dict("records")
+        for err in sorted(Path(root).rglob("error.txt")):
+            job, hydra_dir = err.parent, err.parent / ".hydra"
+            row = {"job": job.name, "overrides": "", "reason": ""}
+            if (hydra_dir / "hydra.yaml").exists():
+                choices = OmegaConf.load(hydra_dir / "hydra.yaml").hydra.runtime.choices
+                row.update(controller=choices.get("controller"), curve=choices.get("curve"))
+            else:  # only the directory's name, N_controller_curve
+                parts = job.name.split("_")
+                row.update(controller="_".join(parts[1:-1]) or None, curve=parts[-1] if len(parts) >= 3 else None)
+            if (hydra_dir / "overrides.yaml").exists():
+                row["overrides"] = " ".join(map(str, OmegaConf.load(hydra_dir / "overrides.yaml")))
+            lines = [line.strip() for line in err.read_text().splitlines() if line.strip()]
+            row["reason"] = lines[-1] if lines else ""
+            rows.append(row)
+    return pd.DataFrame(rows, columns=FAILED_COLUMNS)
+
+
+# the stress studies' reference contenders (conf/contender): the paper-flow MPC, and the MPC given
+# the residual's chance, its own parameters tuned under the same stress
+BASE = "mpc"
+TUNED = "mpc_stress"
+
+
+def method_of(contender: str) -> str:
+    """A contender's method: its name without the training-seed suffix (stress_a030_s2 -> stress_a030)."""
+    return re.sub(r"_s\d+$", "", contender)
+
+
+def steps_label(rows: pd.DataFrame) -> str:
+    if "policy.steps" not in rows or rows["policy.steps"].isna().all():
+        return "-"
+    steps = rows.groupby("contender")["policy.steps"].first()
+    total = rows.groupby("contender")["policy.total_steps"].first()
+    # a snapshot whose sidecar does not say its total (one exported before it carried the config)
+    return ", ".join(f"{int(s) // 1000}k" + (" of ?" if pd.isna(t) else "" if s >= t else f" of {int(t) // 1000}k")
+                     for s, t in zip(steps, total))
 
 
 def main() -> None:

@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
 
 from analysis.render import save  # noqa: E402
+from analysis.study import Study  # noqa: E402
 from micropush.config import CONF_DIR, compose_config  # noqa: E402
 
 
@@ -42,3 +43,11 @@ def draw(out: Path) -> None:
     fig.suptitle("reference curves (workspace [-200, 200]^2 px; start waypoint and direction in green)", fontsize=8)
     fig.tight_layout()
     save(fig, out, "curves")
+
+
+def _figures(results: Path, out: Path) -> None:
+    matplotlib.rcdefaults()  # drawn in matplotlib's own style, not the seaborn theme of the studies before it
+    draw(out)
+
+
+STUDIES = (Study("curves", "the reference curves of conf/curve (no experiment)", figures=_figures),)

@@ -26,10 +26,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.collect import collect
+from analysis.collect import collect, method_of
 from analysis.render import ci_cells, write
-from analysis.stats import N_BOOT, cube, keyed_rng, mean_stat, stratified_bootstrap
-from analysis.stress import cells, method_of
+from analysis.stats import N_BOOT, cells, cube, keyed_rng, mean_stat, stratified_bootstrap
+from analysis.study import Publish, Study
 
 PHASES = ("approach", "around", "push")
 AT_BOUND = 0.99  # |action| on an axis from which the residual counts as at its bound alpha * v_max
@@ -152,3 +152,10 @@ def draw(roots, tables: Path | None) -> pd.DataFrame:
     if tables is not None:
         write(t, tables / "gating", LEGEND)
     return t
+
+
+STUDIES = (
+    Study("gating", "where the residual acts: MPC, gated and ungated residuals x 4 flows x 3 curves, traced",
+          tables=lambda results, out: draw([results / "gating"], out), sweep="runs/gating",
+          publish=Publish(format="parquet", phases=True), blas_pin=True),
+)

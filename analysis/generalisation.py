@@ -19,12 +19,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
-from analysis.render import bars, save, write  # noqa: E402
-from analysis.tables import comparison, failed_jobs, fmt, legend  # noqa: E402
+from analysis.collect import collect, failed_jobs, swept  # noqa: E402
+from analysis.render import bars, comparison_cells, comparison_legend, save, write  # noqa: E402
+from analysis.stats import comparison  # noqa: E402
+from analysis.study import Study  # noqa: E402
 
-CURVES = ["ellipse", "lemniscate", "rose", "rounded_polygon", "circle_small", "circle_large"]
-CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
+CURVES = swept("generalisation", "curve")
+CONTROLLERS = swept("generalisation", "controller")
 
 
 def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
@@ -32,9 +33,10 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     sns.set_theme(style="whitegrid", context="paper")
     df = collect(*roots)
     curves = [c for c in CURVES if c in set(df.curve)]
-    table = fmt(comparison(df, "resrl", CONTROLLERS, curves, failed_jobs(roots)))
+    table = comparison_cells(comparison(df, "resrl", CONTROLLERS, curves, failed_jobs(roots)))
     if tables is not None:
-        write(table, tables / "generalisation", legend("resrl") + " Curves none of the controllers was tuned or trained on.")
+        write(table, tables / "generalisation",
+              comparison_legend("resrl") + " Curves none of the controllers was tuned or trained on.")
     if figures is None:
         return table
     order = [c for c in CONTROLLERS if c in set(df.controller)]
@@ -50,3 +52,10 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     fig.tight_layout(rect=(0, 0, 1, 0.92))
     save(fig, figures, "generalisation")
     return table
+
+
+STUDIES = (
+    Study("generalisation", "4 controllers x 6 unseen curves x 20 seeds",
+          tables=lambda results, out: draw([results / "generalisation"], out, None),
+          figures=lambda results, out: draw([results / "generalisation"], None, out), sweep="runs/generalisation"),
+)

@@ -24,10 +24,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
+from analysis.collect import BASE, TUNED, collect, method_of  # noqa: E402
 from analysis.render import band, ci_cells, save, write  # noqa: E402
-from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
-from analysis.stress import BASE, GROUPS, TUNED, method_of  # noqa: E402
+from analysis.stats import GROUPS, N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
+from analysis.study import Publish, Study  # noqa: E402
 
 SCALES = (1.5, 2.0)
 
@@ -175,3 +175,12 @@ def draw(roots, base_root: Path, tables: Path | None, figures: Path | None) -> p
     if figures is not None:
         figure(t, float(base.success.mean()), figures)
     return shown(t)
+
+
+STUDIES = (
+    Study("learning_curve", "each training's validation snapshots on the stress test cells",
+          tables=lambda results, out: draw([results / "learning_curve"], results / "stress_eval", out, None),
+          figures=lambda results, out: draw([results / "learning_curve"], results / "stress_eval", None, out),
+          sweep="runs/learning_curve", publish=Publish(format="parquet", keep="controller.policy"), blas_pin=True,
+          needs=("stress_eval",)),
+)

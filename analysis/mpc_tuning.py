@@ -23,6 +23,7 @@ import pandas as pd
 from analysis.collect import collect
 from analysis.render import ci_cells, write
 from analysis.stats import bootstrap_ci, keyed_rng
+from analysis.study import Publish, Study
 from micropush.task.metrics import objective
 
 # the parameters each tuning searched (conf/experiment/<controller>_tuning.yaml)
@@ -72,3 +73,15 @@ def draw(roots, tables: Path | None, references=(), controller: str = "mpc") -> 
     if tables is not None:
         write(shown, tables / f"{controller}_tuning", note)
     return shown
+
+
+STUDIES = (
+    Study("mpc_tuning", "the nominal MPC's own parameters tuned under the stress randomisation (Optuna trials)",
+          tables=lambda results, out: draw([results / "mpc_tuning"], out, [results / "mpc_reference"]),
+          sweep="runs/mpc_tuning", publish=Publish(format="parquet"), blas_pin=True, needs=("mpc_reference",)),
+    Study("pid_tuning", "the PID's own parameters tuned under the stress randomisation (Optuna trials, the MPC's budget)",
+          tables=lambda results, out: draw([results / "pid_tuning"], out, [results / "mpc_reference"], controller="pid"),
+          sweep="runs/pid_tuning", publish=Publish(format="parquet"), blas_pin=True, needs=("mpc_reference",)),
+    Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
+          sweep="runs/mpc_reference", publish=Publish(keep="controller"), blas_pin=True),
+)

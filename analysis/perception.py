@@ -22,6 +22,7 @@ import pandas as pd
 from analysis.collect import collect
 from analysis.render import band, bars, ci_cells, facets, save, write
 from analysis.stats import bootstrap_ci, keyed_rng
+from analysis.study import Publish, Study
 
 CONTROLLERS = {  # conf/contender option -> its label
     "pid": "PID",
@@ -166,3 +167,15 @@ def draw_optics(roots: list[Path], tables: Path | None, figures: Path | None) ->
         axes[0][0].tick_params(axis="x", labelrotation=30, labelsize=7)
         axes[0][0].legend(fontsize=8)
         save(fig, figures, "perception_optics")
+
+
+STUDIES = (
+    Study("perception", "5 controllers with state sensing and a camera (60, 24 fps; 0-3 frames late) x 2 flows x 20 seeds",
+          tables=lambda results, out: draw([results / "perception"], out, None),
+          figures=lambda results, out: draw([results / "perception"], None, out),
+          sweep="runs/perception", publish=Publish(format="parquet"), blas_pin=True),
+    Study("perception_optics", "the tracker's error and misses under 9 optics (blur, noise, contrast), the PID x 5 seeds",
+          tables=lambda results, out: draw_optics([results / "perception_optics"], out, None),
+          figures=lambda results, out: draw_optics([results / "perception_optics"], None, out),
+          sweep="runs/perception_optics"),
+)

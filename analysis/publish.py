@@ -24,10 +24,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.collect import collect
+from analysis.collect import RESULTS, collect, failed_jobs, write_manifest
 from micropush.atomic import write_atomic
 
-RESULTS = Path(__file__).resolve().parent / "results"
 ORDER = ["controller", "curve", "controller.alpha", "train.seed", "seed"]
 
 
@@ -62,8 +61,6 @@ def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, colum
 
 def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
                  fmt: str = "csv", keep: str | None = None, phases: bool = False) -> list[Path]:
-    from analysis.tables import failed_jobs
-
     dest = out / study
     episodes = collect(*roots)
     if phases:  # each run's per-phase columns, from its own trace (analysis.gating)
@@ -80,8 +77,6 @@ def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path
     for stale in ("episodes.csv", "episodes.parquet"):  # one episode file per study
         (dest / stale).unlink(missing_ok=True)
     written = [write_atomic(episodes, dest / f"episodes.{fmt}")]
-    from analysis.collect import write_manifest
-
     written.append(write_manifest(written[0], study, len(episodes)))
     written.append(write_atomic(failed_jobs(roots), dest / "failed.csv"))
     frames = [pd.read_parquet(f) for root in roots for f in sorted(Path(root).rglob("trace.parquet"))]

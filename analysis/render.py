@@ -1,5 +1,6 @@
 """Rendering, once for every study: a table as Markdown and LaTeX, a figure as PNG and PDF, and
-the figures' shared pieces (a grid of panels, a line with its interval band).
+the figures' shared pieces (a grid of panels, a line with its interval band, bars with the
+tables' intervals, a training's validation curves, the per-curve comparison's cells).
 
 Both writers give the same bytes for the same input (no dates in the PDF), so `make tables
 figures` on a fresh clone redraws the committed files exactly.
@@ -14,6 +15,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
+
+from analysis.stats import METRICS, N_BOOT  # noqa: E402
 
 WRITTEN: list[str] = []  # the figures saved by this process, by name
 
@@ -96,3 +99,71 @@ def ci_cells(t: pd.DataFrame, name: str, digits: int = 2, sign: bool = False, st
     if status is not None:
         cells = [c if s == "ok" else s for c, s in zip(cells, status)]
     return cells
+
+
+def comparison_cells(table: pd.DataFrame) -> pd.DataFrame:
+    """Metric columns as 'mean [lo, hi]'; status text for missing and failed cells."""
+    out = table[[c for c in table.columns if c in ("curve", "controller", "alpha", "n")]].copy()
+    if "n" in out:
+        out["n"] = [str(int(v)) if pd.notna(v) else "" for v in table["n"]]
+    for name in METRICS:
+        if name in table:
+            out[name] = ci_cells(table, name, 3)
+    for c in ("p_success_method_better", "p_cte_method_better"):
+        if c in table:
+            out[c] = [f"{v:.2f}" if pd.notna(v) else "" for v in table[c]]
+    if "status" in table:
+        for i, st in enumerate(table.status):
+            if st != "ok":
+                for name in METRICS:
+                    out.loc[out.index[i], name] = st
+    return out
+
+
+def comparison_legend(method: str | None = None) -> str:
+    """What the columns mean; written under the Markdown table and as the LaTeX caption."""
+    text = (f"Mean [95% percentile-bootstrap CI over seeds, {N_BOOT} resamples]. time_succ (s) and "
+            "cte_succ (px, mean |CTE| over the episode) over successful episodes only; progress is the "
+            "fraction of waypoints reached.")
+    if method:
+        text += (f" p_success_method_better / p_cte_method_better: the probability, over bootstrap resamples of the "
+                 f"paired seeds, that {method}'s mean success is higher (mean CTE lower, every episode counted) than "
+                 "the row's; ties count one half, so 0.50 when both succeed on every seed.")
+    return text
+
+
+SEED_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))  # line style and marker of a group's n-th training
+
+
+def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note: str, group=None) -> None:
+    """The paired validation of trainings (eval.csv rows with val_* columns, micropush.learn.validation):
+    success, CTE and completion-time differences from the MPC alone, with their 95% intervals; the
+    MPC alone is zero. `logs`: label -> log; `group(label)`: what trainings share a colour (their
+    training seeds, told apart by line style and marker); None: a colour each."""
+    import seaborn as sns
+
+    group = group or (lambda label: label)
+    metrics = (("success", "success - MPC"), ("cte", "mean |CTE| - MPC (px)"), ("time", "completion time - MPC (s)"))
+    fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.4))
+    groups = list(dict.fromkeys(group(label) for label in logs))
+    colours = dict(zip(groups, sns.color_palette("tab10", n_colors=max(len(groups), 1))))
+    seen: dict[str, int] = {}
+    for label, log in logs.items():
+        g = group(label)
+        ls, marker = SEED_STYLES[seen.setdefault(g, 0) % len(SEED_STYLES)]
+        seen[g] += 1
+        for ax, (m, _) in zip(axes, metrics):
+            x = log.step / 1000
+            band(ax, x, log[f"val_{m}_diff"], log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], colours[g], label,
+                 ms=2.5, alpha=0.08, ls=ls, marker=marker)
+    for ax, (_, title) in zip(axes, metrics):
+        ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label="MPC alone")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("training steps (thousands)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    rows = -(-len(labels) // 6)  # the legend below the panels, six entries a row
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, 0.035))
+    fig.text(0.5, 0.005, note, ha="center", fontsize=7)
+    fig.tight_layout(rect=(0, 0.04 + 0.045 * rows, 1, 1))
+    save(fig, out, name)

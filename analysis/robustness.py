@@ -22,12 +22,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
+from analysis.collect import collect, swept  # noqa: E402
 from analysis.render import band, ci_cells, facets, save, write  # noqa: E402
 from analysis.stats import N_BOOT, bootstrap_ci, keyed_rng, paired_bootstrap_ci  # noqa: E402
+from analysis.study import Publish, Study  # noqa: E402
 from micropush.task.pushing import FAILED  # noqa: E402
 
-CONTROLLERS = ["pid", "mpc", "mpc_measured", "resrl"]
+CONTROLLERS = swept("robustness", "controller")
 # each axis in the figure's order, its label, and the level the paper's conditions correspond to
 AXES = {
     "flow_scale": ("flow scale (x the paper's bounds and noise)", 1.0),
@@ -140,3 +141,11 @@ def draw(roots, tables: Path | None, figures: Path | None) -> pd.DataFrame:
     if figures is not None:
         figure(t, figures)
     return shown(t)
+
+
+STUDIES = (
+    Study("robustness", "4 controllers x clover, square x 21 stress levels x 20 seeds",
+          tables=lambda results, out: draw([results / "robustness"], out, None),
+          figures=lambda results, out: draw([results / "robustness"], None, out),
+          sweep="runs/robustness", publish=Publish(format="parquet")),
+)

@@ -9,6 +9,9 @@
   (paired difference), `recovered_share` (share of a reference's gain) and `prob_improvement`
   (rliable's P(X > Y) over runs).
 - `keyed_rng`: each cell's bootstrap stream, named by what it is for.
+- `comparison`: the per-curve comparison of controllers (the main table's, the held-out curves'):
+  each metric's interval per cell and, against a method, `p_mean_better`.
+- `cells`: the stress studies' test grid (flow scale x curve group) of each method.
 
 Intervals are 95% percentile intervals over N_BOOT resamples.
 """
@@ -16,6 +19,7 @@ Intervals are 95% percentile intervals over N_BOOT resamples.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 import pandas as pd
@@ -128,3 +132,52 @@ def prob_improvement(x, base):
     xs, bs = x.mean(axis=3), base.mean(axis=3)[:, :, :1]  # (n, tasks, runs), (n, tasks, 1)
     p = (xs > bs).astype(float) + 0.5 * (xs == bs)
     return p.mean(axis=(1, 2))
+
+
+METRICS = {"success": "success", "time_succ": "completion_time_s", "cte_succ": "cte_mean", "progress": "progress"}
+SUCCESS_ONLY = ("time_succ", "cte_succ")
+
+
+def cell_stats(episodes: pd.DataFrame, rng: np.random.Generator) -> dict:
+    """n and each metric with its CI for one cell (time and CTE over successful episodes)."""
+    episodes = episodes.sort_values("seed", kind="stable") if "seed" in episodes else episodes  # resamples index rows
+    out = {"n": len(episodes)}
+    ok = episodes[episodes.success == 1]
+    for name, col in METRICS.items():
+        src = ok if name in SUCCESS_ONLY else episodes
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = bootstrap_ci(src[col].to_numpy(), rng)
+    return out
+
+
+def comparison(df: pd.DataFrame, method: str, controllers: list[str], curves: list[str], failed: pd.DataFrame,
+               seed: int = 0) -> pd.DataFrame:
+    rows = []
+    for curve in curves:
+        for ctl in controllers:
+            cell = df[(df.curve == curve) & (df.controller == ctl)]
+            row = {"curve": curve, "controller": ctl}
+            if ((failed.controller == ctl) & (failed.curve == curve)).any():
+                row["status"] = "failed"
+            elif cell.empty:
+                row["status"] = "missing"
+            else:
+                rng = cell_rng(seed, cell)
+                row |= {"status": "ok", **cell_stats(cell, rng)}
+                base_rows = df[(df.curve == curve) & (df.controller == method)]
+                if ctl != method and not base_rows.empty:
+                    row["p_success_method_better"] = p_mean_better(base_rows, cell, "success", True, rng)
+                    row["p_cte_method_better"] = p_mean_better(base_rows, cell, "cte_mean", False, rng)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}  # the stress studies' curve groups
+
+
+def cells(df: pd.DataFrame, methods) -> Iterator[tuple[str, float, str, tuple[str, ...], pd.DataFrame]]:
+    """(method, flow scale, curve group, its curves, every method's rows there) for each method of
+    `methods` present in `df`, in the table's order; `df` has a `method` column."""
+    for method in [m for m in methods if m in set(df.method)]:
+        for scale in sorted(df["flow.scale"].unique()):
+            for group, tasks in GROUPS.items():
+                yield method, scale, group, tasks, df[(df["flow.scale"] == scale) & df.curve.isin(tasks)]

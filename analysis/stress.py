@@ -18,8 +18,6 @@ thing of: their paired success difference, with both methods' training seeds res
 
 from __future__ import annotations
 
-import re
-from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib
@@ -29,11 +27,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
-from analysis.figures import validation_curves  # noqa: E402
-from analysis.render import band, ci_cells, facets, save, write  # noqa: E402
+from analysis.collect import BASE, TUNED, collect, method_of, steps_label  # noqa: E402
+from analysis.render import band, ci_cells, facets, save, validation_curves, write  # noqa: E402
 from analysis.stats import (  # noqa: E402
+    GROUPS,
     N_BOOT,
+    cells,
     cube,
     keyed_rng,
     mean_diff,
@@ -42,6 +41,7 @@ from analysis.stats import (  # noqa: E402
     recovered_share,
     stratified_bootstrap,
 )
+from analysis.study import Publish, Study  # noqa: E402
 
 # method (a contender without its training-seed suffix) -> label, in the table's order
 METHODS = {
@@ -63,12 +63,9 @@ METHODS = {
     "pid_stress": "PID tuned under stress",
     "stress_a030_lean": "ResRL-MPC, stress training (a=0.30), train=lean",
 }
-GROUPS = {"clover": ("clover",), "unseen": ("square", "circle")}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
-BASE = "mpc"
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
 MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
-TUNED = "mpc_stress"  # the MPC given the residual's chance: its own parameters tuned under the same stress
 # read against MAIN too: the ablations and the cheaper training protocol of the same residual
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
              "stress_a030_nogate_fast", "stress_a030_flowobs_fast", "stress_a030_lean")
@@ -83,29 +80,6 @@ FIGURES = {
     "stress_tuned": ("pid", "pid_stress", BASE, TUNED, "stress_a030_fast", "stress_a030_tuned_lean",
                      "stress_a030_flowobs_fast", "stress_a030_flowobs_tuned_lean"),
 }
-
-
-def method_of(contender: str) -> str:
-    return re.sub(r"_s\d+$", "", contender)
-
-
-def steps_label(rows: pd.DataFrame) -> str:
-    if "policy.steps" not in rows or rows["policy.steps"].isna().all():
-        return "-"
-    steps = rows.groupby("contender")["policy.steps"].first()
-    total = rows.groupby("contender")["policy.total_steps"].first()
-    # a snapshot whose sidecar does not say its total (one exported before it carried the config)
-    return ", ".join(f"{int(s) // 1000}k" + (" of ?" if pd.isna(t) else "" if s >= t else f" of {int(t) // 1000}k")
-                     for s, t in zip(steps, total))
-
-
-def cells(df: pd.DataFrame, methods) -> Iterator[tuple[str, float, str, tuple[str, ...], pd.DataFrame]]:
-    """(method, flow scale, curve group, its curves, every method's rows there) for each method of
-    `methods` present in `df`, in the table's order; `df` has a `method` column."""
-    for method in [m for m in methods if m in set(df.method)]:
-        for scale in sorted(df["flow.scale"].unique()):
-            for group, tasks in GROUPS.items():
-                yield method, scale, group, tasks, df[(df["flow.scale"] == scale) & df.curve.isin(tasks)]
 
 
 def table(df: pd.DataFrame) -> pd.DataFrame:
@@ -303,3 +277,12 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
         if training is not None:
             training_figure(training, figures)
     return shown(t)
+
+
+STUDIES = (
+    Study("stress_eval", "every contender on the flow axis x clover, square, circle x 20 seeds",
+          tables=lambda results, out: draw([results / "stress_eval"], results / "stress_training", out, None),
+          figures=lambda results, out: draw([results / "stress_eval"], results / "stress_training", None, out),
+          sweep="runs/stress_eval", publish=Publish(format="parquet", keep="contender"),
+          trainings=("stress_training", "stress_*"), blas_pin=True, failed_jobs_ok=True),
+)

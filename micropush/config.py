@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from micropush.schema import TrainSchema, register
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+register()  # the schemas the YAML files name (schema/...), for whoever composes CONF_DIR
 
 
 def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
@@ -53,9 +54,24 @@ def _option_node(group: str, option: str | None) -> DictConfig:
     return node
 
 
+def option_node(group: str, option: str | None = None) -> DictConfig:
+    """The node `group=option` composes to (None: the group's default option; read-only), also from
+    inside a running Hydra app (a job that builds another option of a group: the training's
+    validation curves)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        from hydra import compose
+
+        node = compose(config_name="config", overrides=[] if option is None else [f"{group}={option}"])[group]
+        OmegaConf.set_readonly(node, True)
+        return node
+    return _option_node(group, option)
+
+
 def option_values(group: str, option: str | None = None) -> dict:
     """The values `group=option` sets (None: the group's default option), resolved, as plain data."""
-    return OmegaConf.to_container(_option_node(group, option), resolve=True)
+    return OmegaConf.to_container(option_node(group, option), resolve=True)
 
 
 @lru_cache(maxsize=None)
@@ -84,7 +100,7 @@ def make(group: str, option: str | None = None, /, **kwargs: Any) -> Any:
         kwargs.setdefault("model", nominal())
     if group == "simulator" and isinstance(kwargs.get("flow"), str):
         kwargs["flow"] = make("flow", kwargs["flow"])
-    node = _option_node(group, option)
+    node = option_node(group, option)
     missing = {k: kwargs.pop(k) for k in list(kwargs) if k in node and OmegaConf.is_missing(node, k)}
     if missing:  # a value the option leaves to the user (a file curve's path)
         node = OmegaConf.merge(node, missing)

@@ -110,9 +110,6 @@ MUTANTS = (
            "x = np.clip((np.asarray(obs, dtype=np.float64) - self.mean) * self.inv_std, -self.clip, self.clip).astype(np.float32)",
            ("tests/test_resrl.py",)),
     # learning
-    Mutant("reward time weight +10%", "micropush/learn/reward.py",
-           "time: float = 0.002", "time: float = 0.0022",
-           ("tests/test_resrl.py",)),
     Mutant("reward config's time weight +10%", "conf/reward/paper.yaml",
            "time: 0.002 ", "time: 0.0022",
            ("tests/test_resrl.py",)),

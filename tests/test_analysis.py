@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.stats import bootstrap_ci, p_mean_better
-from analysis.tables import comparison, failed_jobs
+from analysis.collect import failed_jobs
+from analysis.stats import bootstrap_ci, comparison, p_mean_better
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -102,7 +102,7 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
            "task.max_steps=120", "eval.progress=false", f"hydra.sweep.dir={sweep}"]
     assert subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300).returncode == 0
     out = tmp_path / "tables"
-    p = subprocess.run([sys.executable, "-m", "analysis.tables", str(sweep), "--out", str(out), "--method", "mpc",
+    p = subprocess.run([sys.executable, "-m", "analysis.main_table", str(sweep), "--tables", str(out), "--method", "mpc",
                         "--curves", "circle,square"], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     md = (out / "comparison.md").read_text()
@@ -111,13 +111,13 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
     tex = (out / "comparison.tex").read_text()
     assert "\\toprule" in tex and "\\caption{" in tex and "time\\_succ" in tex and "95\\%" in tex  # compiles
     figs = tmp_path / "figs"
-    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(sweep), "--out", str(figs)],
+    p = subprocess.run([sys.executable, "-m", "analysis.main_table", str(sweep), "--figures", str(figs)],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     for name in ("quantitative", "rollouts", "snapshot", "poiseuille"):
         assert (figs / f"{name}.png").exists() and (figs / f"{name}.pdf").exists()
     again = tmp_path / "figs_again"  # the same runs give the same bytes (seeded CIs, no PDF date)
-    p = subprocess.run([sys.executable, "-m", "analysis.figures", "--runs", str(sweep), "--out", str(again)],
+    p = subprocess.run([sys.executable, "-m", "analysis.main_table", str(sweep), "--figures", str(again)],
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     for f in ("quantitative.png", "quantitative.pdf", "rollouts.pdf"):

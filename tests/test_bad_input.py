@@ -1,5 +1,6 @@
 """Bad input gets one line that names the bad value, and a refused run writes nothing."""
 
+import json
 import os
 import subprocess
 import sys
@@ -121,8 +122,6 @@ def files(d: Path) -> None:
     import numpy as np
 
     np.save(d / "structured.npy", np.zeros(4, dtype=[("x", "f8"), ("y", "f8")]))
-    import json
-
     sidecar = json.loads(shipped.with_suffix(".json").read_text())
     for name, edit in (("nanweights", "weights"), ("hugehidden", "hidden"), ("listsidecar", "list"), ("strgate", "gate")):
         (d / name).mkdir()
@@ -147,12 +146,27 @@ def refuse(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
                           timeout=300, env=env)
 
 
+def refuse_all(cases: list[list[str]], cwd: Path) -> list[subprocess.CompletedProcess]:
+    """Each command line as `python -m micropush.run` runs it, forked from one interpreter that
+    imported the project once (tests/forked_cli.py): the same code path, argv, cwd and exit status,
+    without a Python start-up per line."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.run([sys.executable, str(ROOT / "tests" / "forked_cli.py"), "micropush.run"], cwd=cwd, env=env,
+                       input=json.dumps([{"args": args, "cwd": str(cwd)} for args in cases]), capture_output=True,
+                       text=True, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return [subprocess.CompletedProcess(args, r["returncode"], r["stdout"], r["stderr"])
+            for args, r in zip(cases, json.loads(p.stdout))]
+
+
 def test_each_bad_input_gets_one_line_naming_it_and_writes_nothing(tmp_path):
     files(tmp_path)
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    # three through a Python of their own, the rest forked from one that imported the project once
     with ThreadPoolExecutor(2) as pool:
-        results = list(pool.map(lambda case: refuse(case[0], tmp_path), BAD))
-    for (args, named), p in zip(BAD, results):
+        own = list(pool.map(lambda case: refuse(case[0], tmp_path), BAD[:3]))
+    results = own + refuse_all([args for args, _ in BAD[3:]], tmp_path)
+    for (args, named), p in zip(BAD, results, strict=True):
         lines = [line for line in p.stderr.splitlines() if line.strip()]
         assert p.returncode != 0, (args, p.stdout[-500:])
         assert len(lines) == 1 and lines[0].startswith("micropush: error: "), (args, p.stderr[-2000:])

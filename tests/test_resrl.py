@@ -363,10 +363,10 @@ def test_the_reward_weights_are_the_papers():
 
     from micropush.config import compose_config
 
-    # the reward group a training builds its weights from, and the dataclass's defaults
-    for w in (instantiate(compose_config(["mode=train"]).reward), make("reward", "paper")):
-        assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
-        assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
+    # the reward group a training builds its weights from (conf/reward/paper.yaml: the one place)
+    w = instantiate(compose_config(["mode=train"]).reward)
+    assert (w.progress, w.waypoint, w.track, w.time) == (5.0, 3.0, 0.12, 0.002)
+    assert (w.residual, w.residual_smooth, w.success, w.failure) == (0.005, 0.002, 8.0, 2.0)
     w = make("reward", "paper")
     z = np.zeros(2)
     # a step that moves nothing costs exactly the time penalty; each other term one at a time

@@ -4,8 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis.collect import method_of
 from analysis.stats import cube, mean_diff, mean_stat, prob_improvement, recovered_share, stratified_bootstrap
-from analysis.stress import method_of, table
+from analysis.stress import table
 
 
 def test_method_pools_training_seeds():
@@ -147,7 +148,7 @@ def test_publish_keeps_the_committed_rows_of_contenders_it_could_not_rerun(tmp_p
 
 
 def test_steps_label_says_of_how_many_steps_a_snapshot_is():
-    from analysis.stress import steps_label
+    from analysis.collect import steps_label
 
     rows = pd.DataFrame({"contender": ["a", "b", "c"], "policy.steps": [500000, 265000, 265000],
                          "policy.total_steps": [500000, 500000, np.nan]})

@@ -8,6 +8,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.build import build_nominal_mpc, build_task, nominal_model
+from micropush.config import option_node
 from micropush.learn.env import ResidualPushEnv
 from micropush.learn.reward import RewardWeights
 from micropush.learn.validation import Cell, Validation
@@ -24,13 +25,13 @@ def make_env(cfg: DictConfig, randomize: bool = True, seed: int = 0) -> Residual
 
 
 def make_validation(cfg: DictConfig, weights: RewardWeights) -> Validation:
-    """`train.validation` built: per cell a task on its curve (the built-in one at its defaults) at
+    """`train.validation` built: per cell a task on its curve (curve=<name> as shipped) at
     its flow scale, evaluation resets and no plant randomisation, and the nominal MPC."""
     v = cfg.train.validation
     cells = []
     for cell in v.cells:
         plant = OmegaConf.merge(cfg, {"flow": {"scale": float(cell.flow_scale)}})  # a new config: cfg is never written
-        task = build_task(plant, curve=OmegaConf.create({"_target_": f"micropush.task.curves.{cell.curve}"}))
+        task = build_task(plant, curve=option_node("curve", cell.curve))
         cells.append(Cell(f"{cell.curve}_{cell.flow_scale:g}", task, build_nominal_mpc(plant)))
     model = nominal_model(cfg)
     return Validation(cells, range(v.seed, v.seed + v.episodes), cfg.controller.alpha, cfg.controller.gate,

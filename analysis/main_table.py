@@ -1,14 +1,15 @@
-"""The paper's figures from run files (PNG and PDF): seaborn / matplotlib, seconds to redraw.
+"""The main comparison (Sec. VI-A): PID, MPC, the flow-aware MPC and ResRL-MPC on circle, clover
+and square under the paper's flow, 20 seeds each (experiment=main_table).
 
-    python -m analysis.figures --runs <eval sweep dirs> --out figures/
-    (make figures: --runs analysis/results/main_table; the alpha sweep's training figure is
-    analysis.alpha_sweep's)
+Its table, the per-curve comparison with 95% bootstrap intervals over seeds and, for success and
+CTE, the probability that a method beats each other controller on paired seeds (missing or failed
+cells of the grid reported as such): tables/comparison.{md,tex}. Its figures: quantitative
+(success, completion time, CTE, progress with the tables' intervals), rollouts (reference and
+executed cell paths, tracking error, flow and cell speed; one seed), snapshot (one instant, drawn
+by the viewer's scene) and poiseuille (the flow profile at the bounds of the centreline speed).
 
-- quantitative: success, completion time, CTE and progress per curve and controller, 95% CIs;
-- rollouts: per curve, reference (dashed) and executed cell paths per controller; tracking error
-  with the failure threshold, flow speed and cell speed over time (one seed);
-- snapshot: one instant of an episode, drawn by the viewer's scene (micropush.scene);
-- poiseuille: the flow profile across the channel at the bounds of the centreline speed.
+    python -m analysis.main_table RUNS... [--tables DIR] [--figures DIR] [--method resrl]
+                                  [--controllers pid,mpc,...] [--curves circle,clover,square]
 """
 
 from __future__ import annotations
@@ -24,13 +25,15 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect  # noqa: E402
-from analysis.render import WRITTEN, band, bars, facets, save  # noqa: E402
+from analysis.collect import collect, failed_jobs, swept  # noqa: E402
+from analysis.render import WRITTEN, bars, comparison_cells, comparison_legend, facets, save, write  # noqa: E402
+from analysis.stats import comparison  # noqa: E402
+from analysis.study import Publish, Study  # noqa: E402
 from micropush.scene import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
 from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
-ORDER = ["pid", "mpc", "mpc_measured", "resrl"]
-CURVES = ["circle", "clover", "square"]
+ORDER = swept("main_table", "controller")
+CURVES = swept("main_table", "curve")
 
 
 def traces(roots) -> pd.DataFrame:
@@ -105,8 +108,12 @@ def snapshot(tr: pd.DataFrame, ep: pd.DataFrame, out: Path, curve: str = "clover
 
 
 def poiseuille(ep: pd.DataFrame, out: Path) -> None:
-    half = float(ep["flow.half_width"].iloc[0]) if "flow.half_width" in ep else 200.0
-    u_max = float(ep["flow.u_max"].dropna().iloc[0]) if "flow.u_max" in ep and ep["flow.u_max"].notna().any() else 10.8
+    """The flow profile across the channel at the runs' own bounds of the centreline speed."""
+    half = float(ep["flow.half_width"].iloc[0])
+    if "flow.u_max" not in ep or ep["flow.u_max"].isna().all():
+        print("poiseuille: the runs have no time-varying flow (flow.u_max): not drawn")
+        return
+    u_max = float(ep["flow.u_max"].dropna().iloc[0])
     y = np.linspace(-half, half, 201)
     fig, ax = plt.subplots(figsize=(4, 4))
     profile = np.array([poiseuille_profile(v / half) for v in y])
@@ -120,52 +127,17 @@ def poiseuille(ep: pd.DataFrame, out: Path) -> None:
     save(fig, out, "poiseuille")
 
 
-SEED_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))  # line style and marker of a group's n-th training
+def draw_tables(roots, tables: Path | None, method: str = "resrl", controllers=tuple(ORDER),
+                curves=tuple(CURVES)) -> pd.DataFrame:
+    """The comparison table into `tables` (None: not written); returns it."""
+    comp = comparison_cells(comparison(collect(*roots), method, list(controllers), list(curves), failed_jobs(roots)))
+    if tables is not None:
+        write(comp, tables / "comparison", comparison_legend(method))
+    return comp
 
 
-def validation_curves(logs: dict[str, pd.DataFrame], out: Path, name: str, note: str, group=None) -> None:
-    """The paired validation of trainings (eval.csv rows with val_* columns, micropush.learn.validation):
-    success, CTE and completion-time differences from the MPC alone, with their 95% intervals; the
-    MPC alone is zero. `logs`: label -> log; `group(label)`: what trainings share a colour (their
-    training seeds, told apart by line style and marker); None: a colour each."""
-    group = group or (lambda label: label)
-    metrics = (("success", "success - MPC"), ("cte", "mean |CTE| - MPC (px)"), ("time", "completion time - MPC (s)"))
-    fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.4))
-    groups = list(dict.fromkeys(group(label) for label in logs))
-    colours = dict(zip(groups, sns.color_palette("tab10", n_colors=max(len(groups), 1))))
-    seen: dict[str, int] = {}
-    for label, log in logs.items():
-        g = group(label)
-        ls, marker = SEED_STYLES[seen.setdefault(g, 0) % len(SEED_STYLES)]
-        seen[g] += 1
-        for ax, (m, _) in zip(axes, metrics):
-            x = log.step / 1000
-            band(ax, x, log[f"val_{m}_diff"], log[f"val_{m}_diff_lo"], log[f"val_{m}_diff_hi"], colours[g], label,
-                 ms=2.5, alpha=0.08, ls=ls, marker=marker)
-    for ax, (_, title) in zip(axes, metrics):
-        ax.axhline(0.0, color="0.3", lw=1.0, ls=":", label="MPC alone")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("training steps (thousands)")
-    handles, labels = axes[0].get_legend_handles_labels()
-    rows = -(-len(labels) // 6)  # the legend below the panels, six entries a row
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=7, frameon=False,
-               bbox_to_anchor=(0.5, 0.035))
-    fig.text(0.5, 0.005, note, ha="center", fontsize=7)
-    fig.tight_layout(rect=(0, 0.04 + 0.045 * rows, 1, 1))
-    save(fig, out, name)
-
-
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--runs", nargs="+", required=True, help="evaluation run or sweep directories")
-    p.add_argument("--out", default="figures")
-    args = p.parse_args()
-    draw(args.runs, Path(args.out))
-    print(f"wrote {', '.join(WRITTEN)} (PNG + PDF) to {args.out}")
-
-
-def draw(roots, out: Path) -> None:
-    """The main comparison's figures (Fig. 6 and 7, the snapshot, the flow profile) into `out`."""
+def draw_figures(roots, out: Path) -> None:
+    """The figures (Fig. 6 and 7, the snapshot, the flow profile) into `out`."""
     sns.set_theme(style="whitegrid", context="paper")
     ep = collect(*roots)
     tr = traces(roots)
@@ -174,6 +146,31 @@ def draw(roots, out: Path) -> None:
     if not tr.empty:
         rollouts(tr, float(ep["task.max_cte"].iloc[0]), out)
         snapshot(tr, ep, out)
+
+
+STUDIES = (
+    Study("main_table", "the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds",
+          tables=lambda results, out: draw_tables([results / "main_table"], out),
+          figures=lambda results, out: draw_figures([results / "main_table"], out),
+          sweep="runs/main_table", publish=Publish(trace_seeds=(0,))),
+)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("roots", nargs="+", help="run or sweep directories of the per-curve comparison")
+    p.add_argument("--tables", type=Path, help="write the table here")
+    p.add_argument("--figures", type=Path, help="draw the figures here")
+    p.add_argument("--method", default="resrl")
+    p.add_argument("--controllers", default=",".join(ORDER))
+    p.add_argument("--curves", default=",".join(CURVES))
+    args = p.parse_args()
+    if args.tables is not None or args.figures is None:
+        print(draw_tables(args.roots, args.tables, args.method, args.controllers.split(","), args.curves.split(","))
+              .to_markdown(index=False))
+    if args.figures is not None:
+        draw_figures(args.roots, args.figures)
+        print(f"wrote {', '.join(WRITTEN)} (PNG + PDF) to {args.figures}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,34 @@
+"""What a study is: its experiment, where its sweep writes, how its rows are published, and which
+tables and figures it draws from them. Each study module declares its own (`STUDIES` there);
+analysis.studies lists the modules."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Publish:
+    """How a study's rows go into analysis/results/<study> (`analysis.publish.publish_eval`)."""
+
+    trace_seeds: tuple[int, ...] = ()   # the seeds whose per-step traces are kept
+    format: str = "csv"                 # of episodes: csv, or parquet for large grids
+    keep: str | None = None             # keep the published rows of every value of this column (or
+    #                                     comma-separated columns) that the new runs have none of
+    phases: bool = False                # join each row with its trace's per-phase columns (analysis.gating)
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    about: str
+    tables: Callable[[Path, Path], None] | None = None    # (results root, out dir)
+    figures: Callable[[Path, Path], None] | None = None   # (results root, out dir)
+    sweep: str | None = None                              # the experiment's hydra.sweep.dir; None: no experiment
+    publish: Publish = field(default_factory=Publish)
+    trainings: tuple[str, str] | None = None              # (results subdir, train-dir pattern) of its training logs
+    blas_pin: bool = False                                # run with OpenBLAS's Haswell kernels (its rows were)
+    failed_jobs_ok: bool = False                          # publish what arrived when some jobs fail
+    needs: tuple[str, ...] = ()                           # other studies whose results it reads
