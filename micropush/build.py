@@ -8,15 +8,17 @@ and the flow's channel, where `controller.model.*` does not set its own belief.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.control.base import Controller
 from micropush.control.model import NominalModel
-from micropush.control.mpc import MPCController
 from micropush.task.pushing import PushingTask
+
+if TYPE_CHECKING:  # imported by instantiate where a config names it: a PID run needs no cvxpy
+    from micropush.control.mpc import MPCController
 
 
 def control_step(cfg: DictConfig) -> dict:
@@ -140,7 +142,7 @@ def build_controller(cfg: DictConfig) -> Controller:
     return instantiate(cfg.controller, _partial_=True)(model=nominal_model(cfg))
 
 
-def build_nominal_mpc(cfg: DictConfig) -> MPCController:
+def build_nominal_mpc(cfg: DictConfig) -> "MPCController":
     """The nominal MPC inside controller=resrl, with the same nominal model (for training)."""
     return instantiate(cfg.controller.mpc, _partial_=True)(model=nominal_model(cfg))
 
