@@ -28,8 +28,8 @@ setup: $(STAMP) ## create .venv and install micropush with its pinned dependenci
 run: $(STAMP) ## run the main job on its defaults (python -m micropush.run)
 	$(BIN)/python -m micropush.run
 
-# the suite on every core: tests one at a time per worker, an idle worker taking a waiting test
-XDIST   := -n auto --dist worksteal
+# the suite on every core: each free worker takes the next test (the longest first: tests/conftest.py)
+XDIST   := -n auto --dist load
 test: $(STAMP) ## run the default test suite (no slow tests) on every core; fails if no test ran
 	@$(PYTEST) -m "not slow" -q $(XDIST); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests"; exit 1; fi; exit $$rc
@@ -80,7 +80,7 @@ ship-stress-policy: $(STAMP) ## copy each finished stress training into the pack
 	$(BIN)/python -m micropush.learn.ship --contender $(subst $(comma), ,$(CONTENDERS))
 
 RESULTS := analysis/results
-# The studies (analysis/studies.py declares each once): `make <study>` runs its experiment and
+# The studies (each declared in its analysis/ module, listed in analysis/studies.py): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
 STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics calibration
 TRAIN ?= sac

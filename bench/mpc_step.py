@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from micropush.config import make
+from micropush.config import make, option_values
 from micropush.seeding import episode_rngs
 
 TARGET_MS = 0.5
@@ -106,7 +106,8 @@ def main() -> None:
     res_step, _, _ = time_steps(res, observations)
     mpc_step, _, _ = time_steps(make("controller", "mpc"), observations)
     extra = np.median(res_step) - np.median(mpc_step)
-    obs_vec = [observation(o, np.zeros(2), True, 50.0) for o in observations]
+    sim = option_values("simulator")
+    obs_vec = [observation(o, np.zeros(2), True, sim["v_max"], 2 * sim["half_extent"]) for o in observations]
     t_np, t_torch = [], []
     for x in obs_vec:
         t0 = time.perf_counter()

@@ -1,6 +1,21 @@
 import numpy as np
 import pytest
 
+# The longest tests, started first: `make test` spreads the suite over the cores (pytest-xdist,
+# --dist load, which hands out tests in collection order), and one of these started last would
+# leave the other workers idle at the end.
+FIRST = ("test_make_figures_redraws", "test_calibrate_recovers", "test_each_bad_input", "test_make_tables_redraws",
+         "test_an_interrupted_evaluation", "test_a_killed_sweep", "test_kill_and_resume", "test_same_seed_same_numbers",
+         "test_tables_and_figures_from_a_small_multirun", "test_smoke_training", "test_lockstep_emulation",
+         "test_a_training_and_an_evaluation_reach", "test_a_workbook_is_exported")
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item):
+        return next((i for i, name in enumerate(FIRST) if item.name.startswith(name)), len(FIRST))
+
+    items.sort(key=rank)  # stable: the rest keep their order
+
 from micropush.config import make
 
 

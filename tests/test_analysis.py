@@ -134,24 +134,31 @@ def test_tables_and_figures_from_a_small_multirun(tmp_path):
 RESULTS = ROOT / "analysis" / "results"
 
 
-def test_make_figures_and_tables_redraw_the_committed_files_from_the_committed_results(tmp_path):
-    """What `make figures` and `make tables` run (every study of analysis.studies, once each), on
-    the committed results, gives the committed bytes."""
-    figs, tables = tmp_path / "figures", tmp_path / "tables"
-    for stage, out in (("tables", tables), ("figures", figs)):
-        p = subprocess.run([sys.executable, "-m", "analysis", "all", stage, "--out", str(out)], capture_output=True,
-                           text=True, cwd=ROOT, timeout=600)
-        assert p.returncode == 0, (stage, p.stderr[-2000:])
-        assert "not drawn" not in p.stdout, p.stdout  # every study's results are committed
-    drawn = sorted(f.name for f in figs.iterdir())
+def redraw(stage: str, out: Path) -> list[str]:
+    """What `make <stage>` runs (every study of analysis.studies, once each, in one process) on
+    the committed results, into `out`; the names it wrote."""
+    p = subprocess.run([sys.executable, "-m", "analysis", "all", stage, "--out", str(out)], capture_output=True,
+                       text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, (stage, p.stderr[-2000:])
+    assert "not drawn" not in p.stdout, p.stdout  # every study's results are committed
+    return sorted(f.name for f in out.iterdir())
+
+
+def test_make_figures_redraws_the_committed_figures_from_the_committed_results(tmp_path):
+    drawn = redraw("figures", tmp_path)
     assert {"quantitative.png", "rollouts.pdf", "snapshot.png", "poiseuille.pdf", "robustness.png",
             "generalisation.png", "curves.png"} <= set(drawn)
+    assert drawn == sorted(f.name for f in (ROOT / "figures").iterdir())  # none missing, none left over
     for name in drawn:
-        assert (figs / name).read_bytes() == (ROOT / "figures" / name).read_bytes(), name
-    written = sorted(f.name for f in tables.iterdir())
+        assert (tmp_path / name).read_bytes() == (ROOT / "figures" / name).read_bytes(), name
+
+
+def test_make_tables_redraws_the_committed_tables_from_the_committed_results(tmp_path):
+    written = redraw("tables", tmp_path)
     assert {"comparison.md", "alpha_sweep.tex", "robustness.md", "generalisation.tex"} <= set(written)
+    assert written == sorted(f.name for f in (ROOT / "tables").iterdir())
     for name in written:
-        assert (tables / name).read_text() == (ROOT / "tables" / name).read_text(), name
+        assert (tmp_path / name).read_text() == (ROOT / "tables" / name).read_text(), name
 
 
 def test_bootstrap_ci_is_the_2_5_and_97_5_percentiles_of_the_resampled_means():

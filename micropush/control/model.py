@@ -25,6 +25,8 @@ class NominalModel:
         robot_radius, cell_radius: a_r, a_c (px).
         v_max: the speed the controller plans with (px/s); envelope_eps: its envelope's
             regulariser (px/s), with which the residual's applied part is computed.
+        half_extent: the workspace is [-half_extent, half_extent]^2 (px): the residual's
+            observation scale.
         dt: the control step (s).
         mobility_ratio: mu_r / mu_c of the push model (`weights` gives w_r, w_c).
         flow_coupling_robot, flow_coupling_cell: c_r, c_c of the drift model.
@@ -35,6 +37,7 @@ class NominalModel:
     cell_radius: float
     v_max: float
     envelope_eps: float
+    half_extent: float
     dt: float
     mobility_ratio: float
     flow_coupling_robot: float

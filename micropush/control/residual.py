@@ -16,7 +16,6 @@ from micropush.task.waypoints import signed_cte
 
 OBS_DIM = 16          # the paper's observation
 OBS_DIM_FLOW = 17     # ... plus the measured centreline speed (controller.observe_flow)
-WORKSPACE_EXTENT = 400.0  # px, the scale of position-like observation terms (the workspace's width)
 
 
 def obs_dim(observe_flow: bool) -> int:
@@ -46,18 +45,18 @@ def compose(u_mpc: np.ndarray, action: np.ndarray, alpha: float, v_max: float, c
     return u, envelope(u, v_max, eps) - u_mpc
 
 
-def observation(obs: TaskObservation, u_mpc: np.ndarray, contact: bool, v_max: float,
+def observation(obs: TaskObservation, u_mpc: np.ndarray, contact: bool, v_max: float, extent: float,
                 observe_flow: bool = False) -> np.ndarray:
     """The 16-d policy observation of model.md section 8, task-scale normalised (float32).
 
     [p_c - p_r, g - p_c, v_r, v_c, cos th, sin th, u_mpc, I_ct, t, e]: positions and e divided by
-    the workspace extent, velocities and u_mpc by v_max, unit vectors clipped to [-1, 1]. e is
+    the workspace's width `extent` (px; 400 for the shipped workspace), velocities and u_mpc by v_max, unit vectors clipped to [-1, 1]. e is
     the signed CTE of the sensed cell position. With `observe_flow` a 17th entry, the measured
     centreline speed / v_max (what the flow-aware MPC knows).
     """
     g, t = obs.goal, obs.tangent
     cte = signed_cte(obs.p_c[0], obs.p_c[1], g[0], g[1], t[0], t[1])
-    s = 1.0 / WORKSPACE_EXTENT
+    s = 1.0 / extent
     v = 1.0 / v_max
     return np.array((
         (obs.p_c[0] - obs.p_r[0]) * s, (obs.p_c[1] - obs.p_r[1]) * s,

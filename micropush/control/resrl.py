@@ -126,7 +126,7 @@ class ResidualMPCController(Controller):
 
     def policy_input(self, obs: TaskObservation, u_mpc: np.ndarray, contact: bool) -> np.ndarray:
         """The policy's observation (model.md section 8; 17 inputs when it sees the flow)."""
-        return observation(obs, u_mpc, contact, self.v_max, self.observe_flow)
+        return observation(obs, u_mpc, contact, self.v_max, 2.0 * self.model.half_extent, self.observe_flow)
 
     def apply(self, u_mpc: np.ndarray, action: np.ndarray, contact: bool) -> np.ndarray:
         """The command u = u_mpc + I_ct alpha v_max a for the action a in [-1, 1]^2 (before the
