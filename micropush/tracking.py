@@ -1,7 +1,8 @@
 """Optional experiment tracking: the `logger` config group sends a run's numbers to the tool a user
-already runs, through TorchRL's loggers (`torchrl.record.loggers`).
+already runs, through TorchRL's loggers (`torchrl.record.loggers`), or as CSV files.
 
     logger=csv            (the default) <run dir>/logs/scalars/<name>.csv, one `step,value` line each
+                          (`CSVLogger` below: TorchRL's CSVLogger's files, without importing torch)
     logger=tensorboard    runs/tensorboard/<run name>/ (tensorboard --logdir runs/tensorboard)
     logger=mlflow         a local MLflow store, runs/mlflow.db (mlflow ui --backend-store-uri sqlite:///runs/mlflow.db)
     logger=none           nothing
@@ -28,6 +29,28 @@ EXTRA = "pip install 'micropush[tracking]'"
 
 class TrackingError(ValueError):
     """A logger that cannot be built: the message is one line."""
+
+
+class CSVLogger:
+    """logger=csv: each scalar as `<log_dir>/<exp_name>/scalars/<name>.csv`, a `step,value` line per
+    entry, and the hyperparameters as `texts/hparams0.txt` (`key: value` lines, sorted): the files
+    and the interface (`log_scalar`, `log_hparams`) of TorchRL's CSVLogger, which imports torch and
+    tensordict (about 4 s of a short evaluation's start) for what are two text files."""
+
+    def __init__(self, exp_name: str, log_dir: str):
+        self.exp_name, self.log_dir = str(exp_name), str(log_dir)
+        self.root = Path(self.log_dir) / self.exp_name
+        for sub in ("scalars", "texts"):
+            (self.root / sub).mkdir(parents=True, exist_ok=True)
+
+    def log_scalar(self, name: str, value: float, step: int = 0) -> None:
+        path = self.root / "scalars" / f"{name}.csv"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a") as f:  # appended and closed at once: a killed run keeps every line it logged
+            f.write(f"{int(step)},{float(value)}\n")
+
+    def log_hparams(self, values: dict) -> None:
+        (self.root / "texts" / "hparams0.txt").write_text("\n".join(f"{k}: {v}" for k, v in sorted(values.items())))
 
 
 def check(cfg: DictConfig) -> None:

@@ -15,7 +15,6 @@ from tqdm import tqdm
 from micropush.atomic import write_atomic
 from micropush.build import Builder
 from micropush.config import flatten
-from micropush.control.policy_file import policy_columns
 from micropush.resume_store import ResumeStore, config_key
 from micropush.rollout import iter_episodes
 from micropush.sweep_report import in_multirun
@@ -36,6 +35,8 @@ def config_columns(cfg: DictConfig, choices: dict) -> dict:
     for key in [k for k in cols if k.startswith(("variant.", "contender.", "perception."))]:
         cols.pop(key)  # a variant's or contender's name and description: its choice column names it
     if cols.get("controller.policy"):
+        from micropush.control.policy_file import policy_columns  # torch: only where a policy runs
+
         cols.update(policy_columns(str(cols["controller.policy"])))
     return cols
 

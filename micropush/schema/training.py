@@ -92,7 +92,7 @@ class NoLoggerSchema:
 
 @dataclass
 class CSVLoggerSchema:
-    _target_: str = "torchrl.record.loggers.csv.CSVLogger"
+    _target_: str = "micropush.tracking.CSVLogger"
     exp_name: str = MISSING                 # the folder under log_dir
     log_dir: Optional[str] = None           # None: the run's directory (a training's train.dir)
 
