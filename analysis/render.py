@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.stats import METRICS, N_BOOT  # noqa: E402
+from analysis.stats import METRICS, N_BOOT, bootstrap_ci, keyed_rng  # noqa: E402
 
 WRITTEN: list[str] = []  # the figures saved by this process, by name
 
@@ -65,8 +65,6 @@ def bars(ax, data: pd.DataFrame, x: str, y: str, order: list, hue: str | None = 
     stream; in seaborn's colours, a legend entry per hue."""
     import numpy as np
     import seaborn as sns
-
-    from analysis.stats import bootstrap_ci, keyed_rng
 
     groups = hue_order if hue is not None else [None]
     palette = sns.color_palette(n_colors=max(len(groups), len(order)))

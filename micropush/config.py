@@ -19,7 +19,6 @@ def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     """The composed config of `python -m micropush.run <overrides>` (without Hydra's own node)."""
     from hydra import compose, initialize_config_dir
 
-    register()
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides))
 
@@ -28,8 +27,6 @@ def compose_run(overrides: list[str] | tuple[str, ...] = ()) -> tuple[DictConfig
     """The composed config of `python -m micropush.run <overrides>` and its group choices (Hydra's
     runtime.choices, in its order), for entries that label rows as a run does (the rig emulator)."""
     from hydra import compose, initialize_config_dir
-
-    register()
     from hydra.core.hydra_config import HydraConfig
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):

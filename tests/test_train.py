@@ -141,3 +141,13 @@ def test_a_second_training_in_the_same_directory_is_refused(tmp_path):
     p = subprocess.run(cmd(out, "train.total_steps=120", "train.learning_starts=100"), capture_output=True, text=True,
                        cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
+
+
+def test_a_checkpoint_of_another_format_is_refused_in_one_line_on_resume(tmp_path):
+    out = tmp_path / "old"
+    (out / "checkpoint").mkdir(parents=True)
+    torch.save({"step": 100, "episodes": 1}, out / "checkpoint" / "state.pt")  # no format record
+    p = subprocess.run(cmd(out, "train.resume=true"), cwd=ROOT, capture_output=True, text=True, timeout=300)
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert p.returncode == 2 and len(lines) == 1, p.stderr[-2000:]
+    assert "holds a checkpoint of format None" in lines[0] and "start the training afresh" in lines[0], lines[0]

@@ -54,7 +54,7 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> N
                 _train(cfg, out, out_dir, choices, logger)
             finally:
                 tracking.close(logger)
-    except checkpoint.InUseError as e:
+    except (checkpoint.InUseError, checkpoint.FormatError) as e:
         raise TrainJobError(str(e)) from None
     except DivergedError as e:
         raise TrainJobError(str(e)) from None

@@ -20,6 +20,10 @@ class InUseError(RuntimeError):
     """Another process holds the training directory."""
 
 
+class FormatError(ValueError):
+    """A checkpoint this version does not read: the message is one line."""
+
+
 @contextmanager
 def exclusive(directory: Path) -> Iterator[None]:
     """Hold `directory`/train.lock for the block: two trainings in one directory would overwrite
@@ -61,7 +65,7 @@ def save(directory: Path, state: dict, extra: Callable[[Path], None] | None = No
 
 def load(directory: Path) -> dict | None:
     """The saved state, or None when there is no complete checkpoint (falls back to `.old`); a
-    checkpoint of another format is refused (ValueError).
+    checkpoint of another format is refused (FormatError).
 
     A checkpoint is this project's own working state (optimisers, numpy RNG states), loaded with
     `weights_only=False`: it unpickles, so load only checkpoints you wrote. Policies, the files
@@ -72,7 +76,7 @@ def load(directory: Path) -> dict | None:
             state = torch.load(d / STATE_FILE, weights_only=False)
             if not isinstance(state, dict) or state.get("format") != FORMAT:
                 found = state.get("format") if isinstance(state, dict) else type(state).__name__
-                raise ValueError(f"{str(d)!r} is not allowed: it holds a checkpoint of format {found!r}, this "
+                raise FormatError(f"{str(d)!r} is not allowed: it holds a checkpoint of format {found!r}, this "
                                  f"version reads format {FORMAT}; start the training afresh in another train.dir")
             state["_dir"] = d
             return state

@@ -51,7 +51,7 @@ def main() -> None:
     args = p.parse_args()
     try:
         out, sidecar = export_checkpoint(args.run_dir, args.out)
-    except FileNotFoundError as e:
+    except (FileNotFoundError, checkpoint.FormatError) as e:
         p.error(str(e))
     print(f"wrote {out} (step {sidecar['steps']})")
 
