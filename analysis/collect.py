@@ -17,6 +17,7 @@ from micropush.resume_store import read_status
 MANIFEST = "manifest.json"
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "analysis" / "results"  # the committed tidy results every table and figure is drawn from
+CONTENDERS = ROOT / "conf" / "contender"  # the stress studies' controllers, their labels and order
 
 
 def refuse(message: str) -> None:
@@ -124,6 +125,39 @@ TUNED = "mpc_stress"
 def method_of(contender: str) -> str:
     """A contender's method: its name without the training-seed suffix (stress_a030_s2 -> stress_a030)."""
     return re.sub(r"_s\d+$", "", contender)
+
+
+def method_labels(contenders: Path = CONTENDERS) -> dict[str, str]:
+    """Each method of conf/contender -> its label, in the methods' `order`: the stress studies'
+    rows and colours. A contender's YAML is read as data (its `contender` node), not composed."""
+    import yaml
+
+    seen: dict[str, tuple[str, int, str]] = {}
+    for f in sorted(contenders.glob("*.yaml")):
+        node = (yaml.safe_load(f.read_text()) or {}).get("contender") or {}
+        if node.get("name") != f.stem or not isinstance(node.get("label"), str) or not isinstance(node.get("order"), int):
+            raise ValueError(f"{f}: contender.name must be {f.stem!r}, with a label (text) and an order (integer)")
+        method, mine = method_of(f.stem), (node["label"], node["order"], f.name)
+        if method in seen and seen[method][:2] != mine[:2]:
+            raise ValueError(f"{f.name}: label {mine[0]!r}, order {mine[1]} differ from {seen[method][2]}'s "
+                             f"({seen[method][0]!r}, {seen[method][1]}): the runs of method {method} share one")
+        seen[method] = mine
+    orders = sorted((order, method) for method, (_, order, _) in seen.items())
+    for (a, m), (b, n) in zip(orders, orders[1:]):
+        if a == b:
+            raise ValueError(f"methods {m} and {n} of {contenders} share order {a}: each method has its own place")
+    return {method: seen[method][0] for _, method in orders}
+
+
+def labelled(df: pd.DataFrame, labels: dict[str, str]) -> pd.DataFrame:
+    """`df` with its `method` column (from `contender`); refuses a contender whose method has no
+    label in `labels`, rather than leaving its rows out of the table."""
+    df = df.assign(method=df.contender.map(method_of))
+    unknown = sorted(set(df.method) - set(labels))
+    if unknown:
+        raise ValueError(f"method {unknown[0]!r} of the rows has no contender in conf/contender (known: "
+                         f"{', '.join(labels)}): add its conf/contender/<name>.yaml with its label and order")
+    return df
 
 
 def steps_label(rows: pd.DataFrame) -> str:

@@ -26,18 +26,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.collect import collect, method_of
+from analysis.collect import collect, labelled, method_labels
 from analysis.render import ci_cells, write
 from analysis.stats import N_BOOT, cells, cube, keyed_rng, mean_stat, stratified_bootstrap
 from analysis.study import Publish, Study
 
 PHASES = ("approach", "around", "push")
 AT_BOUND = 0.99  # |action| on an axis from which the residual counts as at its bound alpha * v_max
-METHODS = {
-    "mpc": "MPC (no residual)",
-    "stress_a030": "ResRL-MPC, stress training (a=0.30), gated",
-    "stress_a030_nogate": "no contact gate (a=0.30)",
-}
 
 
 def phase_columns(trace: pd.DataFrame, residual_bound: float = 0.0, v_max: float = np.inf) -> pd.DataFrame:
@@ -91,10 +86,13 @@ def weighted(values: pd.Series, weights: pd.Series) -> float:
     return (values.fillna(0.0) * weights).sum() / weights.sum() if weights.sum() else np.nan
 
 
-def table(df: pd.DataFrame) -> pd.DataFrame:
-    df = df.assign(method=df.contender.map(method_of))
+def table(df: pd.DataFrame, labels: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per method (named and ordered as conf/contender's, or `labels`), flow scale and
+    curve group."""
+    labels = method_labels() if labels is None else labels
+    df = labelled(df, labels)
     out = []
-    for method, scale, group, tasks, at in cells(df, METHODS):
+    for method, scale, group, tasks, at in cells(df, labels):
         rows = at[at.method == method]
         success, entries = cube(rows, "success", tasks), cube(rows, "around_entries", tasks)
         if rows.empty or success is None:
@@ -115,11 +113,11 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def shown(t: pd.DataFrame) -> pd.DataFrame:
+def shown(t: pd.DataFrame, labels: dict[str, str] | None = None) -> pd.DataFrame:
     def ci(name, digits=2):
         return ci_cells(t, name, digits)
 
-    cols = {"method": t.method.map(METHODS), "runs": t.runs, "flow scale": [f"{v:g}" for v in t.flow_scale],
+    cols = {"method": t.method.map(method_labels() if labels is None else labels), "runs": t.runs, "flow scale": [f"{v:g}" for v in t.flow_scale],
             "curves": t.curves, "n": t.n, "success": ci("success"), "around entries / episode": ci("entries"),
             "steps per around spell": [f"{v:.1f}" for v in t.spell]}
     cols |= {f"steps in {p}": [f"{v:.0%}" for v in t[f"share_{p}"]] for p in PHASES}

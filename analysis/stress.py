@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import BASE, TUNED, collect, method_of, steps_label  # noqa: E402
+from analysis.collect import BASE, TUNED, collect, labelled, method_labels, method_of, steps_label  # noqa: E402
 from analysis.render import band, ci_cells, facets, save, validation_curves, write  # noqa: E402
 from analysis.stats import (  # noqa: E402
     GROUPS,
@@ -43,26 +43,6 @@ from analysis.stats import (  # noqa: E402
 )
 from analysis.study import Publish, Study  # noqa: E402
 
-# method (a contender without its training-seed suffix) -> label, in the table's order
-METHODS = {
-    "pid": "PID",
-    "mpc": "MPC",
-    "mpc_measured": "flow-aware MPC",
-    "mpc_stress": "MPC tuned under stress",
-    "resrl_nominal": "ResRL-MPC, nominal training (a=0.15, shipped)",
-    "stress_a030": "ResRL-MPC, stress training (a=0.30)",
-    "stress_a015": "ResRL-MPC, stress training (a=0.15)",
-    "stress_a030_nogate": "no contact gate (a=0.30)",
-    "stress_a030_flowobs": "sees the flow (a=0.30)",
-    "stress_a030_fast": "ResRL-MPC, stress training (a=0.30), train=fast",
-    "stress_a015_fast": "ResRL-MPC, stress training (a=0.15), train=fast",
-    "stress_a030_nogate_fast": "no contact gate (a=0.30), train=fast",
-    "stress_a030_flowobs_fast": "sees the flow (a=0.30), train=fast",
-    "stress_a030_tuned_lean": "ResRL-MPC on the tuned MPC (a=0.30), train=lean",
-    "stress_a030_flowobs_tuned_lean": "sees the flow, on the tuned MPC (a=0.30), train=lean",
-    "pid_stress": "PID tuned under stress",
-    "stress_a030_lean": "ResRL-MPC, stress training (a=0.30), train=lean",
-}
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
 MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gated, 16 inputs
@@ -70,11 +50,10 @@ MAIN = "stress_a030"  # what each ablation changes one thing of: alpha 0.30, gat
 ABLATIONS = ("stress_a015", "stress_a030_nogate", "stress_a030_flowobs", "stress_a030_fast", "stress_a015_fast",
              "stress_a030_nogate_fast", "stress_a030_flowobs_fast", "stress_a030_lean")
 LEAN = {"stress_a030_lean": "stress_a030_fast"}  # train=lean against the same residual's train=fast
-CLASSICAL = ("pid", "mpc", "mpc_measured", "mpc_stress", "pid_stress")  # no training protocol
 # the two figures: the baselines against the alpha = 0.30 residual under both protocols, and the
 # ablations against that residual and the two MPCs (one panel of 14 methods cannot be read)
 FIGURES = {
-    "stress": (*(m for m in CLASSICAL if m != "pid_stress"), "resrl_nominal", MAIN, "stress_a030_fast"),
+    "stress": ("pid", BASE, REF, TUNED, "resrl_nominal", MAIN, "stress_a030_fast"),
     "stress_ablations": (BASE, TUNED, MAIN, *(m for m in ABLATIONS if m != "stress_a030_fast")),
     # does a residual add to the MPC tuned for the conditions? and where the tuned PID stands
     "stress_tuned": ("pid", "pid_stress", BASE, TUNED, "stress_a030_fast", "stress_a030_tuned_lean",
@@ -82,13 +61,17 @@ FIGURES = {
 }
 
 
-def table(df: pd.DataFrame) -> pd.DataFrame:
-    df = df.assign(method=df.contender.map(method_of))
+def table(df: pd.DataFrame, labels: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per method (of `labels`, by default conf/contender's, in their order), flow scale
+    and curve group."""
+    labels = method_labels() if labels is None else labels
+    df = labelled(df, labels)
     out = []
-    for method, scale, group, tasks, at in cells(df, METHODS):
+    for method, scale, group, tasks, at in cells(df, labels):
         rows, base = at[at.method == method], at[at.method == BASE]
         row = {"method": method, "flow_scale": scale, "curves": group, "runs": rows.contender.nunique(),
-               "protocol": "-" if method in CLASSICAL or "train" not in rows else "train=" + "/".join(sorted(rows["train"].unique())),
+               # a classical controller runs no policy: no training protocol
+               "protocol": "-" if rows.get("controller.policy", pd.Series(dtype=object)).isna().all() else "train=" + "/".join(sorted(rows["train"].unique())),
                "steps": steps_label(rows), "n": len(rows)}
         success, cte = cube(rows, "success", tasks), cube(rows, "cte_mean", tasks)
         if success is None:
@@ -140,12 +123,12 @@ def paired_against(t: pd.DataFrame, df: pd.DataFrame, which: pd.Series, ref: str
                 mean_diff, cubes, keyed_rng(key, r.method, float(r.flow_scale), r.curves))
 
 
-def shown(t: pd.DataFrame) -> pd.DataFrame:
+def shown(t: pd.DataFrame, labels: dict[str, str] | None = None) -> pd.DataFrame:
     def ci(name, digits=2, sign=False):
         return ci_cells(t, name, digits, sign)
 
     columns = {
-        "method": t.method.map(METHODS), "runs": t.runs, "protocol": t.protocol, "policy steps": t.steps,
+        "method": t.method.map(method_labels() if labels is None else labels), "runs": t.runs, "protocol": t.protocol, "policy steps": t.steps,
         "flow scale": [f"{v:g}" for v in t.flow_scale], "curves": t.curves, "n": t.n,
         "success": ci("success"), "success - MPC": ci("d_success", sign=True),
         "P(better than MPC)": ci("p_improve"), "share of flow-aware gain": ci("recovered", sign=True),
@@ -176,14 +159,15 @@ LEGEND = (f"Per method, flow scale (x the paper's flow bounds and noise; 1 = the
           "checkpoint of an unfinished training).")
 
 
-def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
-    """Figure `name` of FIGURES: success and mean CTE against the flow scale, its methods only."""
+def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str, labels: dict[str, str]) -> None:
+    """Figure `name` of FIGURES: success and mean CTE against the flow scale, its methods only;
+    each method's colour follows its place in `labels` (conf/contender's order)."""
     methods = [m for m in FIGURES[name] if m in set(t.method)]
     # tab10's ten colours, then Dark2's, so that no two methods share one: Dark2's green and gold
     # first, its slate and magenta (near tab10's purple and pink) next, its orange (near the MPC's)
     # last. The stress-tuned MPC is black, so that adding it kept the others' colours.
     dark2 = [sns.color_palette("Dark2")[i] for i in (0, 4, 5, 2, 3, 6, 7, 1)]
-    palette = dict(zip([m for m in METHODS if m != TUNED], sns.color_palette("tab10") + dark2))
+    palette = dict(zip([m for m in labels if m != TUNED], sns.color_palette("tab10") + dark2))
     palette[TUNED] = (0.1, 0.1, 0.1)
     fig, grid = facets(2, len(GROUPS), (5.2, 3.2), sharex=True)
     per_run = (df.assign(method=df.contender.map(method_of))
@@ -194,7 +178,7 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
             for m in methods:
                 c = t[(t.method == m) & (t.curves == group)].sort_values("flow_scale")
                 partial = next((steps for steps in c.steps if " of " in steps), None)
-                label = METHODS[m] + (f" [policies at {partial}]" if partial else "")
+                label = labels[m] + (f" [policies at {partial}]" if partial else "")
                 band(ax, c.flow_scale, c[col], c[f"{col}_lo"], c[f"{col}_hi"], palette[m], label, lw=1.4, alpha=0.12)
                 runs = per_run[(per_run.method == m) & per_run.curve.isin(tasks)]
                 if runs.contender.nunique() > 1:  # the training seeds, one thin line each
@@ -210,9 +194,9 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str) -> None:
             if j == 0:
                 ax.set_ylabel(ylabel)
     # the legend below the panels, where it hides no line; three entries a row
-    handles, labels = grid[0, 0].get_legend_handles_labels()
-    rows = -(-len(labels) // 3)
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=7, frameon=False,
+    handles, names = grid[0, 0].get_legend_handles_labels()
+    rows = -(-len(names) // 3)
+    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 3), fontsize=7, frameon=False,
                bbox_to_anchor=(0.5, 0.025))
     fig.text(0.5, 0.005, "bands: 95% stratified-bootstrap intervals; dashed: each training seed", ha="center", fontsize=7)
     fig.tight_layout(rect=(0, 0.03 + 0.03 * rows, 1, 1))
@@ -261,8 +245,8 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
     """The table into `tables`, the figures (and, with `training`, the trainings' validation
     figures) into `figures` (None: not drawn); returns the table."""
     sns.set_theme(style="whitegrid", context="paper")
-    df = collect(*roots)
-    t = table(df)
+    df, labels = collect(*roots), method_labels()
+    t = table(df, labels)
     if tables is not None:
         tuned = (" success - tuned MPC: the paired success difference from the nominal MPC with its own parameters "
                  "tuned under the stress training's randomisation (experiment=mpc_tuning, conf/controller/mpc_stress.yaml)."
@@ -270,13 +254,13 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
         if any("_tuned" in m for m in t.method):
             tuned += (" \"on the tuned MPC\": the residual corrects mpc_stress (controller/nominal=mpc_stress), not the "
                       "paper-flow MPC.")
-        write(shown(t), tables / "stress", LEGEND + tuned)
+        write(shown(t, labels), tables / "stress", LEGEND + tuned)
     if figures is not None:
         for name in FIGURES:
-            figure(t, df, figures, name)
+            figure(t, df, figures, name, labels)
         if training is not None:
             training_figure(training, figures)
-    return shown(t)
+    return shown(t, labels)
 
 
 STUDIES = (

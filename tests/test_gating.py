@@ -88,5 +88,5 @@ def test_gating_multirun_publish_and_table(tmp_path):
     assert (rows.drift_push > 0.0).all() and rows.bound_push.between(0.0, 1.0).all()
     assert (rows.clipped_push > 0.0).all()  # the MPC pushes near v_max: a residual on top is clipped
     t = shown(table(rows))
-    assert list(t.method) == ["ResRL-MPC, stress training (a=0.30), gated", "no contact gate (a=0.30)"]
+    assert list(t.method) == ["ResRL-MPC, stress training (a=0.30)", "no contact gate (a=0.30)"]
     assert t["|residual| in approach (px/s)"].iloc[0] == "0.00"

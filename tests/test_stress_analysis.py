@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.collect import method_of
+from analysis.collect import ROOT, method_labels, method_of
 from analysis.stats import cube, mean_diff, mean_stat, prob_improvement, recovered_share, stratified_bootstrap
 from analysis.stress import table
 
@@ -183,3 +183,29 @@ def test_every_method_is_read_against_the_stress_tuned_mpc_where_it_has_rows():
     assert pd.isna(got.loc[("mpc_stress", "clover"), "d_tuned"]) and pd.isna(got.loc[("mpc", "clover"), "d_tuned"])
     assert "success - tuned MPC" in shown(table(df))
     assert "success - tuned MPC" not in shown(table(df[df.contender != "mpc_stress"]))
+
+
+def test_the_methods_labels_and_order_are_conf_contenders(tmp_path):
+    """The stress tables name and order their methods as conf/contender says; a method whose runs
+    disagree, two methods in one place, or rows of a method with no contender are refused."""
+    labels = method_labels()
+    assert list(labels)[:3] == ["pid", "mpc", "mpc_measured"] and labels["stress_a030"] == "ResRL-MPC, stress training (a=0.30)"
+    assert set(labels) == {method_of(f.stem) for f in (ROOT / "conf" / "contender").glob("*.yaml")}
+
+    def contender(name, label, order):
+        (tmp_path / f"{name}.yaml").write_text(f"contender:\n  name: {name}\n  about: x\n  label: {label}\n  order: {order}\n")
+
+    contender("b", "B", 1)
+    contender("a_s0", "A", 2)
+    contender("a_s1", "A", 2)
+    assert method_labels(tmp_path) == {"b": "B", "a": "A"}
+    contender("a_s1", "A prime", 2)
+    with pytest.raises(ValueError, match="the runs of method a share one"):
+        method_labels(tmp_path)
+    contender("a_s1", "A", 2)
+    contender("c", "C", 1)
+    with pytest.raises(ValueError, match="share order 1"):
+        method_labels(tmp_path)
+    rows = pd.DataFrame({"contender": ["mpc", "mystery_s0"], "flow.scale": 2.0, "curve": "clover", "seed": 0, "success": 1.0})
+    with pytest.raises(ValueError, match="method 'mystery' of the rows has no contender in conf/contender"):
+        table(rows)

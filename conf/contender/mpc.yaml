@@ -8,3 +8,5 @@ defaults:
 contender:
   name: mpc
   about: "the paper's nominal MPC (flow_model: none), the residual's base"
+  label: "MPC"   # how the stress tables and figures name its method
+  order: 20   # its method's place in them (and its colour)

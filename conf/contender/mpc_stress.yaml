@@ -9,3 +9,5 @@ defaults:
 contender:
   name: mpc_stress
   about: "the nominal MPC with its own parameters tuned under the stress training's randomisation (experiment=mpc_tuning)"
+  label: "MPC tuned under stress"   # how the stress tables and figures name its method
+  order: 40   # its method's place in them (and its colour)

@@ -8,3 +8,5 @@ defaults:
 contender:
   name: pid
   about: "the PID baseline (model.md section 6), as in the main table"
+  label: "PID"   # how the stress tables and figures name its method
+  order: 10   # its method's place in them (and its colour)

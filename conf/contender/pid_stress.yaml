@@ -9,3 +9,5 @@ defaults:
 contender:
   name: pid_stress
   about: "the PID with its own parameters tuned under the stress training's randomisation (experiment=pid_tuning)"
+  label: "PID tuned under stress"   # how the stress tables and figures name its method
+  order: 160   # its method's place in them (and its colour)

@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a015_fast_s2
   about: "variant a015_fast_s2's trained run, from its shipped copy: alpha = 0.15, training seed 2, the cheaper protocol (train=fast)"
+  label: "ResRL-MPC, stress training (a=0.15), train=fast"   # how the stress tables and figures name its method
+  order: 110   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

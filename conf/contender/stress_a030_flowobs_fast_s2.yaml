@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a030_flowobs_fast_s2
   about: "variant a030_flowobs_fast_s2's trained run, from its shipped copy: alpha = 0.30, sees the measured centreline speed, training seed 2, the cheaper protocol (train=fast)"
+  label: "sees the flow (a=0.30), train=fast"   # how the stress tables and figures name its method
+  order: 130   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

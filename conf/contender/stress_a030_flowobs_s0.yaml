@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a030_flowobs_s0
   about: "variant a030_flowobs_s0's trained run, from its shipped copy: alpha = 0.30, sees the measured centreline speed, training seed 0, the paper's protocol (train=sac)"
+  label: "sees the flow (a=0.30)"   # how the stress tables and figures name its method
+  order: 90   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a030_flowobs_tuned_lean_s2
   about: "variant a030_flowobs_tuned_lean_s2's trained run, from its shipped copy: alpha = 0.30, on the stress-tuned MPC, sees the measured centreline speed, training seed 2, the cheapest protocol (train=lean)"
+  label: "sees the flow, on the tuned MPC (a=0.30), train=lean"   # how the stress tables and figures name its method
+  order: 150   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

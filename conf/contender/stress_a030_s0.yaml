@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a030_s0
   about: "variant a030_s0's trained run, from its shipped copy: alpha = 0.30, training seed 0, the paper's protocol (train=sac)"
+  label: "ResRL-MPC, stress training (a=0.30)"   # how the stress tables and figures name its method
+  order: 60   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

@@ -11,5 +11,7 @@ defaults:
 contender:
   name: stress_a030_tuned_lean_s0
   about: "variant a030_tuned_lean_s0's trained run, from its shipped copy: alpha = 0.30, on the stress-tuned MPC, training seed 0, the cheapest protocol (train=lean)"
+  label: "ResRL-MPC on the tuned MPC (a=0.30), train=lean"   # how the stress tables and figures name its method
+  order: 140   # its method's place in them (and its colour)
 controller:
   policy: stress_${variant.name}   # the run's one name

@@ -40,9 +40,13 @@ class VariantSchema:
 @dataclass
 class ContenderSchema:
     """A controller of the stress study (conf/contender/<name>.yaml): a classical one, or a
-    variant's trained run from its shipped copy (then its name is the run's, stress_<variant>)."""
+    variant's trained run from its shipped copy (then its name is the run's, stress_<variant>).
+    Its method is its name without a training-seed suffix (stress_a030_s2 -> stress_a030); the runs
+    of one method share its `label` and `order`."""
     name: str = _v()
     about: str = _v()
+    label: str = _v()             # how the stress study's tables and figures name its method
+    order: int = _v(ge=0, le=10_000)  # its method's place in them, and so its colour
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
