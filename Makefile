@@ -10,7 +10,7 @@ export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint test-slow mutants bench calibration-fit calibration-tuning calibration-training baselines train train-bg ship-policy ship-stress-policy alpha-sweep alpha-sweep-shipped main-table robustness generalisation stress-training stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics test-slurm tables figures video clean
+.PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy $(STUDIES) test-slurm tables figures video clean
 
 help: ## list the targets (what each costs, as measured: docs/costs.md)
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
@@ -74,15 +74,17 @@ train-bg: $(STAMP) ## start or resume a training in the background: make train-b
 	@echo "training alpha=$(ALPHA) in the background; log: runs/train/clover_alpha$(ALPHA).log"
 
 ship-policy: $(STAMP) ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
-	$(BIN)/python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
+	$(BIN)/python -m micropush.ship_policy runs/train/clover_alpha0.15_seed0 resrl_clover_a015
 
 ship-stress-policy: $(STAMP) ## copy each finished stress training into the package under the name its contender runs (conf/contender/stress_*.yaml); CONTENDERS=stress_a030_s2 ships only those
-	$(BIN)/python -m micropush.learn.ship --contender $(subst $(comma), ,$(CONTENDERS))
+	$(BIN)/python -m micropush.ship_policy --contender $(subst $(comma), ,$(CONTENDERS))
 
 RESULTS := analysis/results
 # The studies (each declared in its analysis/ module, listed in analysis/studies.py): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
-STUDIES := main-table alpha-sweep robustness generalisation stress-eval gating learning-curve mpc-tuning pid-tuning mpc-reference perception perception-optics calibration
+STUDIES := main-table alpha-sweep alpha-sweep-shipped robustness generalisation stress-training stress-eval gating learning-curve \
+	mpc-tuning pid-tuning mpc-reference perception perception-optics calibration-fit calibration-mpc-tuning calibration-pid-tuning \
+	calibration-training calibration
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -92,12 +94,20 @@ SNAPSHOTS = $(shell for t in $(subst $(comma), ,$(TRAININGS)); do for s in $(sub
 	printf 'runs/train/%s/snapshots/step_%07d.pt\n' $$t $$s; done; done | paste -sd, -)
 ARGS_alpha-sweep = train=$(TRAIN) train.seed=$(SEEDS)
 ARGS_stress-eval = $(if $(CONTENDERS),+contender=$(CONTENDERS))
+VARIANTS ?=
+ARGS_stress-training = train.progress=false $(if $(VARIANTS),+variant=$(VARIANTS))
 NOMINAL ?=
 ARGS_learning-curve = controller.policy=$(SNAPSHOTS) $(if $(NOMINAL),controller/nominal=$(NOMINAL))
 $(STUDIES): %: $(STAMP)
 	$(BIN)/python -m analysis $(subst -,_,$@) run $(ARGS_$@)
 
 main-table: ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curves x 20 seeds; refreshes analysis/results
+alpha-sweep-shipped: ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
+stress-training: ## the stress-trained ResRL-MPC runs of conf/variant (paper protocol, train=fast and lean; rerun to resume), their test-seed evaluations, then each finished one shipped; VARIANTS=a030_s2,a015_s0 runs some
+calibration-fit: ## record the excitation protocol (5 x 1 min) and 4 held-out episodes on the hidden rig, calibrate: conf/simulator/rig_calibrated.yaml, analysis/results/calibration/fit.json
+calibration-mpc-tuning: ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
+calibration-pid-tuning: ## the PID's parameters tuned on the calibrated plant as calibration-mpc-tuning tunes the MPC's; best in runs/calibration_pid_tuning/optimization_results.yaml
+calibration-training: ## three train=lean residuals on the calibrated plant (rerun to resume), shipped as micropush/policies/rig_residual_s0-s2
 alpha-sweep: ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each; TRAIN=fast SEEDS=0,1,2 for the cheaper protocol and more seeds; keeps the rows of trainings it did not rerun
 robustness: ## the robustness study: 4 controllers x clover, square x 21 stress levels x 20 seeds; refreshes analysis/results
 generalisation: ## the held-out curves: 4 controllers x 6 unseen curves x 20 seeds; refreshes analysis/results
@@ -108,38 +118,11 @@ pid-tuning: ## the PID's own parameters tuned as mpc-tuning tunes the MPC's (Opt
 mpc-reference: ## the MPC's paper-flow and stress-tuned parameters on mpc-tuning's 50 validation episodes (2 jobs): the reference rows of tables/mpc_tuning.md
 perception: ## what a camera costs: PID, MPC, stress-tuned MPC, shipped and stress-trained residuals x state / camera at 60, 24 fps, 0-3 frames late x 2 flows x 20 seeds (about an hour)
 perception-optics: ## the tracker's error and misses: the PID with a camera under 9 optics (blur, noise, contrast, motion blur) x 5 seeds
-calibration: ## the sim-to-real recipe: conf/recipe (controllers built for the nominal or the calibrated plant) on the hidden rig x clover, square x 20 seeds; needs calibration-fit, -tuning, -training
+calibration: ## the sim-to-real recipe: conf/recipe (controllers built for the nominal or the calibrated plant) on the hidden rig x clover, square x 20 seeds; needs calibration-fit, -mpc-tuning, -pid-tuning, -training
 learning-curve: ## the validation snapshots of TRAININGS (runs/train/<name>/snapshots) at SNAPSHOT_STEPS on the stress test cells (flow 1.5, 2 x 3 curves x 20 seeds); NOMINAL=mpc_stress for residuals on the tuned MPC
-
-alpha-sweep-shipped: $(STAMP) ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
-	$(BIN)/python -m micropush.run -m controller=resrl curve=clover eval.progress=false hydra.sweep.dir=runs/alpha_sweep_shipped
-	$(BIN)/python -m analysis.publish alpha_sweep runs/alpha_sweep_shipped --trace-seeds '' --keep controller.alpha,policy.protocol,policy.seed
-
-VARIANTS ?=
-stress-training: $(STAMP) ## the stress-trained ResRL-MPC runs of conf/variant (paper protocol and train=fast; rerun to resume), then their test-seed evaluations; VARIANTS=a030_s2,a015_s0 runs some
-	$(BIN)/python -m micropush.run experiment=stress_training train.progress=false $(if $(VARIANTS),+variant=$(VARIANTS))
-	@# the finished ones go into the package, where their contenders (make stress-eval) run them;
-	@# one still unfinished is named in one line and keeps its shipped copy if it has one
-	-$(BIN)/python -m micropush.learn.ship --contender
 
 tables: $(STAMP) ## every study's tables (Markdown + LaTeX) from analysis/results into tables/ (python -m analysis all tables)
 	$(BIN)/python -m analysis all tables
-
-CAL := runs/calibration_fit
-calibration-fit: $(STAMP) ## record the excitation protocol (5 x 1 min) and 4 held-out episodes on the hidden rig, calibrate: conf/simulator/rig_calibrated.yaml, analysis/results/calibration/fit.json
-	$(BIN)/python -m micropush.run controller=excitation simulator=rig_hidden task.max_cte=1e9 task.max_steps=3600 eval.episodes=5 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/excitation
-	$(BIN)/python -m micropush.run controller=pid simulator=rig_hidden curve=square eval.seed=100 eval.episodes=2 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/heldout_pid
-	$(BIN)/python -m micropush.run controller=mpc simulator=rig_hidden curve=circle eval.seed=100 eval.episodes=2 eval.trace=true eval.progress=false hydra.run.dir=$(CAL)/heldout_mpc
-	for d in excitation heldout_pid heldout_mpc; do $(BIN)/python -m micropush.record $(CAL)/$$d || exit 1; done
-	$(BIN)/python -m micropush.calibrate "recordings=[$$(ls $(CAL)/excitation/recordings/*.parquet | paste -sd,)]" "heldout=[$$(ls $(CAL)/heldout_*/recordings/*.parquet | paste -sd,)]" name=rig_calibrated overwrite=true out=$(CAL)/fit
-	mkdir -p analysis/results/calibration && cp $(CAL)/fit/calibration.json analysis/results/calibration/fit.json
-
-calibration-tuning: $(STAMP) ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
-	$(BIN)/python -m micropush.run experiment=calibration_mpc_tuning
-
-calibration-training: $(STAMP) ## three train=lean residuals on the calibrated plant (rerun to resume), shipped as micropush/policies/rig_residual_s0-s2
-	$(BIN)/python -m micropush.run experiment=calibration_training
-	for s in 0 1 2; do $(BIN)/python -m micropush.learn.ship runs/train/rig_residual_s$$s rig_residual_s$$s || exit 1; done
 
 figures: $(STAMP) ## every study's figures (PNG + PDF) from analysis/results into figures/ (python -m analysis all figures)
 	$(BIN)/python -m analysis all figures

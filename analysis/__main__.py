@@ -26,9 +26,10 @@ def publish(study) -> None:
     from analysis import publish as publisher
 
     how = study.publish
-    for path in publisher.publish_eval(study.name, [study.sweep], list(how.trace_seeds), RESULTS, how.format, how.keep,
-                                       how.phases):
-        print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
+    if study.sweep is not None:
+        for path in publisher.publish_eval(study.results or study.name, [study.sweep], list(how.trace_seeds), RESULTS,
+                                           how.format, how.keep, how.phases):
+            print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
     if study.trainings is not None:
         subdir, pattern = study.trainings
         if any(Path("runs/train").glob(f"{pattern}/eval.csv")):
@@ -39,18 +40,27 @@ def publish(study) -> None:
 
 
 def run(study, overrides: list[str]) -> int:
-    """The study's experiment (a multirun), then its rows published; the exit status of the sweep,
-    or 0 where the study publishes what arrived despite failed jobs (named by the sweep)."""
-    env = dict(os.environ)
-    if study.blas_pin and platform.machine() == "x86_64":
-        # the published rows were computed with these kernels: rerun rows are bit-identical to them
-        env.setdefault("OPENBLAS_CORETYPE", "Haswell")
-    command = [sys.executable, "-m", "micropush.run", f"experiment={study.name}", *overrides]
-    print(" ".join(command[1:]), flush=True)
-    rc = subprocess.run(command, env=env).returncode
+    """The study's experiment (or its own steps), its `after` step, then its rows published; the
+    exit status of the first step that failed, or 0 where the study publishes what arrived despite
+    failed jobs (named by the sweep)."""
+    if study.steps is not None:
+        if overrides:
+            fail(f"{study.name} takes no overrides (its steps are fixed): {' '.join(overrides)}")
+        rc = study.steps()
+    else:
+        env = dict(os.environ)
+        if study.blas_pin and platform.machine() == "x86_64":
+            # the published rows were computed with these kernels: rerun rows are bit-identical to them
+            env.setdefault("OPENBLAS_CORETYPE", "Haswell")
+        command = [sys.executable, "-m", "micropush.run", f"experiment={study.runs}", *overrides]
+        print(" ".join(command[1:]), flush=True)
+        rc = subprocess.run(command, env=env).returncode
     if rc != 0 and not study.failed_jobs_ok:
         return rc
-    publish(study)
+    if study.after is not None and (rc := study.after()) != 0:
+        return rc
+    if study.publishes:
+        publish(study)
     return 0
 
 
@@ -63,8 +73,9 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     if args.study == "list":
         for s in STUDIES.values():
-            stages = [st for st, ok in (("run", s.sweep), ("tables", s.tables), ("figures", s.figures)) if ok]
-            print(f"{s.name:15s} {s.about} [{', '.join(stages)}]")
+            stages = [st for st, ok in (("run", s.runnable), ("publish", s.publishes), ("tables", s.tables),
+                                        ("figures", s.figures)) if ok]
+            print(f"{s.name:22s} {s.about} [{', '.join(stages)}]")
         return
     if args.stage is None:
         fail("give a stage: run, publish, tables or figures")
@@ -79,8 +90,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.overrides and args.stage != "run":
         fail(f"overrides are for the run stage, not {args.stage}: {' '.join(args.overrides)}")
     for study in studies:
-        if args.stage in ("run", "publish") and study.sweep is None:
-            fail(f"{study.name} has no experiment to {args.stage}")
+        if args.stage == "run" and not study.runnable:
+            fail(f"{study.name} has no experiment to run")
+        if args.stage == "publish" and not study.publishes:
+            fail(f"{study.name} has no rows to publish")
         if args.stage == "run":
             raise SystemExit(run(study, args.overrides))
         if args.stage == "publish":

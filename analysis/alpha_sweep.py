@@ -154,4 +154,7 @@ STUDIES = (
           tables=lambda results, out: _draw(results, out, None), figures=lambda results, out: _draw(results, None, out),
           sweep="runs/alpha_sweep", publish=Publish(keep="controller.alpha,policy.protocol,policy.seed"),
           trainings=("training", "clover_alpha*"), needs=("main_table",)),
+    Study("alpha_sweep_shipped", "the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training)",
+          sweep="runs/alpha_sweep_shipped", results="alpha_sweep",
+          publish=Publish(keep="controller.alpha,policy.protocol,policy.seed")),
 )

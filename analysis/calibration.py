@@ -16,13 +16,16 @@ training seeds pool into one row (60 episodes a curve).
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from analysis.collect import collect
+from analysis.collect import RESULTS, collect
 from analysis.render import bars, ci_cells, facets, save, write
 from analysis.stats import bootstrap_ci, keyed_rng
 from analysis.study import Publish, Study
@@ -194,7 +197,64 @@ def _draw(results: Path, tables: Path | None, figures: Path | None) -> None:
     draw([root], root / "fit.json", tables, figures, root / "recovery.csv")
 
 
+FIT = Path("runs/calibration_fit")
+# what the hidden rig records: the excitation protocol (5 x 1 min), and held-out episodes of other
+# controllers and curves (the fit's prediction error out of sample)
+RECORDED = {
+    "excitation": ("controller=excitation", "task.max_cte=1e9", "task.max_steps=3600", "eval.episodes=5"),
+    "heldout_pid": ("controller=pid", "curve=square", "eval.seed=100", "eval.episodes=2"),
+    "heldout_mpc": ("controller=mpc", "curve=circle", "eval.seed=100", "eval.episodes=2"),
+}
+
+
+def _call(module: str, *args: str) -> int:
+    command = [sys.executable, "-m", module, *args]
+    print(" ".join(command[1:]), flush=True)
+    return subprocess.run(command).returncode
+
+
+def fit_steps() -> int:
+    """The recipe's first step (make calibration-fit): record RECORDED on the hidden rig
+    (simulator=rig_hidden), calibrate on the excitation recordings, judged on the held-out ones:
+    conf/simulator/rig_calibrated.yaml, and its fit in analysis/results/calibration/fit.json."""
+    for name, overrides in RECORDED.items():
+        rc = _call("micropush.run", *overrides, "simulator=rig_hidden", "eval.trace=true", "eval.progress=false",
+                   f"hydra.run.dir={FIT / name}") or _call("micropush.record", str(FIT / name))
+        if rc:
+            return rc
+
+    def recordings(pattern: str) -> str:
+        return "[" + ",".join(sorted(p.as_posix() for p in FIT.glob(pattern))) + "]"
+
+    rc = _call("micropush.calibrate", f"recordings={recordings('excitation/recordings/*.parquet')}",
+               f"heldout={recordings('heldout_*/recordings/*.parquet')}", "name=rig_calibrated", "overwrite=true",
+               f"out={FIT / 'fit'}")
+    if rc:
+        return rc
+    (RESULTS / "calibration").mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(FIT / "fit" / "calibration.json", RESULTS / "calibration" / "fit.json")
+    print(f"wrote {RESULTS / 'calibration' / 'fit.json'}")
+    return 0
+
+
+def ship_residuals() -> int:
+    """After the recipe's trainings: each residual into the package (micropush/policies/rig_residual_s<seed>)."""
+    for seed in (0, 1, 2):
+        name = f"rig_residual_s{seed}"
+        if rc := _call("micropush.ship_policy", f"runs/train/{name}", name):
+            return rc
+    return 0
+
+
 STUDIES = (
+    Study("calibration_fit", "the recipe's fit: the excitation protocol and held-out episodes recorded on the hidden rig, calibrated",
+          steps=fit_steps),
+    Study("calibration_mpc_tuning", "the recipe's MPC: its parameters tuned on the calibrated plant (Optuna)",
+          experiment="calibration_mpc_tuning"),
+    Study("calibration_pid_tuning", "the recipe's PID: its parameters tuned on the calibrated plant (Optuna)",
+          experiment="calibration_pid_tuning"),
+    Study("calibration_training", "the recipe's residuals: three train=lean trainings on the calibrated plant, shipped",
+          experiment="calibration_training", after=ship_residuals, trainings=("calibration_training", "rig_residual_*")),
     Study("calibration", "the sim-to-real recipe: controllers built for the nominal and the calibrated plant, on a hidden rig",
           tables=lambda results, out: _draw(results, out, None), figures=lambda results, out: _draw(results, None, out),
           sweep="runs/calibration", publish=Publish(format="parquet", keep="recipe.name"), failed_jobs_ok=True),

@@ -18,6 +18,8 @@ thing of: their paired success difference, with both methods' training seeds res
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -263,10 +265,23 @@ def draw(roots, training: Path | None, tables: Path | None, figures: Path | None
     return shown(t, labels)
 
 
+def ship_contenders() -> int:
+    """After the stress trainings: each finished one into the package under its one name, where its
+    contender runs it (micropush.ship_policy --contender). One still unfinished is named in one line
+    and keeps the copy shipped before; that is no failure of the study (a rerun resumes it)."""
+    command = [sys.executable, "-m", "micropush.ship_policy", "--contender"]
+    print(" ".join(command[1:]), flush=True)
+    if subprocess.run(command).returncode != 0:
+        print("not every stress training has finished: those keep the policy shipped before")
+    return 0
+
+
 STUDIES = (
+    Study("stress_training", "the stress-trained ResRL-MPC runs of conf/variant, then each finished one shipped",
+          experiment="stress_training", after=ship_contenders, trainings=("stress_training", "stress_*")),
     Study("stress_eval", "every contender on the flow axis x clover, square, circle x 20 seeds",
           tables=lambda results, out: draw([results / "stress_eval"], results / "stress_training", out, None),
           figures=lambda results, out: draw([results / "stress_eval"], results / "stress_training", None, out),
           sweep="runs/stress_eval", publish=Publish(format="parquet", keep="contender"),
-          trainings=("stress_training", "stress_*"), blas_pin=True, failed_jobs_ok=True),
+          blas_pin=True, failed_jobs_ok=True, needs=("stress_training",)),
 )

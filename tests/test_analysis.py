@@ -1,6 +1,7 @@
 """The analysis reads run files only: tables with CIs and missing cells, and every figure."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -174,17 +175,22 @@ def test_every_study_is_declared_once_with_its_experiment_and_make_target():
 
     from analysis.studies import STUDIES
 
-    makefile = (ROOT / "Makefile").read_text()
+    makefile = (ROOT / "Makefile").read_text().replace("\\\n", " ")
     targets = makefile.split("STUDIES := ")[1].splitlines()[0].split()
-    assert sorted(t.replace("-", "_") for t in targets) == sorted(n for n, s in STUDIES.items() if s.sweep)
+    # every study that runs anything runs through the one pattern rule, and no other target runs one
+    assert sorted(t.replace("-", "_") for t in targets) == sorted(n for n, s in STUDIES.items() if s.runnable)
+    assert not re.findall(r"micropush\.run .*experiment=", makefile)
     for name, study in STUDIES.items():
+        assert all(n in STUDIES for n in study.needs), name
+        if study.runs is not None:
+            experiment = OmegaConf.load(ROOT / "conf" / "experiment" / f"{study.runs}.yaml")
+            if study.sweep is not None:  # where it runs is where it publishes from
+                assert experiment.hydra.sweep.dir == study.sweep, name
         if study.sweep is None:
             continue
-        experiment = OmegaConf.load(ROOT / "conf" / "experiment" / f"{name}.yaml")
-        assert experiment.hydra.sweep.dir == study.sweep, name  # where it runs is where it publishes from
-        # its rows are drawn: by its own tables or figures, or by a study that needs them
-        assert study.tables or study.figures or any(name in s.needs for s in STUDIES.values()), name
-        assert all(n in STUDIES for n in study.needs), name
+        # its rows are drawn: by the tables or figures of the study it publishes into, or by one that needs them
+        into = STUDIES[study.results or name]
+        assert into.tables or into.figures or any(into.name in s.needs for s in STUDIES.values()), name
 
 
 def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
@@ -192,10 +198,10 @@ def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
 
     p = subprocess.run([sys.executable, "-m", "analysis", "nope", "tables"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and p.stderr.strip() == (
-        "micropush: error: study 'nope' is not allowed: one of main_table, alpha_sweep, robustness, generalisation, "
-        "stress_eval, gating, learning_curve, mpc_tuning, pid_tuning, mpc_reference, perception, perception_optics, calibration, "
-        "curves, "
-        "all, list")
+        "micropush: error: study 'nope' is not allowed: one of main_table, alpha_sweep, alpha_sweep_shipped, robustness, "
+        "generalisation, stress_training, stress_eval, gating, learning_curve, mpc_tuning, pid_tuning, mpc_reference, "
+        "perception, perception_optics, calibration_fit, calibration_mpc_tuning, calibration_pid_tuning, "
+        "calibration_training, calibration, curves, all, list")
     p = subprocess.run([sys.executable, "-m", "analysis", "all", "run"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and "'all' draws tables or figures" in p.stderr
     p = subprocess.run([sys.executable, "-m", "analysis", "list"], capture_output=True, text=True, cwd=ROOT)

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from micropush.control.policy_file import SHIPPED, ResidualPolicy, load_policy, read_sidecar, save_policy
-from micropush.learn.ship import ShipError, contender_target, ship, ship_contender
+from micropush.ship_policy import ShipError, contender_target, ship, ship_contender
 
 
 def trained(tmp_path, steps, total=500):
@@ -68,18 +68,18 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
 
 
 def test_ship_contender_cli_keeps_shipped_copies_and_names_the_unfinished(tmp_path):
-    """`python -m micropush.learn.ship --contender` (make ship-stress-policy) where no training ran:
+    """`python -m micropush.ship_policy --contender` (make ship-stress-policy) where no training ran:
     each shipped policy is kept (every contender of conf/contender has one), and nothing is written."""
     import subprocess
     import sys
 
-    p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "--contender"], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "micropush.ship_policy", "--contender"], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)  # train.dir is relative: nothing under tmp_path
     assert p.returncode == 0, p.stderr
     assert "stress_a030_s0: kept the shipped stress_a030_s0 (train_dir=" in p.stdout
     assert "stress_a030_fast_s2: kept the shipped stress_a030_fast_s2" in p.stdout
     assert "not shipped" not in p.stderr
     assert not (tmp_path / "runs").exists()
-    p = subprocess.run([sys.executable, "-m", "micropush.learn.ship", "runs/x", "y", "--contender"],
+    p = subprocess.run([sys.executable, "-m", "micropush.ship_policy", "runs/x", "y", "--contender"],
                        capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert p.returncode == 2 and "give either TRAIN_DIR NAME or --contender, not both" in p.stderr

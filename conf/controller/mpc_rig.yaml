@@ -1,5 +1,5 @@
 # The MPC with its own parameters tuned for the calibrated plant (the calibration study's recipe):
-# experiment=calibration_mpc_tuning (make calibration-tuning), 40 Optuna trials (TPE, seed 0) on
+# experiment=calibration_mpc_tuning (make calibration-mpc-tuning), 40 Optuna trials (TPE, seed 0) on
 # clover, validation seeds 1000-1049, simulator=rig_calibrated with the fitted gain and latency drawn
 # from their intervals at every episode and the training resets; the best trial (success 0.38 on
 # those 50 episodes; analysis/results/calibration/mpc_tuning.csv). Every other value is

@@ -1,5 +1,5 @@
 # @package _global_
-# The sim-to-real recipe's MPC (make calibration-tuning): the MPC's own parameters tuned as
+# The sim-to-real recipe's MPC (make calibration-mpc-tuning): the MPC's own parameters tuned as
 # experiment=mpc_tuning tunes them, on the calibrated plant (simulator=rig_calibrated: its model
 # believes the fitted mobility ratio and flow couplings) with the fitted gain and latency drawn from
 # their intervals at every episode. The best trial ships as conf/controller/mpc_rig.yaml.

@@ -1,9 +1,9 @@
 """Ship a finished training's policy into the package, where `controller.policy=<name>` finds it.
 
-    python -m micropush.learn.ship runs/train/clover_alpha0.15_seed0 resrl_clover_a015
-    python -m micropush.learn.ship runs/train/stress_a030_s0 stress_a030_s0
-    python -m micropush.learn.ship --contender stress_a030_s2 stress_a030_nogate_s0
-    python -m micropush.learn.ship --contender
+    python -m micropush.ship_policy runs/train/clover_alpha0.15_seed0 resrl_clover_a015
+    python -m micropush.ship_policy runs/train/stress_a030_s0 stress_a030_s0
+    python -m micropush.ship_policy --contender stress_a030_s2 stress_a030_nogate_s0
+    python -m micropush.ship_policy --contender
 
 Copies TRAIN_DIR/policy.pt and its sidecar policy.json into micropush/policies/NAME/. A training
 writes policy.pt at every checkpoint, so a policy.pt alone does not mean the training is done:
@@ -104,7 +104,7 @@ def ship_contender(contender: str, root: Path = SHIPPED, keep_shipped: bool = Fa
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(prog="python -m micropush.learn.ship", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m micropush.ship_policy", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("train_dir", nargs="?", type=Path, help="a finished training's train.dir (holds policy.pt and policy.json)")
     p.add_argument("name", nargs="?", help="the shipped policy's name (micropush/policies/NAME/)")
