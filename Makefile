@@ -62,19 +62,18 @@ baselines: $(STAMP) ## the baseline tables: PID and MPC x 3 curves x 20 seeds, s
 	$(BIN)/python -m analysis.baseline_table runs/baselines_none runs/baselines_poiseuille runs/baselines_measured
 
 train: $(STAMP) ## train ResRL-MPC (alpha = 0.15, clover) with the paper's protocol; rerun to resume
-	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 \
-		$$(test -d runs/train/clover_alpha0.15_seed0/checkpoint && echo train.resume=true)
+	$(BIN)/python -m micropush.run mode=train controller=resrl curve=clover controller.alpha=0.15 train.resume=true
 
 ALPHA ?= 0.15
 ARGS  ?=
 train-bg: $(STAMP) ## start or resume a training in the background: make train-bg ALPHA=0.3 [ARGS=overrides] (log in runs/train/)
 	@mkdir -p runs/train
 	OMP_NUM_THREADS=1 nohup $(BIN)/python -m micropush.run mode=train controller=resrl curve=clover \
-		controller.alpha=$(ALPHA) train.resume=true train.progress=false $(ARGS) >> runs/train/clover_alpha$(ALPHA).log 2>&1 &
-	@echo "training alpha=$(ALPHA) in the background; log: runs/train/clover_alpha$(ALPHA).log"
+		controller.alpha=$(ALPHA) train.resume=true train.progress=false $(ARGS) >> runs/train/train-bg_alpha$(ALPHA).log 2>&1 &
+	@echo "training alpha=$(ALPHA) in the background; log: runs/train/train-bg_alpha$(ALPHA).log"
 
-ship-policy: $(STAMP) ## copy the finished alpha = 0.15 clover policy (make train) into the package, where controller=resrl finds it
-	$(BIN)/python -m micropush.ship_policy runs/train/clover_alpha0.15_seed0 resrl_clover_a015
+ship-policy: $(STAMP) ## copy the finished alpha = 0.15 clover policy (make train: runs/train/resrl_clover_a015_s0) into the package, where controller=resrl finds it
+	$(BIN)/python -m micropush.ship_policy runs/train/resrl_clover_a015_s0
 
 ship-stress-policy: $(STAMP) ## copy each finished stress training into the package under the name its contender runs (conf/contender/stress_*.yaml); CONTENDERS=stress_a030_s2 ships only those
 	$(BIN)/python -m micropush.ship_policy --contender $(subst $(comma), ,$(CONTENDERS))

@@ -113,19 +113,19 @@ LEGEND = (f"ResRL-MPC on clover at the paper's flow, test seeds 0-19 per trainin
 def training_figure(root: Path, out: Path) -> None:
     """Fig. 5: the alpha trainings' paired validation (their logs under `root`, one folder each)."""
     logs = {}
-    for d in sorted(root.glob("clover_alpha*")):
+    for d in sorted(root.glob("resrl_clover_a*")):
         log = d / "eval.csv"
         if log.exists() and "val_success_diff" in pd.read_csv(log, nrows=1):
-            logs[d.name.removeprefix("clover_")] = pd.read_csv(log)
+            logs[d.name.removeprefix("resrl_clover_")] = pd.read_csv(log)
     if not logs:
         return
-    cells = pd.read_csv(next(d / "validation_reference.csv" for d in sorted(root.glob("clover_alpha*"))
+    cells = pd.read_csv(next(d / "validation_reference.csv" for d in sorted(root.glob("resrl_clover_a*"))
                              if (d / "validation_reference.csv").exists()))
     validation_curves(logs, out, "alpha_training",
                       f"paired against the MPC alone on the same {len(cells)} episodes: "
                       f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"
                       f"{cells.seed.max()}; bands: 95% bootstrap intervals; a colour per alpha and protocol, a line "
-                      "style per training seed", group=lambda label: label.rsplit("_seed", 1)[0])
+                      "style per training seed", group=lambda label: label.rsplit("_s", 1)[0])
 
 
 def draw(roots, base_root: Path, training: Path | None, tables: Path | None, figures: Path | None) -> pd.DataFrame:
@@ -153,7 +153,7 @@ STUDIES = (
     Study("alpha_sweep", "the paper's alpha sweep: ResRL-MPC trained on clover per alpha, 20 seeds each",
           tables=lambda results, out: _draw(results, out, None), figures=lambda results, out: _draw(results, None, out),
           sweep="runs/alpha_sweep", publish=Publish(keep="controller.alpha,policy.protocol,policy.seed"),
-          trainings=("training", "clover_alpha*"), needs=("main_table",)),
+          trainings=("training", "resrl_clover_a*"), needs=("main_table",)),
     Study("alpha_sweep_shipped", "the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training)",
           sweep="runs/alpha_sweep_shipped", results="alpha_sweep",
           publish=Publish(keep="controller.alpha,policy.protocol,policy.seed")),

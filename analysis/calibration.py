@@ -240,8 +240,7 @@ def fit_steps() -> int:
 def ship_residuals() -> int:
     """After the recipe's trainings: each residual into the package (micropush/policies/rig_residual_s<seed>)."""
     for seed in (0, 1, 2):
-        name = f"rig_residual_s{seed}"
-        if rc := _call("micropush.ship_policy", f"runs/train/{name}", name):
+        if rc := _call("micropush.ship_policy", f"runs/train/rig_residual_s{seed}"):
             return rc
     return 0
 

@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--keep", metavar="COLUMN",
                    help="keep the already published rows of every value of COLUMN (e.g. contender; several comma-separated: "
                         "their combination) that has no row in the new runs")
-    p.add_argument("--pattern", default="*", help="training: only the train dirs whose name matches (e.g. 'clover_alpha*')")
+    p.add_argument("--pattern", default="*", help="training: only the train dirs whose name matches (e.g. 'resrl_clover_a*')")
     p.add_argument("--phases", action="store_true",
                    help="join each episode row with its trace's per-phase steps and residual magnitudes (analysis.gating)")
     args = p.parse_args(argv)

@@ -102,7 +102,7 @@ def main() -> None:
           f"the step ({'meets' if share <= 0.25 else 'MISSES'} the 25% target), {100 * both:.1f}% with Clarabel's data "
           f"update counted outside; step {'meets' if np.median(step) <= TARGET_MS else 'misses'} the {TARGET_MS} ms target")
 
-    res = make("controller", "resrl", mpc=make("controller", "mpc"), alpha=0.15, policy=resolve_policy("resrl_clover_a015").as_posix())
+    res = make("controller", "resrl", mpc=make("controller", "mpc"), alpha=0.15, policy=resolve_policy("resrl_clover_a015_s0").as_posix())
     res_step, _, _ = time_steps(res, observations)
     mpc_step, _, _ = time_steps(make("controller", "mpc"), observations)
     extra = np.median(res_step) - np.median(mpc_step)

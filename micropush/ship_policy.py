@@ -1,11 +1,12 @@
 """Ship a finished training's policy into the package, where `controller.policy=<name>` finds it.
 
-    python -m micropush.ship_policy runs/train/clover_alpha0.15_seed0 resrl_clover_a015
-    python -m micropush.ship_policy runs/train/stress_a030_s0 stress_a030_s0
+    python -m micropush.ship_policy runs/train/resrl_clover_a015_s0
+    python -m micropush.ship_policy runs/train/stress_a030_s0
     python -m micropush.ship_policy --contender stress_a030_s2 stress_a030_nogate_s0
     python -m micropush.ship_policy --contender
 
-Copies TRAIN_DIR/policy.pt and its sidecar policy.json into micropush/policies/NAME/. A training
+A trained run has one name: its train.dir's (runs/train/NAME), its sweep job's and its shipped
+policy's. Copies TRAIN_DIR/policy.pt and its sidecar policy.json into micropush/policies/NAME/. A training
 writes policy.pt at every checkpoint, so a policy.pt alone does not mean the training is done:
 a policy whose sidecar's `steps` is below its `config.train.total_steps` is refused, as is a
 file that does not load as weights, each in one line.
@@ -35,10 +36,13 @@ class ShipError(ValueError):
     """A policy that cannot be shipped; the message is one line."""
 
 
-def ship(train_dir: str | Path, name: str, root: Path = SHIPPED) -> Path:
-    """Copy a finished training's policy.pt and policy.json into root/name/; returns that folder."""
+def ship(train_dir: str | Path, root: Path = SHIPPED) -> Path:
+    """Copy a finished training's policy.pt and policy.json into root/<its train.dir's name>/ (the
+    run's one name); returns that folder."""
+    name = Path(train_dir).name
     if not NAME.fullmatch(name):
-        raise ShipError(f"name={name!r} is not allowed: a shipped policy's name is lower-case letters, digits and _")
+        raise ShipError(f"train_dir={str(train_dir)!r} is not allowed: its name {name!r} is the shipped policy's, "
+                        "lower-case letters, digits and _")
     src = Path(train_dir) / "policy.pt"
     if not src.is_file():
         raise ShipError(f"train_dir={str(train_dir)!r} holds no policy.pt: run its training first")
@@ -95,7 +99,7 @@ def ship_contender(contender: str, root: Path = SHIPPED, keep_shipped: bool = Fa
     if all(a.is_file() and b.is_file() and filecmp.cmp(a, b, shallow=False) for a, b in pairs):
         return f"{contender}: {name} is already the shipped copy of {src}"
     try:
-        dest = ship(train_dir, name, root)
+        dest = ship(train_dir, root)
     except ShipError as e:
         if keep_shipped and shipped.is_file():
             return f"{contender}: kept the shipped {name} ({e})"
@@ -106,14 +110,14 @@ def ship_contender(contender: str, root: Path = SHIPPED, keep_shipped: bool = Fa
 def main() -> None:
     p = argparse.ArgumentParser(prog="python -m micropush.ship_policy", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("train_dir", nargs="?", type=Path, help="a finished training's train.dir (holds policy.pt and policy.json)")
-    p.add_argument("name", nargs="?", help="the shipped policy's name (micropush/policies/NAME/)")
+    p.add_argument("train_dir", nargs="?", type=Path,
+                   help="a finished training's train.dir (holds policy.pt and policy.json), runs/train/NAME: shipped as NAME")
     p.add_argument("--contender", nargs="*", metavar="CONTENDER",
                    help="ship these stress contenders' trainings under the names they run (none named: all that run a shipped name)")
     args = p.parse_args()
     if args.contender is not None:
-        if args.train_dir or args.name:
-            p.error("give either TRAIN_DIR NAME or --contender, not both")
+        if args.train_dir:
+            p.error("give either TRAIN_DIR or --contender, not both")
         contenders = args.contender or stress_contenders()  # each runs a shipped name (test_config checks)
         failed = 0
         for c in contenders:
@@ -123,14 +127,14 @@ def main() -> None:
                 failed += 1
                 print(f"{c}: not shipped: {e}", file=sys.stderr)
         sys.exit(1 if failed else 0)
-    if args.train_dir is None or args.name is None:
-        p.error("give TRAIN_DIR NAME, or --contender")
+    if args.train_dir is None:
+        p.error("give TRAIN_DIR, or --contender")
     try:
-        dest = ship(args.train_dir, args.name)
+        dest = ship(args.train_dir)
     except ShipError as e:
         p.error(str(e))
     sidecar = read_sidecar(dest / "policy.pt")
-    print(f"shipped {args.train_dir / 'policy.pt'} (step {sidecar['steps']}) as {dest}: controller.policy={args.name}")
+    print(f"shipped {args.train_dir / 'policy.pt'} (step {sidecar['steps']}) as {dest}: controller.policy={dest.name}")
 
 
 if __name__ == "__main__":

@@ -109,7 +109,7 @@ def files(d: Path) -> None:
 
     from micropush.control.policy_file import resolve_policy
 
-    shipped = resolve_policy("resrl_clover_a015")
+    shipped = resolve_policy("resrl_clover_a015_s0")
     (d / "bare").mkdir()
     shutil.copy(shipped, d / "bare" / "policy.pt")  # the weights without their sidecar
     (d / "misshapen").mkdir()

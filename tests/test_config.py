@@ -317,3 +317,42 @@ def test_every_variant_has_its_contender_and_the_stress_eval_sweeps_them_on_the_
     levels = params["stress"].split(",")
     assert levels[0] == "nominal" and all((Path(CONF_DIR) / "stress" / f"{s}.yaml").exists() for s in levels)
     assert [compose_config([f"stress={s}"]).flow.scale for s in levels] == [1.0, 1.25, 1.5, 2.0, 3.0]
+
+
+@pytest.mark.parametrize("protocol,alpha,seed,name", [("sac", 0.15, 0, "resrl_clover_a015_s0"),
+                                                       ("fast", 0.3, 2, "resrl_clover_a030_fast_s2"),
+                                                       ("lean", 0.05, 1, "resrl_clover_a005_lean_s1")])
+def test_an_alpha_sweep_run_has_one_name(protocol, alpha, seed, name):
+    """Its train.dir's, its sweep job's directory and the policy it ships as (micropush.ship_policy
+    ships runs/train/<name> as <name>) are one name, as for the stress runs."""
+    from hydra.core.hydra_config import HydraConfig
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=alpha_sweep", f"train={protocol}",
+                                                        f"controller.alpha={alpha}", f"train.seed={seed}"],
+                      return_hydra_config=True)
+    hc = HydraConfig.instance()
+    before = hc.cfg
+    hc.set_config(cfg)
+    try:
+        assert cfg.train.dir == f"runs/train/{name}" and cfg.hydra.sweep.subdir == name
+    finally:
+        hc.cfg = before
+
+
+def test_every_shipped_residual_is_named_as_its_training():
+    """A shipped policy's name is its training's train.dir's; the alpha sweep's also follow the
+    naming rule from the alpha, protocol and seed the sidecar records."""
+    from micropush.control.policy_file import SHIPPED, read_sidecar
+    from micropush.schema import training_name
+
+    shipped = sorted(SHIPPED.glob("*/policy.pt"))
+    assert len(shipped) >= 30
+    for policy in shipped:
+        sidecar, name = read_sidecar(policy), policy.parent.name
+        assert sidecar["config"]["train"]["dir"] == f"runs/train/{name}", name
+        if name.startswith("resrl_"):
+            c = sidecar["config"]
+            assert name == training_name(sidecar["choices"]["curve"], c["controller"]["alpha"],
+                                         sidecar["choices"]["train"], c["train"]["seed"]), name
+    assert training_name("clover", 0.125, "fast", 0) != training_name("clover", 0.12, "fast", 0)

@@ -215,7 +215,7 @@ def test_a_policy_shape_record_is_checked_before_anything_is_allocated(tmp_path)
 
     from micropush.control.policy_file import PolicyFileError, load_policy, resolve_policy
 
-    blob = torch.load(resolve_policy("resrl_clover_a015"), weights_only=True)
+    blob = torch.load(resolve_policy("resrl_clover_a015_s0"), weights_only=True)
     blob["hidden"] = [100_000, 100_000]  # 1e10 weights, were it built
     torch.save(blob, tmp_path / "policy.pt")
     with pytest.raises(PolicyFileError, match="shape record"):

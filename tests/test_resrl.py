@@ -263,7 +263,7 @@ def test_a_checkpoint_cut_restarts_the_return_of_the_reward_scaler(tmp_path):
 def test_the_numpy_forward_equals_the_torch_forward():
     from micropush.control.policy_file import NumpyPolicy
 
-    policy = load_policy(resolve_policy("resrl_clover_a015"))
+    policy = load_policy(resolve_policy("resrl_clover_a015_s0"))
     fast = NumpyPolicy(policy)
     x = np.random.default_rng(0).normal(0.0, 0.5, size=(500, OBS_DIM)).astype(np.float32)
     want = policy(torch.from_numpy(x)).numpy()

@@ -11,7 +11,7 @@ from micropush.ship_policy import ShipError, contender_target, ship, ship_conten
 
 
 def trained(tmp_path, steps, total=500):
-    run = tmp_path / "run"
+    run = tmp_path / "resrl_test"
     policy = ResidualPolicy(16, 2, [8, 8])
     save_policy(policy, run / "policy.pt", {"steps": steps, "config": {"train": {"total_steps": total}}})
     return run, policy
@@ -19,7 +19,7 @@ def trained(tmp_path, steps, total=500):
 
 def test_a_finished_policy_ships_with_its_sidecar(tmp_path):
     run, policy = trained(tmp_path, steps=500)
-    dest = ship(run, "resrl_test", root=tmp_path / "policies")
+    dest = ship(run, root=tmp_path / "policies")
     obs = torch.randn(20, 16, dtype=torch.float64)
     assert torch.equal(load_policy(dest / "policy.pt")(obs), policy(obs))
     assert read_sidecar(dest / "policy.pt") == json.loads((run / "policy.json").read_text())
@@ -28,18 +28,18 @@ def test_a_finished_policy_ships_with_its_sidecar(tmp_path):
 def test_an_unfinished_or_unreadable_policy_is_refused_in_one_line(tmp_path):
     run, _ = trained(tmp_path, steps=300)
     with pytest.raises(ShipError, match="step 300 of 500: only a finished") as e:
-        ship(run, "resrl_test", root=tmp_path / "policies")
+        ship(run, root=tmp_path / "policies")
     assert "\n" not in str(e.value) and not (tmp_path / "policies").exists()
     (run / "policy.pt").write_bytes(b"not a policy")
     (run / "policy.json").write_text(json.dumps({"steps": 500, "config": {"train": {"total_steps": 500}}}))
     with pytest.raises(ShipError, match="is not a policy file"):
-        ship(run, "resrl_test", root=tmp_path / "policies")
-    with pytest.raises(ShipError, match="name='../x' is not allowed"):
-        ship(run, "../x", root=tmp_path / "policies")
+        ship(run, root=tmp_path / "policies")
+    with pytest.raises(ShipError, match="its name 'Run-2' is the shipped policy's"):
+        ship(tmp_path / "Run-2", root=tmp_path / "policies")
 
 
 def test_the_shipped_nominal_policy_is_a_finished_one():
-    sidecar = read_sidecar(SHIPPED / "resrl_clover_a015" / "policy.pt")
+    sidecar = read_sidecar(SHIPPED / "resrl_clover_a015_s0" / "policy.pt")
     assert sidecar["steps"] == sidecar["config"]["train"]["total_steps"] == 500_000
 
 
@@ -63,7 +63,7 @@ def test_a_stress_contender_ships_its_training_under_the_name_it_runs(tmp_path, 
         ship_contender("stress_a030_s2", root=root)
     obs = torch.randn(4, 16, dtype=torch.float64)
     assert torch.equal(load_policy(root / "stress_a030_s2" / "policy.pt")(obs), policy(obs))
-    with pytest.raises(ShipError, match="contender='mpc' is not allowed: the stress contenders are stress_a\S+, .*stress_a015_s0, "):
+    with pytest.raises(ShipError, match=r"contender='mpc' is not allowed: the stress contenders are stress_a\S+, .*stress_a015_s0, "):
         contender_target("mpc")
 
 
@@ -80,6 +80,6 @@ def test_ship_contender_cli_keeps_shipped_copies_and_names_the_unfinished(tmp_pa
     assert "stress_a030_fast_s2: kept the shipped stress_a030_fast_s2" in p.stdout
     assert "not shipped" not in p.stderr
     assert not (tmp_path / "runs").exists()
-    p = subprocess.run([sys.executable, "-m", "micropush.ship_policy", "runs/x", "y", "--contender"],
+    p = subprocess.run([sys.executable, "-m", "micropush.ship_policy", "runs/x", "--contender"],
                        capture_output=True, text=True, cwd=tmp_path, timeout=120)
-    assert p.returncode == 2 and "give either TRAIN_DIR NAME or --contender, not both" in p.stderr
+    assert p.returncode == 2 and "give either TRAIN_DIR or --contender, not both" in p.stderr

@@ -16,8 +16,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_default_resrl_policy_is_shipped_with_its_sidecar():
-    path = resolve_policy("resrl_clover_a015")
-    assert path == SHIPPED / "resrl_clover_a015" / "policy.pt" and path.stat().st_size < 1_000_000
+    path = resolve_policy("resrl_clover_a015_s0")
+    assert path == SHIPPED / "resrl_clover_a015_s0" / "policy.pt" and path.stat().st_size < 1_000_000
     sidecar = json.loads(path.with_suffix(".json").read_text())
     assert sidecar["steps"] == 500_000 and sidecar["seed"] == 0
     assert sidecar["config"]["controller"]["alpha"] == 0.15 and sidecar["choices"]["curve"] == "clover"
@@ -31,13 +31,13 @@ def test_resrl_runs_on_its_defaults(tmp_path):
                        cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     episodes = pd.read_csv(tmp_path / "episodes.csv")
-    assert episodes["controller.policy"].iloc[0] == "resrl_clover_a015" and len(episodes) == 2
+    assert episodes["controller.policy"].iloc[0] == "resrl_clover_a015_s0" and len(episodes) == 2
     # seeds 0 and 1 are among the shipped policy's 20/20 test successes
     assert list(episodes.outcome) == ["success", "success"]
 
 
 RECORDED_ACTIONS = {  # each shipped policy's actions on zeros, a ramp over its inputs and its negative
-    "resrl_clover_a015": [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
+    "resrl_clover_a015_s0": [[0.3864697813987732, -0.3972184956073761], [0.9906848669052124, -0.9988527894020081],
                           [-0.0579250305891037, 1.0]],
     "stress_a030_s0": [[0.5351232886314392, -0.6336174011230469], [0.999998927116394, -0.030440039932727814],
                                  [-0.3408679664134979, 0.9999939799308777]],
@@ -117,7 +117,7 @@ def test_the_main_job_is_resrl_mpc_on_clover():
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", return_hydra_config=True)
     assert cfg.hydra.runtime.choices.controller == "resrl" and cfg.hydra.runtime.choices.curve == "clover"
-    assert cfg.controller.policy == "resrl_clover_a015" and cfg.controller.alpha == 0.15
+    assert cfg.controller.policy == "resrl_clover_a015_s0" and cfg.controller.alpha == 0.15
 
 
 STRESS = "stress_a030_s0"

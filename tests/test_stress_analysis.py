@@ -54,7 +54,7 @@ def test_table_pools_runs_and_skips_incomplete_cells():
 def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
     from analysis.publish import publish_training
 
-    for name in ("stress_a030_s0", "clover_alpha0.15_seed0"):
+    for name in ("stress_a030_s0", "resrl_clover_a015_s0"):
         (tmp_path / "train" / name).mkdir(parents=True)
         pd.DataFrame({"step": [5000], "val_success": [0.5]}).to_csv(tmp_path / "train" / name / "eval.csv", index=False)
         pd.DataFrame({"step": [5000], "seed": [1000]}).to_csv(tmp_path / "train" / name / "validation.csv", index=False)

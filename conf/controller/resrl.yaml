@@ -6,7 +6,7 @@ defaults:
 
 _target_: micropush.control.resrl.ResidualMPCController
 alpha: 0.15                 # residual bound fraction [paper]; 0 reproduces the MPC exactly
-policy: resrl_clover_a015   # a shipped policy (micropush/policies/<name>) or a path to a policy.pt
+policy: resrl_clover_a015_s0   # a shipped policy (micropush/policies/<name>) or a path to a policy.pt
 gate: true                  # the contact gate I_ct [paper]; false: the ablation, the residual acts in every phase
 observe_flow: false         # true: the policy also sees the measured centreline speed (17 inputs)
 unrecorded_policy: false    # true: run a policy.pt that has no policy.json, with the alpha, gate and observe_flow given here

@@ -17,7 +17,7 @@ hydra:
   mode: MULTIRUN
   sweep:
     dir: runs/alpha_sweep      # a fixed place for make tables / make figures; a rerun replaces its jobs
-    subdir: alpha${controller.alpha}_${hydra:runtime.choices.train}_seed${train.seed}   # one place per training and protocol
+    subdir: ${training_name:${hydra:runtime.choices.curve},${controller.alpha},${hydra:runtime.choices.train},${train.seed}}   # the run's one name (its train.dir's, its policy's)
   sweeper:
     params:
       controller.alpha: 0.05,0.15,0.30

@@ -13,4 +13,4 @@ update_every: 4
 validation:
   every: 50000            # 10 validations: about 10% of this protocol's wall time
 # its own place, so that a fast training never resumes (or overwrites) a paper-protocol one
-dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_fast_seed${train.seed}
+dir: runs/train/${training_name:${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}},${oc.select:controller.alpha,null},${hydra:runtime.choices.train},${train.seed}}

@@ -11,4 +11,4 @@ total_steps: 200000
 validation:
   every: 50000            # 4 validations, each kept in snapshots/: the learning curve's 50k-200k
 # its own place, so that a lean training never resumes (or overwrites) a fast or paper-protocol one
-dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_lean_seed${train.seed}
+dir: runs/train/${training_name:${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}},${oc.select:controller.alpha,null},${hydra:runtime.choices.train},${train.seed}}

@@ -36,4 +36,4 @@ randomize:                # plant ranges drawn at each training reset (never at 
   flow_scale: [1.0, 1.0]  # flow.scale ~ U[low, high]
   latency_steps: [0, 0]   # simulator.latency_steps, an integer in [low, high]
   gain_factor: [1.0, 1.0] # simulator.gain_factor ~ U[low, high]
-dir: runs/train/${hydra:runtime.choices.curve}_alpha${oc.select:controller.alpha,none}_seed${train.seed}
+dir: runs/train/${training_name:${curve_label:${hydra:runtime.choices.curve},${oc.select:curve.path,null}},${oc.select:controller.alpha,null},${hydra:runtime.choices.train},${train.seed}}

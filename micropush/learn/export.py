@@ -1,6 +1,6 @@
 """Export the policy of a training checkpoint, to evaluate a run that has not finished.
 
-    python -m micropush.learn.export runs/train/clover_alpha0.15_seed0 [--out snapshot.pt]
+    python -m micropush.learn.export runs/train/resrl_clover_a015_s0 [--out snapshot.pt]
     python -m micropush.run controller=resrl controller.policy=snapshot.pt
 
 Writes a policy.pt of the same format as a finished run's (frozen normaliser and actor), and a

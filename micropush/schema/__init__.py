@@ -175,9 +175,24 @@ def register() -> None:
         OmegaConf.register_new_resolver("curve_label", curve_label)
     if not OmegaConf.has_resolver("snapshot_label"):
         OmegaConf.register_new_resolver("snapshot_label", snapshot_label)
+    if not OmegaConf.has_resolver("training_name"):
+        OmegaConf.register_new_resolver("training_name", training_name)
     if not OmegaConf.has_resolver("pid"):
         # cached, so that a sweep's jobs (which get the launching process's resolver cache) share it
         OmegaConf.register_new_resolver("pid", lambda: os.getpid(), use_cache=True)
+
+
+def training_name(curve: str, alpha, protocol: str, seed) -> str:
+    """A residual training's one name: its train.dir's (runs/train/<name>), its sweep job's and its
+    shipped policy's. `resrl_<curve>_a<100 alpha, 3 digits>[_<protocol>]_s<seed>`, the protocol
+    left out for the paper's (train=sac): resrl_clover_a015_s0, resrl_clover_a030_fast_s2."""
+    if alpha is None:
+        bound = "none"
+    else:
+        percent = f"{round(float(alpha) * 100, 6):g}"  # 0.15 -> 15, 0.125 -> 12.5: two alphas, two names
+        bound = percent.zfill(3) if "." not in percent else percent.replace(".", "p")
+    suffix = "" if protocol == "sac" else f"_{protocol}"
+    return f"resrl_{str(curve).replace('-', '_')}_a{bound}{suffix}_s{seed}"
 
 
 def snapshot_label(path: str) -> str:

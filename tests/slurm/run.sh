@@ -114,7 +114,7 @@ say "both jobs were complete already; their episodes.csv are unchanged"
 say "a sweep with a failing job"
 bad="$work/failing"
 set +e
-"$PY" -m micropush.run -m controller=resrl controller.policy=resrl_clover_a015,/nonexistent/policy.pt curve=clover \
+"$PY" -m micropush.run -m controller=resrl controller.policy=resrl_clover_a015_s0,/nonexistent/policy.pt curve=clover \
   eval.episodes=1 task.max_steps=100 eval.progress=false "${launcher[@]}" hydra.sweep.dir="$bad" 2> "$work/failing.err"
 rc=$?
 set -e
