@@ -1,37 +1,15 @@
-"""The user documents: every result quoted in docs/results comes from a committed table, every
-link between the documents resolves, and the README stays a guide."""
+"""The user documents: every result quoted in docs/results is the committed table cell it quotes
+(docs/results/cells.json, tests/doc_cells.py), every link between the documents resolves, and the
+README stays a guide."""
 
 import re
 from pathlib import Path
 
 import pytest
+from doc_cells import check, linked, linked_cells, load, propose, quotes
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = sorted((ROOT / "docs" / "results").glob("*.md"))
-TABLE_LINK = re.compile(r"\]\((?:\.\./)+tables/([\w-]+\.md)\)")
-NUMBER = re.compile(r"(?<![\w.])[+-]?\d+\.\d+(?![\w.])")
-
-
-def quoted_numbers(text: str) -> list[str]:
-    """The numbers with two or more decimals that a document quotes, outside code and link targets
-    (config values such as `flow.scale=1.5` and file names are not results)."""
-    text = re.sub(r"`[^`]*`", " ", text)
-    text = re.sub(r"alpha = [\d.]+", " ", text)  # the bound a policy was trained with is its name
-    text = re.sub(r"\]\([^)]*\)", "]", text)
-    return [n for n in NUMBER.findall(text) if len(n.split(".")[1]) >= 2]
-
-
-def table_values(paths: list[Path]) -> list[float]:
-    values = []
-    for path in paths:
-        values += [float(n) for n in re.findall(r"[+-]?\d+(?:\.\d+)?", path.read_text())]
-    return values
-
-
-def found(number: str, values: list[float]) -> bool:
-    """`number` is a table value at the precision it is quoted to (0.91 quotes 0.905 to 0.915)."""
-    x, decimals = float(number), len(number.split(".")[1])
-    return any(abs(x - v) <= 0.5 * 10 ** -decimals + 1e-9 for v in values)
 
 
 def test_there_are_results_documents():
@@ -39,24 +17,50 @@ def test_there_are_results_documents():
 
 
 @pytest.mark.parametrize("doc", RESULTS, ids=lambda p: p.name)
-def test_every_number_quoted_in_a_results_document_is_in_its_tables(doc):
-    text = doc.read_text()
-    tables = [ROOT / "tables" / name for name in dict.fromkeys(TABLE_LINK.findall(text))]
+def test_every_number_quoted_in_a_results_document_is_the_cell_it_quotes(doc):
+    """docs/results/cells.json ties each quote to one cell (table, row, column) of the tables the
+    document links; the quote must be that cell's number at the precision it is quoted to."""
+    tables = linked(doc)
     assert tables, f"{doc.name} links no committed table (../../tables/<name>.md) as its source"
     for table in tables:
         assert table.exists(), f"{doc.name} cites {table.name}, which is not committed"
-    values = table_values(tables)
-    missing = [n for n in quoted_numbers(text) if not found(n, values)]
-    assert not missing, f"{doc.name} quotes numbers that none of {[t.name for t in tables]} holds: {missing}"
+    problems = check(doc, load().get(doc.name, []))
+    assert not problems, f"{len(problems)} quote(s) of {doc.name}:\n" + "\n".join(problems[:20])
 
 
-def test_the_check_catches_a_number_that_no_table_holds(tmp_path):
-    table = tmp_path / "t.md"
-    table.write_text("| a | b |\n|---|---|\n| 0.905 | +0.25 [+0.12, +0.39] |\n")
-    values = table_values([table])
-    assert found("0.91", values) and found("0.90", values) and found("+0.25", values) and found("0.12", values)
-    assert not found("0.92", values) and not found("0.250", values[:0])
-    assert quoted_numbers("at `flow.scale=1.55` see [x](../../tables/t.md): 0.91 and 12.50 px, 1.5x") == ["0.91", "12.50"]
+def test_cells_json_holds_only_documents_that_exist():
+    assert set(load()) <= {d.name for d in RESULTS}
+
+
+def test_the_check_fails_a_wrong_number_a_changed_cell_and_an_unrecorded_quote(tmp_path):
+    tables, docs = tmp_path / "tables", tmp_path / "docs" / "results"
+    tables.mkdir()
+    docs.mkdir(parents=True)
+    table = tables / "t.md"
+    table.write_text("| method | flow | success | CTE (px) |\n|:--|--:|:--|:--|\n"
+                     "| PID | 2 | 0.91 [0.85, 0.96] | 1.905 [1.80, 2.01] |\n"
+                     "| MPC | 2 | 0.50 [0.40, 0.60] | 1.905 [1.70, 2.10] |\n\nLegend: 20 seeds, 0.837 px of noise.\n")
+    doc = docs / "x.md"
+    text = ("From [t](../../tables/t.md): at `flow.scale=2.25` the PID succeeds in 0.91 [0.85, 0.96], the MPC\n"
+            "in 0.50, with a mean |CTE| of 1.91 px for the MPC.\n\nThe noise floor is 0.837 px.\n")
+    doc.write_text(text)
+    cells = linked_cells(doc, tables)
+    entries = [propose(q, cells) for q in quotes(doc)]
+    assert [(e["quote"], e["row"], e["column"], e["part"]) for e in entries] == [
+        ("0.91 [0.85, 0.96]", 1, "success", 0), ("0.50", 2, "success", 0), ("1.91", 2, "CTE (px)", 0),
+        ("0.837", 0, "legend", 1)]  # config values in code are no quote; 1.91 is the MPC's: the words say so
+    assert check(doc, entries, tables) == []
+    doc.write_text(text.replace("in 0.50", "in 0.60"))  # a wrong number, though another cell holds 0.60
+    assert check(doc, entries, tables) == [
+        "docs/results/x.md:2 quotes 0.60, but its cell (t.md, row 2 'MPC | 2', column 'success') holds 0.50 0.40 0.60"]
+    doc.write_text(text)
+    table.write_text(table.read_text().replace("0.91 [0.85, 0.96]", "0.88 [0.80, 0.94]"))  # the table rerun
+    assert "quotes 0.91 [0.85, 0.96], but its cell (t.md, row 1 'PID | 2', column 'success') holds 0.88 0.80 0.94" \
+        in check(doc, entries, tables)[0]
+    doc.write_text(text + "\nA new claim: 0.95.\n")
+    assert any("quotes 0.95 and cells.json ties it to no cell" in p for p in check(doc, entries, tables))
+    doc.write_text(text.split("\n\n")[0] + "\n")
+    assert any("which the document no longer quotes" in p for p in check(doc, entries, tables))
 
 
 @pytest.mark.parametrize("doc", [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))],
