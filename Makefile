@@ -13,7 +13,7 @@ export MKL_NUM_THREADS ?= 1
 .PHONY: help setup run test lint test-slow mutants bench baselines train train-bg ship-policy ship-stress-policy $(STUDIES) test-slurm tables figures video clean
 
 help: ## list the targets (what each costs, as measured: docs/costs.md)
-	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-12s %s\n", $$1, $$2}'
+	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-22s %s\n", $$1, $$2}'
 	@echo "what each target costs, as measured: docs/costs.md"
 
 $(STAMP): pyproject.toml

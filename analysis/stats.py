@@ -26,7 +26,7 @@ import pandas as pd
 
 # the percentile bootstrap of a mean and the keyed streams live in micropush.stats, where a
 # training's validation uses them too; here they are the analysis's own names for the same thing
-from micropush.stats import N_BOOT, bootstrap_ci, keyed_rng  # noqa: F401
+from micropush.stats import N_BOOT, bootstrap_ci, keyed_rng, percentile_interval  # noqa: F401
 
 
 def cell_rng(seed: int, cell: pd.DataFrame) -> np.random.Generator:
@@ -107,8 +107,8 @@ def stratified_bootstrap(stat, cubes: list[np.ndarray], rng: np.random.Generator
     # (and in all of them where there is nothing to divide by: the interval is then nan too)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        lo, hi = np.nanpercentile(values, [2.5, 97.5])
-    return float(point[0]), float(lo), float(hi)
+        lo, hi = percentile_interval(values)
+    return float(point[0]), lo, hi
 
 
 def mean_stat(x):

@@ -17,43 +17,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
 from micropush.rig import recording
-from micropush.task.curves import UM_PER_PX
-
-
-def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
-    """One episode's trace rows (in step order) as a recording's rows."""
-    trace = trace.sort_values("step", kind="stable").reset_index(drop=True)
-    # trace row k holds the state after step k and the command sent during step k: the command
-    # sent from that frame on is the next row's (the plant's latency delays it further)
-    u_x, u_y = trace.sent_x.shift(-1), trace.sent_y.shift(-1)
-    speed = np.hypot(u_x, u_y)
-    heading = np.arctan2(u_y, u_x).where(speed > 0)
-    return pd.DataFrame({
-        "t": trace.t - trace.t.iloc[0], "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
-        "cell_x": trace.seen_cell_x, "cell_y": trace.seen_cell_y, "robot_ok": trace.robot_ok.astype(bool),
-        "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed / k_f,
-        "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed.shift(-1), "waypoint": trace.waypoint.astype(int),
-    })
-
-
-def sidecar_meta(cfg, source: dict) -> dict:
-    """A recording's sidecar from the run's config: px size, frame rate, radii, channel, source."""
-    sim = cfg.simulator
-    sensing = cfg.get("sensing") or {}
-    camera = sensing.get("microscope") is not None
-    dt = 1.0 / float(sensing.frame_rate) if camera else float(sim.dt)
-    flow = cfg.flow
-    return {"px_size_um": float(sensing.microscope.px_size) if camera else UM_PER_PX, "frame_rate": 1.0 / dt,
-            "robot_radius": float(sim.robot_radius), "cell_radius": float(sim.cell_radius),
-            "channel": {"axis_deg": float(flow.axis_deg), "centreline_y": float(flow.centreline_y),
-                        "half_width": float(flow.half_width)},
-            "source": {**source, "controller": str(cfg.controller.get("_target_")),
-                       "sensing": "camera" if camera else "state"}}
+from micropush.rig.recording import from_trace, sidecar_meta
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,48 +19,15 @@ import os
 import signal
 import sys
 import traceback
-from datetime import datetime
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from micropush.config import compose_run, one_line
+from micropush.config import one_line
 from micropush.rig import protocol
-from micropush.schema.fields import ConfigError
+from micropush.rig.entry import ServeError, compose, fresh_dir, run_config
 
 POLL_MS = 100  # how often the loop looks up from the socket for a signal
-
-
-class ServeError(ValueError):
-    """A server that cannot start; one line."""
-
-
-def compose(overrides: list[str], group: str) -> tuple[DictConfig, dict]:
-    """The run config of `overrides` judged on seen positions, with the entry's own `group` node
-    (serve or rig); refuses task.judge=truth in one line."""
-    from micropush.schema import check_across, validate
-
-    try:
-        cfg, choices = compose_run(["task.judge=seen", f"+{group}=default", *overrides])
-    except Exception as e:  # noqa: BLE001 - Hydra's composition errors, made one line
-        raise ServeError(one_line(e)) from None
-    if cfg.task.judge != "seen":
-        raise ServeError(f"task.judge={cfg.task.judge} is not allowed with micropush.{group}: a rig has only the "
-                         "tracked positions, so the task judges on what it is sent (task.judge=seen)")
-    try:
-        validate(cfg, across=False)  # every node, the entry's own included
-        check_across(run_config(cfg, group))  # and the run's top-level keys and cross-group bounds
-    except ConfigError as e:
-        raise ServeError(str(e)) from None
-    choices.pop(group, None)
-    return cfg, choices
-
-
-def run_config(cfg: DictConfig, group: str) -> DictConfig:
-    """The run's config without the entry's own node: what an in-process run composes."""
-    tree = OmegaConf.to_container(cfg, resolve=True)
-    tree.pop(group, None)
-    return OmegaConf.create(tree)
 
 
 def info_fields(cfg: DictConfig, choices: dict, dt: float, budget_s: float | None) -> dict:
@@ -74,7 +41,7 @@ def info_fields(cfg: DictConfig, choices: dict, dt: float, budget_s: float | Non
 def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     """The served task, controller and log of a checked config."""
     from micropush.build import build_controller, build_task, control_step
-    from micropush.record import sidecar_meta
+    from micropush.rig.recording import sidecar_meta
     from micropush.rig.served import Served, ServedLog, WirePlant
     from micropush.sim.actuation import Actuator
 
@@ -152,18 +119,6 @@ def make_keys(directory: str) -> int:
     print(f"wrote {d}/server.key, server.key_secret (the server's: serve.keys={d}), client.key, client.key_secret "
           f"(give the client server.key and its own pair)")
     return 0
-
-
-def fresh_dir(key: str, value: str | None, root: str) -> Path:
-    """An entry's output directory: `value` if it is new or empty (else ServeError, one line: two
-    runs never share a directory), or `<root>/<time>-<pid>`."""
-    if value is not None:
-        out = Path(value)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise ServeError(f"{key}={str(out)!r} is not allowed: it exists and is not empty (two runs never "
-                             "share a directory)")
-        return out
-    return Path(root) / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
 
 
 def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:

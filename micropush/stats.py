@@ -1,6 +1,7 @@
 """The percentile bootstrap every interval of the project comes from, in numpy alone, so that a
-training's validation (micropush.learn.validation) and the studies (analysis.stats, which builds
-its paired and stratified estimates on it) share one definition.
+training's validation (micropush.learn.validation), the studies (analysis.stats, which builds its
+paired and stratified estimates on it) and the calibration's refits (micropush.calibration.fit)
+share one definition: `percentile_interval` of the resampled estimates.
 """
 
 from __future__ import annotations
@@ -28,4 +29,13 @@ def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = N_B
     if len(v) == 0:
         return np.nan, np.nan, np.nan
     means = v[rng.integers(0, len(v), size=(n_boot, len(v)))].mean(axis=1)
-    return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+    return (float(v.mean()), *percentile_interval(means))
+
+
+def percentile_interval(draws, integer: bool = False) -> tuple[float, float]:
+    """The 95% percentile interval of bootstrap `draws` (their 2.5th and 97.5th percentiles, NaN
+    draws left out: a ratio undefined in a resample). With `integer`, the draws at or just
+    outside those percentiles, so that an integer's interval is of integers."""
+    d = np.asarray(draws, dtype=float)
+    lo, hi = ("lower", "higher") if integer else ("linear", "linear")
+    return float(np.nanpercentile(d, 2.5, method=lo)), float(np.nanpercentile(d, 97.5, method=hi))

@@ -27,7 +27,8 @@ import zmq
 
 from micropush.rig import protocol, recording
 from micropush.rig.client import Connection
-from micropush.serve import ServeError, compose, make_keys, serve
+from micropush.rig.entry import ServeError, compose
+from micropush.serve import make_keys, serve
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["eval.episodes=2", "task.max_steps=400"]  # episodes of at most 400 frames (6.7 s of plant time)

@@ -20,6 +20,7 @@ import numpy as np
 from cmaes import CMA
 
 from micropush.calibration.replay import Replay
+from micropush.stats import percentile_interval
 
 # quantities searched on a log scale: ratios and gains, whose error is relative
 LOG_SCALE = ("gain_factor", "tau_act", "mobility_ratio", "flow_scale")
@@ -211,10 +212,7 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
         if "latency_steps" in names and not per:  # one candidate: it is the interval
             draws["latency_steps"] = [float(latency)] * search.bootstrap
         out.draws = draws
-        # an integer's interval is of integers: the draws at or just outside the percentiles
-        out.intervals = {n: (float(np.percentile(v, 2.5, method="lower" if n == "latency_steps" else "linear")),
-                             float(np.percentile(v, 97.5, method="higher" if n == "latency_steps" else "linear")))
-                         for n, v in draws.items()}
+        out.intervals = {n: percentile_interval(v, integer=n == "latency_steps") for n, v in draws.items()}
         out.correlated = correlated_pairs(draws)
     out.evaluations = obj.evaluations
     return out

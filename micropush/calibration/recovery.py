@@ -45,8 +45,8 @@ def draw(i: int) -> dict:
 def episode_recording(overrides: list[str], seed: int, path: Path) -> None:
     from micropush.build import build_controller, build_task
     from micropush.config import compose_config
-    from micropush.record import from_trace, sidecar_meta
     from micropush.rig import recording
+    from micropush.rig.recording import from_trace, sidecar_meta
     from micropush.rollout import run_episode
 
     cfg = compose_config(overrides)

@@ -20,7 +20,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = ["rig.lockstep=true" if a == "--lockstep" else a for a in argv]
     from micropush.rig.client import ServerError
     from micropush.rig.emulator import EmulatorError, emulate
-    from micropush.serve import ServeError, compose
+    from micropush.rig.entry import ServeError, compose
 
     try:
         cfg, choices = compose(argv, "rig")

@@ -63,7 +63,7 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     from micropush.jobs.eval import config_columns, write_results
     from micropush.resume_store import ResumeStore, config_key
     from micropush.rig.client import Connection, RemoteController, ServerError
-    from micropush.serve import ServeError, fresh_dir, run_config
+    from micropush.rig.entry import ServeError, fresh_dir, run_config
 
     rig = cfg.rig
     run = run_config(cfg, run_group)
@@ -161,8 +161,8 @@ def _episode(task, remote, seed: int, cfg: DictConfig, store, dt: float) -> dict
 
 def _recordings(out: Path, run: DictConfig) -> None:
     """One recording per episode from the trace (what the rig saw and sent), as micropush.record writes."""
-    from micropush.record import from_trace, sidecar_meta
     from micropush.rig import recording
+    from micropush.rig.recording import from_trace, sidecar_meta
 
     trace_file = out / "trace.parquet"
     if not trace_file.exists():

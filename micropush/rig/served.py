@@ -285,7 +285,7 @@ class ServedLog:
 
     Args:
         out: the directory (made on the first write).
-        meta: the sidecar's fields (`micropush.record.sidecar_meta`).
+        meta: the sidecar's fields (`micropush.rig.recording.sidecar_meta`).
         served: the `Served` whose episodes are logged (for the seed and episode number).
     """
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from micropush.seeding import NormalStream
 from micropush.sensing.estimator import VelocityFilter
-from micropush.sim.noise import NormalStream
 
 
 class Seen:

@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
+from micropush.seeding import NormalStream
 from micropush.sim.channel import Channel, profile_at
-from micropush.sim.noise import NormalStream
 
 
 class Flow:

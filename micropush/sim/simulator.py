@@ -24,10 +24,10 @@ import math
 import numpy as np
 
 from micropush.plant import Observation, TrueState
+from micropush.seeding import NormalStream
 from micropush.sensing.state import StateSensing
 from micropush.sim.actuation import Actuator
 from micropush.sim.flow import Flow, NoFlow
-from micropush.sim.noise import NormalStream
 
 
 def mobility_weights(mobility_ratio: float) -> tuple[float, float]:
