@@ -126,11 +126,11 @@ MUTANTS = (
            ("tests/test_resrl.py", "-k", "bootstrap or validation")),
     # statistics
     Mutant("bootstrap percentiles 5/95", "micropush/stats.py",
-           "return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))",
-           "return float(v.mean()), float(np.percentile(means, 5)), float(np.percentile(means, 95))",
+           "return float(np.nanpercentile(d, 2.5, method=lo)), float(np.nanpercentile(d, 97.5, method=hi))",
+           "return float(np.nanpercentile(d, 5, method=lo)), float(np.nanpercentile(d, 95, method=hi))",
            ("tests/test_analysis.py", "-k", "not redraw and not small_multirun")),
-    Mutant("stratified bootstrap percentiles 5/95", "analysis/stats.py",
-           "lo, hi = np.nanpercentile(values, [2.5, 97.5])", "lo, hi = np.nanpercentile(values, [5, 95])",
+    Mutant("stratified bootstrap percentiles of the point", "analysis/stats.py",
+           "lo, hi = percentile_interval(values)", "lo, hi = percentile_interval(point)",
            ("tests/test_stress_analysis.py",)),
 )
 
