@@ -110,8 +110,8 @@ def fit_table(fit: dict) -> pd.DataFrame:
 
 def recovery_table(rec: pd.DataFrame) -> pd.DataFrame:
     """Per fitted quantity over the synthetic datasets: the relative error, the share within 5%,
-    the share of intervals that cover the truth (with its 95% bootstrap interval over datasets)
-    and the share reported identified."""
+    the share of intervals that cover the truth (with its 95% bootstrap interval over datasets),
+    the share reported identified and, of those, the share within 5%."""
     rows = []
     for q in [k for k in FITTED_ORDER if k in set(rec.quantity)]:
         r = rec[rec.quantity == q]
@@ -125,7 +125,9 @@ def recovery_table(rec: pd.DataFrame) -> pd.DataFrame:
                      "max abs error": f"{err.max():.0f} frame(s)" if exact else f"{err.max() * 100:.1f}%",
                      "within 5% (latency: exact)": f"{within.mean():.2f}",
                      "intervals covering the truth [95% CI]": f"{m:.2f} [{lo:.2f}, {hi:.2f}]",
-                     "reported identified": f"{r.identified.mean():.2f}"})
+                     "reported identified": f"{r.identified.mean():.2f}",
+                     # the issue's criterion: what the report calls identified is recovered
+                     "within 5% where reported identified": f"{within[r.identified].mean():.2f}" if r.identified.any() else "-"})
     return pd.DataFrame(rows)
 
 
@@ -153,8 +155,9 @@ def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path |
             ratio = per.heldout_fitted_px / per.noise_floor_px
             write(recovery_table(rec), tables / "calibration_recovery",
                   f"python -m micropush.calibration.recovery: {per.dataset.nunique()} synthetic datasets, each a plant drawn "
-                  "from micropush.calibration.recovery.RANGES, one minute of the excitation protocol on it and one "
-                  "held-out PID episode on square, calibrated from the nominal plant with the defaults. Held-out RMS "
+                  f"from micropush.calibration.recovery.RANGES, {RECOVERY_MINUTES} minutes of the excitation protocol on it "
+                  "and one held-out PID episode on square, calibrated from the nominal plant with the defaults (95% "
+                  "intervals: 200 bootstrap resamples of the rollout windows, each optimum moved to first order). Held-out RMS "
                   f"prediction error over the noise floor: median {ratio.median():.2f}, max {ratio.max():.2f}, at most 1.5 "
                   f"in {(ratio <= 1.5).mean():.2f} of the datasets (the nominal plant's: median "
                   f"{(per.heldout_nominal_px / per.noise_floor_px).median():.2f}); CPU per calibration: median "
@@ -198,6 +201,7 @@ def _draw(results: Path, tables: Path | None, figures: Path | None) -> None:
 
 
 FIT = Path("runs/calibration_fit")
+RECOVERY_MINUTES = 5  # of excitation per recovery dataset: as much as the hidden rig's calibration has
 # what the hidden rig records: the excitation protocol (5 x 1 min), and held-out episodes of other
 # controllers and curves (the fit's prediction error out of sample)
 RECORDED = {
@@ -237,6 +241,19 @@ def fit_steps() -> int:
     return 0
 
 
+def recovery_steps() -> int:
+    """The 20-dataset recovery check (make calibration-recovery): micropush.calibration.recovery into
+    runs/calibration_recovery, its rows into analysis/results/calibration/recovery.csv."""
+    out = Path("runs/calibration_recovery")
+    if rc := _call("micropush.calibration.recovery", "--datasets", "20", "--minutes", str(RECOVERY_MINUTES), "--workers", "2",
+                   "-o", str(out)):
+        return rc
+    (RESULTS / "calibration").mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(out / "recovery.csv", RESULTS / "calibration" / "recovery.csv")
+    print(f"wrote {RESULTS / 'calibration' / 'recovery.csv'}")
+    return 0
+
+
 def ship_residuals() -> int:
     """After the recipe's trainings: each residual into the package (micropush/policies/rig_residual_s<seed>)."""
     for seed in (0, 1, 2):
@@ -248,6 +265,8 @@ def ship_residuals() -> int:
 STUDIES = (
     Study("calibration_fit", "the recipe's fit: the excitation protocol and held-out episodes recorded on the hidden rig, calibrated",
           steps=fit_steps),
+    Study("calibration_recovery", "does the calibration recover 20 plants it was not told, and do its intervals cover them?",
+          steps=recovery_steps),
     Study("calibration_mpc_tuning", "the recipe's MPC: its parameters tuned on the calibrated plant (Optuna)",
           experiment="calibration_mpc_tuning"),
     Study("calibration_pid_tuning", "the recipe's PID: its parameters tuned on the calibrated plant (Optuna)",

@@ -39,7 +39,7 @@ from micropush.schema.fields import ConfigError
 FLOW = ("flow_coupling_robot", "flow_coupling_cell", "flow_scale")
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 # a value whose 95% interval reaches further than this fraction of it is reported weakly identified
-WEAK = 0.10
+WEAK = 0.05
 
 
 class CalibrationError(ValueError):

@@ -25,7 +25,7 @@ search:
   population: null        # CMA-ES population (null: 4 + 3 ln n)
   tol: 1.0e-6             # stop when the best loss improves by less than this (relative) ...
   patience: 20            # ... over this many generations
-  bootstrap: 30           # resamples of the windows for the 95% intervals
-  boot_generations: 40    # CMA-ES generations per resample, from the optimum
+  bootstrap: 200          # resamples of the windows for the 95% intervals, each optimum moved to first order
+  curvature_step: 0.1     # the finite differences of the loss's gradient and curvature, a fraction of each bound's
+                          # width: closer, contact switches read as curvature and a weakly pinned value's interval shrinks
   seed: 0
-  workers: 2              # processes for the bootstrap (the same intervals whatever the number)

@@ -22,7 +22,7 @@ train:
   final_eval: true
   resume: true
   progress: false
-  randomize:                       # the calibration's intervals (conf/task/rig_calibrated_validation.yaml)
+  randomize:                       # the calibration's intervals as the recipe ran (conf/task/rig_calibrated_validation.yaml)
     flow_scale: [1.0, 1.0]
     latency_steps: [1, 1]
     gain_factor: [1.184, 1.201]

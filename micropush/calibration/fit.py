@@ -2,6 +2,14 @@
 recording says, found with CMA-ES; an interval for each from a bootstrap over windows; the pairs
 the data cannot separate.
 
+The bootstrap moves the optimum to each resample's to first order, theta_b = theta - H^-1 sum_i
+(w_bi - 1) g_i (window i's loss gradient g_i, the total loss's Hessian H, by central differences
+at the optimum). The loss is rough at small scales (a contact starts or ends between two
+candidates), so the differences span `curvature_step` of each bound's width: measured closer, the
+roughness reads as curvature and a quantity the data barely pin (the friction, from a minute of
+excitation) gets an interval far too narrow, which a search per resample started at the optimum
+also gets, since it stays in the optimum's dent.
+
 Loss: the mean pseudo-Huber error (scale `delta`, px) of the predicted robot and cell positions
 over every detected frame of every window, so a mistracked frame costs linearly, not
 quadratically. The search runs in the unit cube of the bounds (log-spaced for quantities that
@@ -12,8 +20,6 @@ then the full search at the best.
 from __future__ import annotations
 
 import math
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,8 +30,6 @@ from micropush.stats import percentile_interval
 
 # quantities searched on a log scale: ratios and gains, whose error is relative
 LOG_SCALE = ("gain_factor", "tau_act", "mobility_ratio", "flow_scale")
-# the bootstrap's initial step in the unit cube: a resample's optimum lies within a few percent
-BOOT_SIGMA = 0.03
 
 
 @dataclass(frozen=True)
@@ -38,9 +42,9 @@ class Search:
         sigma0: the initial step, a fraction of each bound's width.
         population: CMA-ES population (None: its default 4 + 3 ln n).
         tol: stop when the best loss improves by less than this (relative) over `patience` generations.
-        bootstrap: resamples of the windows for the intervals; boot_generations each.
+        bootstrap: resamples of the windows for the intervals.
+        curvature_step: the bootstrap's finite-difference step, a fraction of each bound's width.
         seed: the search's and the bootstrap's seed.
-        workers: processes for the bootstrap's resamples (the same draws whatever the number).
     """
 
     delta: float = 1.0
@@ -50,10 +54,9 @@ class Search:
     population: int | None = None
     tol: float = 1e-6
     patience: int = 20
-    bootstrap: int = 30
-    boot_generations: int = 40
+    bootstrap: int = 200
+    curvature_step: float = 0.1
     seed: int = 0
-    workers: int = 1
 
 
 @dataclass
@@ -186,31 +189,23 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
     out = Fit(values=values, fitted=list(names), loss=loss, latency_losses={d: p[1] for d, p in probes.items()})
 
     # the bootstrap: windows resampled with replacement; the latency re-chosen from each candidate's
-    # probe optimum under the resample's weights, the rest searched again from the optimum
+    # probe optimum under the resample's weights, the rest moved to the resample's optimum
     if search.bootstrap > 0 and len(replay.wins) > 1:
         rng = np.random.default_rng(np.random.SeedSequence([search.seed, 7919]))
         W = len(replay.wins)
+        per = {d: obj.per_window(p[0][None, :], d)[0][0] for d, p in probes.items()} if len(candidates) > 1 else {}
+        weights = np.stack([np.bincount(rng.integers(0, W, W), minlength=W).astype(float) for _ in range(search.bootstrap)])
         draws = {n: [] for n in names}
-        per = {d: obj.per_window(p[0][None, :], d) for d, p in probes.items()} if len(candidates) > 1 else {}
-        all_weights = [np.bincount(rng.integers(0, W, W), minlength=W).astype(float) for _ in range(search.bootstrap)]
-        job = (obj, x, latency, continuous, per, search)
-        if search.workers > 1:
-            # the resamples are independent: forked workers share the replay's arrays as they are
-            global _JOB
-            _JOB = job
-            with ProcessPoolExecutor(search.workers, mp_context=multiprocessing.get_context("fork")) as pool:
-                results = list(pool.map(_resample, enumerate(all_weights)))
-            _JOB = None
-        else:
-            results = [_resample((b, w), job) for b, w in enumerate(all_weights)]
-        for lat, vb, evaluations in results:
-            obj.evaluations += evaluations
-            if per:
-                draws["latency_steps"].append(lat)
-            for n in continuous:
-                draws[n].append(vb[n])
-        if "latency_steps" in names and not per:  # one candidate: it is the interval
+        if per:  # each resample's latency: the probe whose optimum fits its windows best
+            lat = np.array(list(per))[np.argmin(np.stack([weights @ per[d] for d in per]), axis=0)]
+            draws["latency_steps"] = [float(v) for v in lat]
+        elif "latency_steps" in names:  # one candidate: it is the interval
             draws["latency_steps"] = [float(latency)] * search.bootstrap
+        if continuous:
+            xb = first_order_resamples(obj, x, latency, weights, search.curvature_step)
+            moved = obj.to_values(xb)
+            for n in continuous:
+                draws[n] = [float(v) for v in moved[n]]
         out.draws = draws
         out.intervals = {n: percentile_interval(v, integer=n == "latency_steps") for n, v in draws.items()}
         out.correlated = correlated_pairs(draws)
@@ -218,21 +213,23 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
     return out
 
 
-_JOB = None  # the bootstrap's shared inputs, for forked workers
-
-
-def _resample(item, job=None) -> tuple[float, dict, int]:
-    """One bootstrap resample (its index and window weights): the latency chosen among the probes'
-    optima, the continuous quantities searched again from the optimum with a small step."""
-    b, weights = item
-    obj, x, latency, continuous, per, search = job if job is not None else _JOB
-    before = obj.evaluations
-    lat = float(min(per, key=lambda d: float((per[d][0][0] * weights).sum()))) if per else float(latency)
-    xb = x
-    if continuous:  # from the optimum, a small step: the resample's optimum is near
-        opt = new_cma(x, BOOT_SIGMA, search.seed + 10_000 + b, search.population)
-        xb, _ = cma_run(obj, opt, latency, search.boot_generations, (x, float(obj(x[None, :], latency, weights)[0])), weights)
-    return lat, {k: float(v[0]) for k, v in obj.to_values(xb).items()}, obj.evaluations - before
+def first_order_resamples(obj: Objective, x: np.ndarray, latency: int, weights: np.ndarray, step: float) -> np.ndarray:
+    """The optimum `x` (unit cube) moved to each resample's (rows of `weights`, window counts) to
+    first order: x - H^-1 sum_i (w_i - 1) g_i, clipped to the bounds. A direction of no curvature
+    (H's eigenvalue below 1e-9 of its largest) moves as far as the bounds allow."""
+    n = len(x)
+    xc = np.clip(x, step, 1.0 - step)  # the stencil inside the bounds
+    E = np.eye(n) * step
+    pts = [xc + E[j] for j in range(n)] + [xc - E[j] for j in range(n)]
+    pts += [xc + si * E[i] + sj * E[j] for i in range(n) for j in range(n) for si in (1, -1) for sj in (1, -1)]
+    s, _ = obj.per_window(np.array(pts), latency)
+    g = (s[:n] - s[n:2 * n]) / (2 * step)  # (n, W)
+    q = s[2 * n:].sum(axis=1).reshape(n, n, 2, 2)
+    H = (q[:, :, 0, 0] - q[:, :, 0, 1] - q[:, :, 1, 0] + q[:, :, 1, 1]) / (4 * step * step)
+    lam, V = np.linalg.eigh(0.5 * (H + H.T))
+    lam = np.maximum(lam, 1e-9 * max(float(lam.max()), 1e-12))
+    shift = (V / lam) @ V.T @ (g @ (weights - 1.0).T)  # (n, B)
+    return np.clip(x[:, None] - shift, 0.0, 1.0).T
 
 
 def correlated_pairs(draws: dict[str, list[float]], threshold: float = 0.9) -> list[tuple[str, str, float]]:

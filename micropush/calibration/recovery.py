@@ -66,7 +66,7 @@ def dataset(i: int, minutes: float, out: Path) -> list[dict]:
     episode_recording(["controller=excitation", "task.max_cte=1e9", f"task.max_steps={steps}", *plant], i, d / "excitation.parquet")
     episode_recording(["controller=pid", "curve=square", "task.max_steps=1800", *plant], 1000 + i, d / "heldout.parquet")
     cfg = calibrate.compose([f"recordings=[{d / 'excitation.parquet'}]", f"heldout=[{d / 'heldout.parquet'}]",
-                             f"fit=[{','.join(RANGES)}]", "calibration.search.workers=1"])  # datasets run side by side
+                             f"fit=[{','.join(RANGES)}]"])
     calibrate.check(cfg)
     rep = calibrate.run(cfg)
     err = rep["rms_error_px"]["heldout"]

@@ -22,10 +22,9 @@ class SearchSchema:
     population: Optional[int] = _opt(ge=2)
     tol: float = _v(ge=0)
     patience: int = _v(ge=1)
-    bootstrap: int = _v(ge=0, le=10000)
-    boot_generations: int = _v(ge=0, le=100000)
+    bootstrap: int = _v(ge=0, le=100000)
+    curvature_step: float = _v(gt=0, le=0.5)
     seed: int = _v(ge=0)
-    workers: int = _v(ge=1, le=256)
 
 
 @dataclass
