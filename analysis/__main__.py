@@ -6,12 +6,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
 from analysis.collect import RESULTS
 from analysis.studies import STUDIES
+from analysis.study import run_module
 
 STAGES = ("run", "publish", "tables", "figures")
 
@@ -52,9 +52,7 @@ def run(study, overrides: list[str]) -> int:
         if study.blas_pin and platform.machine() == "x86_64":
             # the published rows were computed with these kernels: rerun rows are bit-identical to them
             env.setdefault("OPENBLAS_CORETYPE", "Haswell")
-        command = [sys.executable, "-m", "micropush.run", f"experiment={study.runs}", *overrides]
-        print(" ".join(command[1:]), flush=True)
-        rc = subprocess.run(command, env=env).returncode
+        rc = run_module("micropush.run", f"experiment={study.runs}", *overrides, env=env)
     if rc != 0 and not study.failed_jobs_ok:
         return rc
     if study.after is not None and (rc := study.after()) != 0:

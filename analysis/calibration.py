@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +26,7 @@ from omegaconf import OmegaConf
 from analysis.collect import RESULTS, collect
 from analysis.render import bars, ci_cells, facets, save, write
 from analysis.stats import bootstrap_ci, keyed_rng
-from analysis.study import Publish, Study
+from analysis.study import Publish, Study, run_module
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 RESIDUALS = ("residual_s0", "residual_s1", "residual_s2")
@@ -211,26 +209,20 @@ RECORDED = {
 }
 
 
-def _call(module: str, *args: str) -> int:
-    command = [sys.executable, "-m", module, *args]
-    print(" ".join(command[1:]), flush=True)
-    return subprocess.run(command).returncode
-
-
 def fit_steps() -> int:
     """The recipe's first step (make calibration-fit): record RECORDED on the hidden rig
     (simulator=rig_hidden), calibrate on the excitation recordings, judged on the held-out ones:
     conf/simulator/rig_calibrated.yaml, and its fit in analysis/results/calibration/fit.json."""
     for name, overrides in RECORDED.items():
-        rc = _call("micropush.run", *overrides, "simulator=rig_hidden", "eval.trace=true", "eval.progress=false",
-                   f"hydra.run.dir={FIT / name}") or _call("micropush.record", str(FIT / name))
+        rc = run_module("micropush.run", *overrides, "simulator=rig_hidden", "eval.trace=true", "eval.progress=false",
+                   f"hydra.run.dir={FIT / name}") or run_module("micropush.record", str(FIT / name))
         if rc:
             return rc
 
     def recordings(pattern: str) -> str:
         return "[" + ",".join(sorted(p.as_posix() for p in FIT.glob(pattern))) + "]"
 
-    rc = _call("micropush.calibrate", f"recordings={recordings('excitation/recordings/*.parquet')}",
+    rc = run_module("micropush.calibrate", f"recordings={recordings('excitation/recordings/*.parquet')}",
                f"heldout={recordings('heldout_*/recordings/*.parquet')}", "name=rig_calibrated", "overwrite=true",
                f"out={FIT / 'fit'}")
     if rc:
@@ -245,7 +237,7 @@ def recovery_steps() -> int:
     """The 20-dataset recovery check (make calibration-recovery): micropush.calibration.recovery into
     runs/calibration_recovery, its rows into analysis/results/calibration/recovery.csv."""
     out = Path("runs/calibration_recovery")
-    if rc := _call("micropush.calibration.recovery", "--datasets", "20", "--minutes", str(RECOVERY_MINUTES), "--workers", "2",
+    if rc := run_module("micropush.calibration.recovery", "--datasets", "20", "--minutes", str(RECOVERY_MINUTES), "--workers", "2",
                    "-o", str(out)):
         return rc
     (RESULTS / "calibration").mkdir(parents=True, exist_ok=True)
@@ -257,7 +249,7 @@ def recovery_steps() -> int:
 def ship_residuals() -> int:
     """After the recipe's trainings: each residual into the package (micropush/policies/rig_residual_s<seed>)."""
     for seed in (0, 1, 2):
-        if rc := _call("micropush.ship_policy", f"runs/train/rig_residual_s{seed}"):
+        if rc := run_module("micropush.ship_policy", f"runs/train/rig_residual_s{seed}"):
             return rc
     return 0
 

@@ -18,8 +18,6 @@ thing of: their paired success difference, with both methods' training seeds res
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -43,7 +41,7 @@ from analysis.stats import (  # noqa: E402
     recovered_share,
     stratified_bootstrap,
 )
-from analysis.study import Publish, Study  # noqa: E402
+from analysis.study import Publish, Study, run_module  # noqa: E402
 
 TITLES = {"clover": "clover (the training curve)", "unseen": "unseen curves: square and circle"}
 REF = "mpc_measured"  # what a residual's gain is measured against: the MPC that knows the flow
@@ -269,9 +267,7 @@ def ship_contenders() -> int:
     """After the stress trainings: each finished one into the package under its one name, where its
     contender runs it (micropush.ship_policy --contender). One still unfinished is named in one line
     and keeps the copy shipped before; that is no failure of the study (a rerun resumes it)."""
-    command = [sys.executable, "-m", "micropush.ship_policy", "--contender"]
-    print(" ".join(command[1:]), flush=True)
-    if subprocess.run(command).returncode != 0:
+    if run_module("micropush.ship_policy", "--contender") != 0:
         print("not every stress training has finished: those keep the policy shipped before")
     return 0
 

@@ -4,9 +4,19 @@ analysis.studies lists the modules."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+
+
+def run_module(module: str, *args: str, env: dict | None = None) -> int:
+    """`python -m module args` in a process of its own, the command printed first; its exit status.
+    A study's steps run the project's CLIs this way (analysis/ imports neither torch nor cvxpy)."""
+    command = [sys.executable, "-m", module, *args]
+    print(" ".join(command[1:]), flush=True)
+    return subprocess.run(command, env=env).returncode
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from micropush.rig import recording
-from micropush.rig.recording import from_trace, sidecar_meta
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,10 +46,10 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:
             raise ValueError(f"--seed {unknown[0]} is not allowed: the trace holds seeds "
                              f"{', '.join(map(str, sorted(trace.seed.unique())))}")
-        meta = sidecar_meta(cfg, {"kind": "micropush.record", "run": str(run)})
+        meta = recording.sidecar_meta(cfg, {"kind": "micropush.record", "run": str(run)})
         out = a.out or run / "recordings"
         for seed in seeds:
-            rows = from_trace(trace[trace.seed == seed], float(cfg.simulator.k_f))
+            rows = recording.from_trace(trace[trace.seed == seed], float(cfg.simulator.k_f))
             recording.write(rows, out / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})
     except (ValueError, recording.RecordingError) as e:
         print(f"micropush: error: {e}", file=sys.stderr)
