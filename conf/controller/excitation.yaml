@@ -16,3 +16,6 @@ speed_max: 1.0
 spread_deg: 90.0          # switching headings about the direction to the point behind the cell, deg
 push_speed: 0.6           # push speed, fraction of v_max
 offset: 0.5               # the push aims up to this fraction of the contact distance off the cell centre
+react_s: 0.5              # reads the tracked positions this often and steers by them until the next read: a
+                          # calibration window (calibration.stride frames, 0.5 s at 60 fps) then replays commands
+                          # that did not answer its own Brownian motion, which would read as friction, s

@@ -22,10 +22,10 @@ train:
   final_eval: true
   resume: true
   progress: false
-  randomize:                       # the calibration's intervals as the recipe ran (conf/task/rig_calibrated_validation.yaml)
+  randomize:                       # the calibration's intervals, as conf/task/rig_calibrated_validation.yaml has them
     flow_scale: [1.0, 1.0]
     latency_steps: [1, 1]
-    gain_factor: [1.184, 1.201]
+    gain_factor: [1.190, 1.210]
   dir: runs/train/rig_residual_s${train.seed}
 
 hydra:

@@ -9,5 +9,4 @@ defaults:
 plant_ranges:
   flow_scale: [1.0, 1.0]          # the paper's flow: the recordings measure it, the fit does not scale it
   latency_steps: [1, 1]           # the latency's interval
-  gain_factor: [1.184, 1.201]     # the gain's interval as the recipe's tuning and trainings ran (the fit's first
-                                  # bootstrap, a search per resample; fit.json now holds [1.185, 1.206])
+  gain_factor: [1.190, 1.210]     # the gain's interval (fit.json: [1.1899, 1.2104])

@@ -161,6 +161,12 @@ class Replay:
         """Predicted robot and cell positions (P, W, H, 2) after each of the H frames of each window,
         for P candidate plants (`params`: the fittable quantities of micropush.schema.calibration but
         latency_steps, each a (P,) array)."""
+        return self.moments(params, latency)[:2]
+
+    def moments(self, params: dict[str, np.ndarray], latency: int) -> tuple[np.ndarray, ...]:
+        """`predict`'s positions, and the variance of each (px^2, summed over x and y; (P, W, H) for
+        robot and cell) that comes from taking the mean of `samples` rollouts rather than the
+        expectation: the draws' variance over their number (zero with fewer than two)."""
         fx = self.fixed
         gain = np.asarray(params["gain_factor"], dtype=float)
         P, W, H = len(gain), len(self.wins), self.wins.horizon
@@ -244,19 +250,28 @@ class Replay:
                     ry = np.where(push, ry - (R - dist) * ddy / safe, ry)
             out_r[:, :, k, 0], out_r[:, :, k, 1] = rx, ry
             out_c[:, :, k, 0], out_c[:, :, k, 1] = cx, cy
-        if K > 1:
-            out_r, out_c = out_r.reshape(P, W, K, H, 2).mean(axis=2), out_c.reshape(P, W, K, H, 2).mean(axis=2)
-        return out_r, out_c
+        if K == 1:
+            return out_r, out_c, np.zeros((P, W, H)), np.zeros((P, W, H))
+        out_r, out_c = out_r.reshape(P, W, K, H, 2), out_c.reshape(P, W, K, H, 2)
+        var = lambda a: a.var(axis=2, ddof=1).sum(axis=-1) / K  # noqa: E731
+        return out_r.mean(axis=2), out_c.mean(axis=2), var(out_r), var(out_c)
 
     def errors(self, params: dict[str, np.ndarray], latency: int) -> tuple[np.ndarray, np.ndarray]:
         """Prediction errors (P, W, H + H) in px, robot then cell, against the recording, and the
         (W, H + H) mask of the points that count (the object was detected there). An error may be
         NaN or inf where a candidate's rollout is not finite, and that point counts."""
-        pr, pc = self.predict(params, latency)
+        e, ok, _ = self.errors_and_spread(params, latency)
+        return e, ok
+
+    def errors_and_spread(self, params: dict[str, np.ndarray], latency: int) -> tuple[np.ndarray, ...]:
+        """`errors`, and the (P, W, H + H) variance of each prediction from its finite number of
+        draws (px^2, `moments`), robot then cell."""
+        pr, pc, vr, vc = self.moments(params, latency)
         with np.errstate(invalid="ignore"):
             er = np.hypot(*(pr - np.nan_to_num(self.robot[None, :, 1:])).transpose(3, 0, 1, 2))
             ec = np.hypot(*(pc - np.nan_to_num(self.cell[None, :, 1:])).transpose(3, 0, 1, 2))
-        return np.concatenate([er, ec], axis=2), np.concatenate([self.robot_ok[:, 1:], self.cell_ok[:, 1:]], axis=1)
+        ok = np.concatenate([self.robot_ok[:, 1:], self.cell_ok[:, 1:]], axis=1)
+        return np.concatenate([er, ec], axis=2), ok, np.concatenate([vr, vc], axis=2)
 
 
 def track(df, meta: dict, name: str) -> Track:

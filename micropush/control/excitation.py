@@ -13,6 +13,14 @@ in the lag's rise. This protocol cycles three segments, seeded:
    contact distance, so that pushes slide as well as stick (mobility ratio, friction); pushing
    toward the centre keeps the cell off the walls.
 
+It reads the tracked positions only once every `react_s` (0.5 s), at the frames where the
+calibration's rollout windows start (every `calibration.stride` frames, 30 at 60 fps), and steers
+by them until the next read. A command that answered the positions inside a window would answer
+that window's Brownian motion, which a rollout replaying the command does not see: the feedback
+then reads as the plant's (a steered push that corrects its slide looks like friction). Measured on
+one plant (friction 0.065, five independent 5-minute recordings): reading every frame, the
+friction's loss profile has its minimum at 0.16-0.20 in each; reading every 0.5 s, at 0.06-0.12.
+
 It serves no task: run it with the task's failure turned off (`conf/controller/excitation.yaml`
 says how) and record the run (`python -m micropush.record`).
 """
@@ -39,11 +47,12 @@ class ExcitationController(Controller):
         spread_deg: the switching headings' spread about the direction to the point behind the cell (deg).
         push_speed: the push's speed, a fraction of v_max.
         offset: the push's aim off the cell centre, at most this fraction of the contact distance.
+        react_s: how often it reads the tracked positions (s); between reads it steers by the last.
     """
 
     def __init__(self, model: NominalModel, *, hold_s: float, switch_s: float, free_s: float,
                  push_s: float, speed_min: float, speed_max: float, spread_deg: float,
-                 push_speed: float, offset: float):
+                 push_speed: float, offset: float, react_s: float):
         super().__init__()
         self.model = model
         dt = float(model.dt)
@@ -53,6 +62,7 @@ class ExcitationController(Controller):
         self.speed_min, self.speed_max = float(speed_min), float(speed_max)
         self.spread = math.radians(spread_deg)
         self.push_speed, self.offset = float(push_speed), float(offset)
+        self.react = max(1, round(react_s / dt))
         self.rng = np.random.default_rng(0)
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -60,6 +70,8 @@ class ExcitationController(Controller):
         self.segment, self.left, self.k = "free", 0, 0
         self.u = np.zeros(2)
         self.aim = 0.0
+        self.t = 0
+        self.seen = (np.zeros(2), np.zeros(2))
 
     def _next_segment(self) -> None:
         order = ("switch", "free", "push")
@@ -73,7 +85,12 @@ class ExcitationController(Controller):
         while self.left <= 0:
             self._next_segment()
         v_max, reach = float(self.model.v_max), self.model.contact_distance
-        p_r, p_c = np.asarray(obs.p_r, dtype=float), np.asarray(obs.p_c, dtype=float)
+        # step t sees the frame t - 1 (the state after the step before): reading at the steps after
+        # each multiple of `react` frames reads the frames a calibration's windows start at
+        if self.t == 0 or (self.t - 1) % self.react == 0:
+            self.seen = (np.asarray(obs.p_r, dtype=float).copy(), np.asarray(obs.p_c, dtype=float).copy())
+        self.t += 1
+        p_r, p_c = self.seen
         # the push point: behind the cell as seen from the workspace centre, so pushes bring it back
         away = p_c / max(float(np.hypot(*p_c)), 1e-9) if np.hypot(*p_c) > 1e-9 else np.array((1.0, 0.0))
         if self.segment == "free":

@@ -63,6 +63,7 @@ class ExcitationSchema:
     spread_deg: float = _v(ge=0, le=180, unit="deg")
     push_speed: float = _v(gt=0, le=1)
     offset: float = _v(ge=0, le=1)
+    react_s: float = _v(gt=0, unit="s")
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
