@@ -104,7 +104,7 @@ main-table: ## the main comparison: PID, MPC, flow-aware MPC, ResRL-MPC x 3 curv
 alpha-sweep-shipped: ## the alpha sweep's alpha = 0.15 paper-protocol row from the shipped policy alone (20 seeds, no training); refreshes analysis/results
 stress-training: ## the stress-trained ResRL-MPC runs of conf/variant (paper protocol, train=fast and lean; rerun to resume), their test-seed evaluations, then each finished one shipped; VARIANTS=a030_s2,a015_s0 runs some
 calibration-fit: ## record the excitation protocol (5 x 1 min) and 4 held-out episodes on the hidden rig, calibrate: conf/simulator/rig_calibrated.yaml, analysis/results/calibration/fit.json
-calibration-recovery: ## does the calibration recover plants it was not told? 20 drawn plants, 1 min of excitation each, calibrated: analysis/results/calibration/recovery.csv (tables/calibration_recovery.md)
+calibration-recovery: ## does the calibration recover plants it was not told? 20 drawn plants, 5 min of excitation each, calibrated: analysis/results/calibration/recovery.csv (tables/calibration_recovery.md)
 calibration-mpc-tuning: ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
 calibration-pid-tuning: ## the PID's parameters tuned on the calibrated plant as calibration-mpc-tuning tunes the MPC's; best in runs/calibration_pid_tuning/optimization_results.yaml
 calibration-training: ## three train=lean residuals on the calibrated plant (rerun to resume), shipped as micropush/policies/rig_residual_s0-s2

@@ -236,6 +236,65 @@ def test_every_recipe_composes_believing_its_plant(recipe):
     assert (cfg.simulator.gain_factor == 1.0) == recipe.startswith("on_nominal")  # the nominal plant, or the hidden rig
 
 
+def test_the_excitation_protocol_reads_positions_only_where_windows_start():
+    """The protocol steers by the positions it read at the frames a calibration's windows start at
+    (every calibration.stride frames) and by nothing it sees in between: a command that answered a
+    window's own Brownian motion would read as the plant's (friction)."""
+    import dataclasses as dc
+
+    from micropush import calibrate
+    from micropush.build import build_controller, build_task
+    from micropush.config import compose_config
+
+    cfg = compose_config(["controller=excitation", "task.max_cte=1e9"])
+    stride = int(calibrate.compose([]).calibration.stride)
+    assert round(cfg.controller.react_s / cfg.simulator.dt) == stride >= int(calibrate.compose([]).calibration.horizon)
+    task = build_task(cfg)
+    obs0 = task.reset(np.random.default_rng(5))
+    trail = []
+    for _ in range(3 * stride):
+        trail.append(obs0)
+        task.step(np.array([10.0, 5.0]))
+        obs0 = task.observe()
+
+    def commands(moved_at: int | None) -> np.ndarray:
+        ctl = build_controller(cfg)
+        ctl.reset(np.random.default_rng(0))
+        out = []
+        for t, obs in enumerate(trail):
+            if t == moved_at:  # the cell seen 8 px off where it is, at step t only
+                obs = dc.replace(obs, p_c=np.asarray(obs.p_c) + np.array([8.0, 0.0]))
+            out.append(ctl.act(obs))
+        return np.array(out)
+
+    base = commands(None)
+    # step t sees the frame t - 1: the reads are at the steps after each multiple of the stride
+    for t in (5, stride, stride + 2, 2 * stride - 1):
+        assert np.array_equal(commands(t), base), t
+    for t in (0, stride + 1, 2 * stride + 1):
+        assert not np.array_equal(commands(t), base), t
+
+
+def test_the_loss_does_not_reward_a_prediction_for_scattering_less():
+    """A prediction is the mean of K draws: its scatter adds to the expected pseudo-Huber loss, so
+    without draws_correction a plant whose draws scatter less would fit better at the same mean."""
+    from micropush.calibration.fit import draws_correction, pseudo_huber
+
+    rng = np.random.default_rng(0)
+    K, n = 4, 400_000
+    for e0 in (0.0, 0.7, 3.0):
+        for sigma in (0.3, 0.6):  # per axis, of one draw
+            draws = rng.normal(0.0, sigma, (n, K, 2)) + np.array([e0, 0.0])
+            mean = draws.mean(axis=1)
+            spread = draws.var(axis=1, ddof=1).sum(axis=-1) / K
+            e = np.hypot(*mean.T)
+            raw = pseudo_huber(e, 1.0).mean()
+            corrected = (pseudo_huber(e, 1.0) - draws_correction(e, spread, 1.0)).mean()
+            exact = float(pseudo_huber(np.array(e0), 1.0))
+            assert abs(corrected - exact) < 0.2 * abs(raw - exact), (e0, sigma, raw, corrected, exact)
+            assert raw - exact > (0.01 if e0 < 1 else 0.0)  # where the loss is curved, the scatter costs
+
+
 def test_the_excitation_protocol_switches_rests_and_pushes_by_its_seed():
     from micropush.build import build_controller, build_task
     from micropush.config import compose_config
