@@ -84,8 +84,8 @@ def draws_correction(e: np.ndarray, spread: np.ndarray, delta: float) -> np.ndar
     order: a quarter of the loss's Laplacian in the plane at the error `e` (px) times the variance of
     the prediction (`spread`, px^2 summed over x and y). Subtracted, the loss no longer rewards a
     plant for scattering its draws less: the friction, whose contact slips scatter the cell, was
-    fitted high by it (one plant, eight 5-minute recordings: the profile's minimum +0.029 above the
-    truth on average without it, +0.011 with it)."""
+    fitted high by it (eight 5-minute recordings of five plants, the loss against the friction alone:
+    its minimum +0.029 above the truth on average without it, +0.011 with it)."""
     u = (e / delta) ** 2
     return 0.25 * ((1.0 + u) ** -1.5 + 1.0 / np.sqrt(1.0 + u)) * spread
 

@@ -18,8 +18,9 @@ calibration's rollout windows start (every `calibration.stride` frames, 30 at 60
 by them until the next read. A command that answered the positions inside a window would answer
 that window's Brownian motion, which a rollout replaying the command does not see: the feedback
 then reads as the plant's (a steered push that corrects its slide looks like friction). Measured on
-one plant (friction 0.065, five independent 5-minute recordings): reading every frame, the
-friction's loss profile has its minimum at 0.16-0.20 in each; reading every 0.5 s, at 0.06-0.12.
+one plant (friction 0.065; the loss against the friction alone, every other value at its truth):
+reading every frame, the minimum at 0.16-0.20 in each of five 5-minute recordings; reading every
+0.5 s, at 0.06-0.12 in each of four.
 
 It serves no task: run it with the task's failure turned off (`conf/controller/excitation.yaml`
 says how) and record the run (`python -m micropush.record`).
