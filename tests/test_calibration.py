@@ -247,8 +247,9 @@ def test_the_excitation_protocol_reads_positions_only_where_windows_start():
     from micropush.config import compose_config
 
     cfg = compose_config(["controller=excitation", "task.max_cte=1e9"])
-    stride = int(calibrate.compose([]).calibration.stride)
-    assert round(cfg.controller.react_s / cfg.simulator.dt) == stride >= int(calibrate.compose([]).calibration.horizon)
+    windows = calibrate.compose([]).calibration
+    stride = int(windows.stride)
+    assert round(cfg.controller.react_s / cfg.simulator.dt) == stride >= int(windows.horizon)
     task = build_task(cfg)
     obs0 = task.reset(np.random.default_rng(5))
     trail = []

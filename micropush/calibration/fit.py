@@ -12,10 +12,10 @@ also gets, since it stays in the optimum's dent.
 
 Loss: the mean pseudo-Huber error (scale `delta`, px) of the predicted robot and cell positions
 over every detected frame of every window, so a mistracked frame costs linearly, not
-quadratically, less what the prediction's own scatter adds to it (`draws_correction`: a prediction
-is the mean of a few rollouts with Brownian motion). The search runs in the unit cube of the bounds (log-spaced for quantities that
-scale, linear otherwise). The integer latency is enumerated: a short search at each candidate,
-then the full search at the best.
+quadratically, less what the prediction's own scatter adds to it (`draws_correction`: a
+prediction is the mean of a few rollouts with Brownian motion). The search runs in the unit cube
+of the bounds (log-spaced for quantities that scale, linear otherwise). The integer latency is
+enumerated: a short search at each candidate, then the full search at the best.
 """
 
 from __future__ import annotations

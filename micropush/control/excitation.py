@@ -71,8 +71,7 @@ class ExcitationController(Controller):
         self.segment, self.left, self.k = "free", 0, 0
         self.u = np.zeros(2)
         self.aim = 0.0
-        self.t = 0
-        self.seen = (np.zeros(2), np.zeros(2))
+        self.t = 0  # steps since reset: the first reads the positions
 
     def _next_segment(self) -> None:
         order = ("switch", "free", "push")
