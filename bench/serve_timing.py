@@ -56,8 +56,8 @@ def noop_server(port: int) -> None:
     while True:
         msg, fmt = protocol.decode(sock.recv())
         req = protocol.parse(msg)
-        reply = {"v": 1, "seq": req.get("seq"), "u": [0.0, 0.0], "heading": 0.0, "freq": 0.0, "phase": "",
-                 "waypoint": 0, "done": False, "outcome": None}
+        reply = {"v": protocol.VERSION, "seq": req.get("seq"), "u": [0.0, 0.0], "heading": 0.0, "freq": 0.0,
+                 "phase": "", "waypoint": 0, "done": False, "outcome": None, "ok": True, "token": "noop"}
         sock.send(protocol.encode(reply, fmt))
 
 
@@ -96,8 +96,10 @@ def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds:
     """Round trips of `count` back-to-back requests, or one per 1/60 s tick for `seconds`."""
     from micropush.rig.client import Connection
 
+    from micropush.rig import protocol
+
     conn = Connection(f"tcp://127.0.0.1:{port}")
-    conn.request({"v": 1, "type": "reset", "seed": seed}, 10.0)
+    token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": seed}, 10.0)["token"]
     rtt, lost, k, sent = [], 0, 0, 0
     start = time.monotonic()
     tick = 1.0 / 60.0
@@ -107,7 +109,7 @@ def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds:
                 wait = start + sent * tick - time.monotonic()
                 if wait > 0:
                     time.sleep(wait)
-            msg = frames[k]
+            msg = {**frames[k], "token": token}
             t0 = time.monotonic()
             conn.send(msg)
             reply = conn.recv(t0 + 5.0)
@@ -117,7 +119,7 @@ def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds:
                 lost += 1
             k += 1
             if k == len(frames) or (reply or {}).get("done") or (reply or {}).get("code") == "ended":
-                conn.request({"v": 1, "type": "reset", "seed": seed}, 10.0)
+                token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": seed, "token": token}, 10.0)["token"]
                 k = 0
     finally:
         conn.close()

@@ -19,13 +19,14 @@ import sys
 import numpy as np
 
 
-def requests(df) -> list[dict]:
-    """The recording's rows as step requests (a missed object's position as null)."""
+def requests(df, token: str | None = None) -> list[dict]:
+    """The recording's rows as step requests of the episode `token` (a missed object's position
+    as null)."""
     from micropush.rig import protocol
 
     out = []
     for row in df.itertuples(index=False):
-        msg = {"v": protocol.VERSION, "type": "step", "seq": int(row.frame), "t": float(row.t),
+        msg = {"v": protocol.VERSION, "type": "step", "token": token, "seq": int(row.frame), "t": float(row.t),
                "robot_ok": bool(row.robot_ok), "cell_ok": bool(row.cell_ok)}
         for name in ("robot", "cell"):
             x, y = float(getattr(row, f"{name}_x")), float(getattr(row, f"{name}_y"))
@@ -52,10 +53,10 @@ def replay(path: str, server: str, keys: str | None = None, timeout_s: float = 1
     conn = Connection(server, keys)
     try:
         info = conn.request({"v": protocol.VERSION, "type": "info"}, timeout_s)
-        conn.request({"v": protocol.VERSION, "type": "reset", "seed": int(meta["seed"])}, timeout_s)
+        token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": int(meta["seed"])}, timeout_s)["token"]
         recorded = df[["u_x", "u_y"]].to_numpy(dtype=float)
         diffs, first, outcome = [], None, None
-        for k, msg in enumerate(requests(df)):
+        for k, msg in enumerate(requests(df, token)):
             reply = conn.request(msg, timeout_s)
             if "error" in reply:
                 raise recording.RecordingError(f"{path} row {k}: the server refused it: {reply['error']}")

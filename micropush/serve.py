@@ -2,15 +2,18 @@
 
     python -m micropush.serve controller=mpc curve=clover [serve.bind=tcp://127.0.0.1:5555]
         [serve.budget_ms=10] [serve.record=DIR] [any run override: sensing=..., task.*, simulator.*]
-    python -m micropush.serve keys DIR     # CurveZMQ keys for a server beyond loopback
+    python -m micropush.serve keys DIR [--client NAME]   # CurveZMQ keys, and the clients allowed
 
 The server holds the task (curve, waypoint progression, termination, judged on the positions it
 is sent: task.judge=seen) and the controller of the composed run config, answers `reset`, `step`
 and `info` requests (msgpack maps, JSON accepted) on a REP socket, and records every served
 episode (`serve.record`, one recording per episode with its timings). It binds 127.0.0.1 unless
-told otherwise; another address needs `serve.keys=DIR` or `serve.insecure=true`. A malformed
-request gets a one-line error reply and the server goes on; SIGTERM or Ctrl-C writes the episode
-in progress and exits 0.
+told otherwise; another address needs `serve.keys=DIR`, and then only the clients whose public
+keys are in DIR/clients/ are answered (CurveZMQ with a ZAP authenticator). `ipc://NAME` binds a
+socket file inside the run directory, never over an existing path. The client that resets an
+episode owns it (its token). A malformed request gets a one-line error reply and the server goes
+on; SIGTERM or Ctrl-C stops it within a second, whatever a request is doing: the episode in
+progress is written and it exits 0.
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ from micropush.rig import protocol
 from micropush.rig.entry import ServeError, compose, fresh_dir, run_config
 
 POLL_MS = 100  # how often the loop looks up from the socket for a signal
+
+
+class Stopped(BaseException):
+    """SIGTERM or SIGINT during a request: not an Exception, so no handler of a request takes it."""
 
 
 def info_fields(cfg: DictConfig, choices: dict, dt: float, budget_s: float | None) -> dict:
@@ -67,7 +74,8 @@ def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     task = instantiate(run.task, simulator=wire, waypoints=sim_task.base_waypoints, closed=sim_task.closed, **task_kwargs)
     budget_ms = cfg.serve.budget_ms
     budget_s = float(budget_ms) / 1e3 if budget_ms is not None else plant.dt
-    served = Served(task, controller, info_fields(cfg, choices, plant.dt, budget_s), budget_s)
+    served = Served(task, controller, info_fields(cfg, choices, plant.dt, budget_s), budget_s,
+                    max_skip=int(cfg.serve.max_skip), claim_after_s=float(cfg.serve.claim_after_s))
     if log_dir is not None:
         meta = sidecar_meta(run, {"kind": "micropush.serve", "choices": served.info["choices"]})
         served.log = ServedLog(log_dir, meta, served)
@@ -90,35 +98,109 @@ def respond(served, data: list[bytes], max_bytes: int) -> bytes:
     return protocol.encode(reply, fmt)
 
 
-def curve_keys(directory: str) -> tuple[bytes, bytes]:
-    """The server's (public, secret) CurveZMQ keys from DIR/server.key and DIR/server.key_secret."""
-    d = Path(directory)
+def _z85_key(path: Path, key: str) -> bytes:
+    """One CurveZMQ key (40 Z85 characters) from a file; ServeError naming the file otherwise."""
+    from zmq.utils import z85
+
     try:
-        return (d / "server.key").read_bytes().strip(), (d / "server.key_secret").read_bytes().strip()
-    except OSError:
+        text = path.read_bytes()[:4096].strip()
+        if len(text) != 40 or len(z85.decode(text)) != 32:
+            raise ValueError
+    except (OSError, ValueError, KeyError):
+        raise ServeError(f"{key}: {str(path)!r} is not allowed: it must hold one CurveZMQ key, 40 Z85 characters "
+                         "(python -m micropush.serve keys DIR writes them)") from None
+    return text
+
+
+def curve_keys(directory: str) -> tuple[bytes, bytes, frozenset[bytes]]:
+    """The server's (public, secret) CurveZMQ keys from DIR/server.key and DIR/server.key_secret,
+    and the allow-list: the public key of every client in DIR/clients/*.key."""
+    d = Path(directory)
+    if not (d / "server.key").is_file() or not (d / "server.key_secret").is_file():
         raise ServeError(f"serve.keys={directory!r} is not allowed: it holds no server.key and server.key_secret "
-                         "(python -m micropush.serve keys DIR makes them)") from None
+                         "(python -m micropush.serve keys DIR makes them)")
+    clients = sorted((d / "clients").glob("*.key")) if (d / "clients").is_dir() else []
+    if not clients:
+        raise ServeError(f"serve.keys={directory!r} is not allowed: {str(d / 'clients')!r} holds no client's public "
+                         "key (NAME.key), so no client could be answered (python -m micropush.serve keys DIR "
+                         "--client NAME adds one)")
+    allowed = frozenset(_z85_key(p, "serve.keys") for p in clients)
+    return _z85_key(d / "server.key", "serve.keys"), _z85_key(d / "server.key_secret", "serve.keys"), allowed
 
 
-def make_keys(directory: str) -> int:
-    """Write a server and a client CurveZMQ key pair into DIR (secrets readable by the owner only)."""
+class AllowList:
+    """The ZAP credentials provider: a client is answered only if its public key is listed."""
+
+    def __init__(self, keys: frozenset[bytes]):
+        self.keys = keys
+
+    def callback(self, domain: str, key: bytes) -> bool:
+        return key in self.keys
+
+
+def _write_secret(path: Path, data: bytes) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data + b"\n")
+
+
+def make_keys(directory: str, client: str | None = None) -> int:
+    """Write a server and a client CurveZMQ key pair into DIR, the client's public key into the
+    allow-list DIR/clients/ (secrets readable by the owner only); with `client`, add one more
+    client pair NAME.key(_secret) to an existing DIR."""
     import zmq
 
     d = Path(directory)
-    if d.exists() and any(d.iterdir()):
-        print(f"micropush: error: keys {str(d)!r} is not allowed: it exists and is not empty", file=sys.stderr)
-        return 2
-    d.mkdir(parents=True, exist_ok=True)
-    for who in ("server", "client"):
+    if client is not None:
+        if not client.isidentifier() or client in ("server", "client"):
+            print(f"micropush: error: --client {client!r} is not allowed: a name of letters, digits and _ "
+                  "(not server or client)", file=sys.stderr)
+            return 2
+        if not (d / "server.key").is_file():
+            print(f"micropush: error: keys {str(d)!r} is not allowed with --client: it holds no server.key "
+                  "(python -m micropush.serve keys DIR first)", file=sys.stderr)
+            return 2
+        if (d / "clients" / f"{client}.key").exists() or (d / f"{client}.key").exists():
+            print(f"micropush: error: --client {client!r} is not allowed: {client}.key exists in {str(d)!r}",
+                  file=sys.stderr)
+            return 2
+        names = [client]
+    else:
+        if d.exists() and any(d.iterdir()):
+            print(f"micropush: error: keys {str(d)!r} is not allowed: it exists and is not empty", file=sys.stderr)
+            return 2
+        d.mkdir(parents=True, exist_ok=True)
+        names = ["server", "client"]
+    (d / "clients").mkdir(exist_ok=True)
+    for who in names:
         public, secret = zmq.curve_keypair()
         (d / f"{who}.key").write_bytes(public + b"\n")
-        path = d / f"{who}.key_secret"
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        with os.fdopen(fd, "wb") as f:
-            f.write(secret + b"\n")
-    print(f"wrote {d}/server.key, server.key_secret (the server's: serve.keys={d}), client.key, client.key_secret "
-          f"(give the client server.key and its own pair)")
+        _write_secret(d / f"{who}.key_secret", secret)
+        if who != "server":
+            (d / "clients" / f"{who}.key").write_bytes(public + b"\n")
+    if client is not None:
+        print(f"wrote {d}/{client}.key, {client}.key_secret and {d}/clients/{client}.key (the allow-list; a server "
+              "reads it when it starts)")
+    else:
+        print(f"wrote {d}/server.key, server.key_secret (the server's: serve.keys={d}), client.key, client.key_secret "
+              f"(give the client server.key and its own pair) and clients/client.key (the server's allow-list)")
     return 0
+
+
+def ipc_path(bind: str, out: Path) -> Path | None:
+    """The socket file of an `ipc://` bind: a bare NAME is placed in the run directory `out`; a
+    path must lie inside `out` and not exist (libzmq unlinks whatever is at an ipc path it binds)."""
+    if not bind.startswith("ipc://"):
+        return None
+    text = bind[len("ipc://"):]
+    path = (out / text) if "/" not in text else Path(text)
+    resolved = path.resolve()
+    if not resolved.is_relative_to(out.resolve()):
+        raise ServeError(f"serve.bind={bind!r} is not allowed: an ipc socket lies in the run directory "
+                         f"({str(out)!r}; serve.bind=ipc://NAME puts it there)")
+    if os.path.lexists(path):
+        raise ServeError(f"serve.bind={bind!r} is not allowed: {str(path)!r} exists (a bind would delete it)")
+    return path
 
 
 def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
@@ -130,6 +212,9 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     import zmq
 
     out = fresh_dir("serve.record", cfg.serve.record, "runs/serve")
+    bind = str(cfg.serve.bind)
+    sock_file = ipc_path(bind, out)
+    keys = curve_keys(cfg.serve["keys"]) if cfg.serve["keys"] is not None else None
     served = build(cfg, choices, out)
     # what is built lives as long as the server: out of the collector's reach, a full collection
     # no longer walks the controller's (torch's, cvxpy's) objects in the middle of a request
@@ -141,20 +226,39 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     max_bytes = int(cfg.serve.max_bytes)
     # far beyond max_bytes libzmq drops the peer without reading (no error reply can go back)
     sock.setsockopt(zmq.MAXMSGSIZE, max(1 << 20, 16 * max_bytes))
-    if cfg.serve["keys"] is not None:
-        public, secret = curve_keys(cfg.serve["keys"])
+    auth = None
+    if keys is not None:
+        from zmq.auth.thread import ThreadAuthenticator
+
+        # ZAP: CurveZMQ alone encrypts for anyone who knows the server's public key; the
+        # authenticator answers only the clients of the allow-list
+        auth = ThreadAuthenticator(ctx)
+        auth.start()
+        auth.configure_curve_callback(domain="*", credentials_provider=AllowList(keys[2]))
         sock.curve_server = True
-        sock.curve_publickey, sock.curve_secretkey = public, secret
+        sock.curve_publickey, sock.curve_secretkey = keys[0], keys[1]
+    made_dir = False
     try:
-        sock.bind(cfg.serve.bind)
+        if sock_file is not None:
+            made_dir = not out.exists()
+            out.mkdir(parents=True, exist_ok=True)
+            bind = f"ipc://{sock_file}"
+        sock.bind(bind)
     except zmq.ZMQError as e:
         sock.close()
+        if auth is not None:
+            auth.stop()
         ctx.term()
+        if made_dir:
+            out.rmdir()  # a refused run writes nothing
         raise ServeError(f"serve.bind={cfg.serve.bind!r} is not allowed: {e}") from None
     stop = []
+    busy = [False]
 
     def on_signal(signum, frame):
         stop.append(signum)
+        if busy[0]:  # a request in progress is abandoned: the server stops within a second whatever it does
+            raise Stopped(signum)
 
     in_main = threading.current_thread() is threading.main_thread()
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)} if in_main else {}
@@ -162,7 +266,7 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     info = served.info
     print(f"micropush.serve: controller={info['controller']} curve={info['curve']} sensing={info['sensing']} "
           f"on {endpoint} (protocol {protocol.VERSION}, {1.0 / info['dt']:g} fps, budget {info['budget_ms']:.3g} ms"
-          f"{', CurveZMQ' if cfg.serve['keys'] else ''}); recording into {out}", flush=True)
+          f"{f', CurveZMQ, {len(keys[2])} client key(s) allowed' if keys else ''}); recording into {out}", flush=True)
     if ready is not None:
         ready(endpoint)
     requests = 0
@@ -171,15 +275,27 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
             if not sock.poll(POLL_MS):
                 continue
             frames = sock.recv_multipart()
-            sock.send(respond(served, frames, max_bytes))
+            busy[0] = True
+            try:
+                reply = respond(served, frames, max_bytes)
+            except Stopped:
+                break
+            finally:
+                busy[0] = False
+            sock.send(reply)
             requests += 1
             if served.log is not None and served.log.ended:
                 served.log.write_ended()  # in the background: no request waits for a file
     finally:
+        busy[0] = False
         if served.log is not None:
             served.log.close()
         sock.close()
+        if auth is not None:
+            auth.stop()
         ctx.term()
+        if sock_file is not None and os.path.lexists(sock_file):
+            os.unlink(sock_file)
         for s, h in previous.items():
             signal.signal(s, h)
     written = len(served.log.written) if served.log is not None else 0
@@ -191,10 +307,12 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["keys"]:
-        if len(argv) != 2:
-            print("usage: python -m micropush.serve keys DIR", file=sys.stderr)
-            return 2
-        return make_keys(argv[1])
+        if len(argv) == 2:
+            return make_keys(argv[1])
+        if len(argv) == 4 and argv[2] == "--client":
+            return make_keys(argv[1], argv[3])
+        print("usage: python -m micropush.serve keys DIR [--client NAME]", file=sys.stderr)
+        return 2
     if any(a in ("-h", "--help") for a in argv):
         print(__doc__)
         return 0

@@ -31,6 +31,7 @@ from micropush.rig.entry import ServeError, compose
 from micropush.serve import make_keys, serve
 
 ROOT = Path(__file__).resolve().parent.parent
+V = protocol.VERSION
 SHORT = ["eval.episodes=2", "task.max_steps=400"]  # episodes of at most 400 frames (6.7 s of plant time)
 
 
@@ -162,8 +163,9 @@ def test_a_solve_past_the_budget_falls_back_and_the_reply_says_so(tmp_path):
     for budget in ("1000", "0.000001"):  # a second, and a nanosecond: no solve finishes in that
         with served(["controller=mpc", f"serve.budget_ms={budget}"], tmp_path / budget) as endpoint:
             s = req_socket(endpoint)
-            ask(s, {"v": 1, "type": "reset", "seed": 0})
-            replies[budget] = [ask(s, {"v": 1, "type": "step", "seq": k, "t": k / 60, "robot": robot, "cell": cell})
+            tok = ask(s, {"v": V, "type": "reset", "seed": 0})["token"]
+            replies[budget] = [ask(s, {"v": V, "type": "step", "token": tok, "seq": k, "t": k / 60, "robot": robot,
+                                       "cell": cell})
                                for k in range(5)]
             s.close()
     assert not any(r["fallback"] or r["late"] for r in replies["1000"])
@@ -194,7 +196,7 @@ def malformed(rng: np.random.Generator, valid: dict) -> bytes:
     elif kind == 3:
         m["t"] = float(rng.choice([np.nan, np.inf, -1.0]))
     elif kind == 4:
-        m["v"] = int(rng.choice([0, 2, 99, -1]))
+        m["v"] = int(rng.choice([0, 1, 99, -1]))
     elif kind == 5:
         m["type"] = str(rng.choice(["stop", "", "STEP", "reset!"]))
     elif kind == 6:
@@ -204,7 +206,8 @@ def malformed(rng: np.random.Generator, valid: dict) -> bytes:
     elif kind == 8:
         return msgpack.packb([m["v"], m["type"]]) if rng.random() < 0.5 else msgpack.packb(int(rng.integers(100)))
     elif kind == 9:
-        return b'{"v": 1, "type": "step", "seq": ' + str(m["seq"]).encode() + b', "t": NaN, "robot": [0, 0], "cell": [0, 0]}'
+        return (b'{"v": 2, "type": "step", "token": "' + m["token"].encode() + b'", "seq": ' + str(m["seq"]).encode()
+                + b', "t": NaN, "robot": [0, 0], "cell": [0, 0]}')
     elif kind == 10:
         m["seq"] = int(rng.integers(-5, 0))
     else:
@@ -217,58 +220,59 @@ def test_a_thousand_malformed_messages_each_get_an_error_and_the_server_goes_on(
     robot, cell = spawn(3)
     with served(["controller=pid"], tmp_path / "rec") as endpoint:
         s = req_socket(endpoint)
-        assert ask(s, {"v": 1, "type": "reset", "seed": 3})["ok"]
+        tok = ask(s, {"v": V, "type": "reset", "seed": 3})["token"]
         seq, t, errors = 0, 0.0, 0
         codes = set()
         for i in range(1000):
             if i % 100 == 0:  # a valid step now and then: the episode goes on as if nothing came between
                 t += 1 / 60
-                good = ask(s, {"v": 1, "type": "step", "seq": seq, "t": t, "robot": robot, "cell": cell})
+                good = ask(s, {"v": V, "type": "step", "token": tok, "seq": seq, "t": t, "robot": robot, "cell": cell})
                 assert "error" not in good and good["seq"] == seq
                 seq += 1
-            valid = {"v": 1, "type": "step", "seq": seq, "t": t + 1 / 60, "robot": robot, "cell": cell}
+            valid = {"v": V, "type": "step", "token": tok, "seq": seq, "t": t + 1 / 60, "robot": robot, "cell": cell}
             reply = ask(s, malformed(rng, valid))
             assert set(reply) <= {"v", "error", "code"} and "\n" not in reply["error"], reply
             errors += 1
             codes.add(reply["error"].split(" is not allowed")[0].split("=")[0][:20])
         assert errors == 1000 and len(codes) > 8
         # NaN in JSON text, and a multi-frame message
-        s.send_multipart([b'{"v":1,"type":"info"}', b"x"])
+        s.send_multipart([b'{"v":2,"type":"info"}', b"x"])
         assert "frames" in msgpack.unpackb(s.recv())["error"]
-        info = ask(s, b'{"v": 1, "type": "info"}')
+        info = ask(s, b'{"v": 2, "type": "info"}')
         assert info["controller"] == "pid" and info["episode"] == 1
         s.close()
 
 
 def test_protocol_checks_name_the_bad_field():
     with pytest.raises(protocol.ProtocolError, match=r"robot=\[nan, 1.0\] is not allowed"):
-        protocol.parse({"v": 1, "type": "step", "seq": 0, "t": 0.0, "robot": [math.nan, 1.0], "cell": [0, 0]})
-    with pytest.raises(protocol.ProtocolError, match="v=2 is not allowed: this server speaks protocol version 1"):
-        protocol.parse({"v": 2, "type": "info"})
+        protocol.parse({"v": V, "type": "step", "token": "a", "seq": 0, "t": 0.0, "robot": [math.nan, 1.0], "cell": [0, 0]})
+    with pytest.raises(protocol.ProtocolError, match="v=1 is not allowed: this server speaks protocol version 2"):
+        protocol.parse({"v": 1, "type": "info"})
     with pytest.raises(protocol.ProtocolError, match="extension type"):
         protocol.decode(msgpack.packb(msgpack.ExtType(1, b"\x80\x04N.")))  # a pickle inside an ext: refused
     with pytest.raises(protocol.ProtocolError, match="bytes is not allowed: at most 256"):
         protocol.decode(b"\x80" * 300, max_bytes=256)
     # a missed object may come without a position
-    m = protocol.parse({"v": 1, "type": "step", "seq": 0, "t": 0.0, "robot": None, "robot_ok": False, "cell": [0, 0]})
+    m = protocol.parse({"v": V, "type": "step", "token": "a", "seq": 0, "t": 0.0, "robot": None, "robot_ok": False,
+                        "cell": [0, 0]})
     assert m["robot"] is None and m["cell"] == (0.0, 0.0)
 
 
 def test_a_client_that_reconnects_mid_episode_gets_the_same_answers(tmp_path):
     (rx, ry), (cx, cy) = spawn(5)
-    frames = [{"v": 1, "type": "step", "seq": k, "t": k / 60, "robot": [rx + 0.01 * k, ry], "cell": [cx, cy + 0.01 * k]}
+    frames = [{"v": V, "type": "step", "seq": k, "t": k / 60, "robot": [rx + 0.01 * k, ry], "cell": [cx, cy + 0.01 * k]}
               for k in range(40)]
     with served(["controller=mpc"], tmp_path / "rec") as endpoint:
         s = req_socket(endpoint)
-        ask(s, {"v": 1, "type": "reset", "seed": 5})
-        whole = [ask(s, f)["u"] for f in frames]
-        ask(s, {"v": 1, "type": "reset", "seed": 5})
-        parts = [ask(s, f)["u"] for f in frames[:15]]
+        tok = ask(s, {"v": V, "type": "reset", "seed": 5})["token"]
+        whole = [ask(s, {**f, "token": tok})["u"] for f in frames]
+        tok = ask(s, {"v": V, "type": "reset", "seed": 5, "token": tok})["token"]  # the owner restarts its episode
+        parts = [ask(s, {**f, "token": tok})["u"] for f in frames[:15]]
         s.close()  # the client goes away mid-episode ...
-        s = req_socket(endpoint)  # ... and comes back on a new connection
-        again = ask(s, frames[14])  # a retried request: the same answer, nothing stepped twice
+        s = req_socket(endpoint)  # ... and comes back on a new connection, with its token
+        again = ask(s, {**frames[14], "token": tok})  # a retried request: the same answer, nothing stepped twice
         assert again["resent"] and again["u"] == parts[-1]
-        parts += [ask(s, f)["u"] for f in frames[15:]]
+        parts += [ask(s, {**f, "token": tok})["u"] for f in frames[15:]]
         s.close()
     assert parts == whole
 
@@ -283,15 +287,19 @@ def test_served_controller_speaks_json_and_hand_built_msgpack(tmp_path):
     def f64(x):
         return b"\xcb" + struct.pack(">d", x)
 
-    step = (bytes([0x86]) + fixstr("v") + b"\x01" + fixstr("type") + fixstr("step") + fixstr("seq") + b"\x00"
-            + fixstr("t") + f64(0.0) + fixstr("robot") + b"\x92" + f64(-121.0) + f64(0.0)
-            + fixstr("cell") + b"\x92" + f64(-100.0) + f64(0.0))
+    def step(token):
+        return (bytes([0x87]) + fixstr("v") + b"\x02" + fixstr("type") + fixstr("step") + fixstr("token") + fixstr(token)
+                + fixstr("seq") + b"\x00"
+                + fixstr("t") + f64(0.0) + fixstr("robot") + b"\x92" + f64(-121.0) + f64(0.0)
+                + fixstr("cell") + b"\x92" + f64(-100.0) + f64(0.0))
+
     with served(["controller=pid"], tmp_path / "rec") as endpoint:
         s = req_socket(endpoint)
-        assert ask(s, bytes([0x83]) + fixstr("v") + b"\x01" + fixstr("type") + fixstr("reset") + fixstr("seed") + b"\x00")["ok"]
-        by_hand = ask(s, step)
-        ask(s, b'{"v": 1, "type": "reset", "seed": 0}')
-        s.send(json.dumps({"v": 1, "type": "step", "seq": 0, "t": 0.0, "robot": [-121.0, 0.0], "cell": [-100.0, 0.0]}).encode())
+        tok = ask(s, bytes([0x83]) + fixstr("v") + b"\x02" + fixstr("type") + fixstr("reset") + fixstr("seed") + b"\x00")["token"]
+        by_hand = ask(s, step(tok))
+        tok = ask(s, b'{"v": 2, "type": "reset", "seed": 0, "token": "' + tok.encode() + b'"}')["token"]
+        s.send(json.dumps({"v": V, "type": "step", "token": tok, "seq": 0, "t": 0.0, "robot": [-121.0, 0.0],
+                           "cell": [-100.0, 0.0]}).encode())
         as_json = json.loads(s.recv())
         s.close()
     assert by_hand["u"] == as_json["u"] and by_hand["seq"] == 0 and by_hand["phase"]
@@ -316,31 +324,138 @@ def test_the_c_client_gets_the_recorded_commands(lockstep, tmp_path):
     assert got.shape == (60, 2) and (got == df[["u_x", "u_y"]].to_numpy()).all()
 
 
-def test_curve_keys_admit_the_keyed_client_only(tmp_path):
-    assert make_keys(str(tmp_path / "keys")) == 0
+def test_curve_keys_admit_the_allowed_clients_only(tmp_path):
+    """CurveZMQ with a ZAP allow-list: a client with a fresh key pair that knows the server's
+    public key completes no handshake; a client added with --client is answered."""
     keys = tmp_path / "keys"
+    assert make_keys(str(keys)) == 0
     assert oct((keys / "server.key_secret").stat().st_mode & 0o777) == "0o600"
+    assert (keys / "clients" / "client.key").read_bytes() == (keys / "client.key").read_bytes()
+    assert make_keys(str(keys), "second") == 0 and (keys / "clients" / "second.key").is_file()
+    server_public = (keys / "server.key").read_bytes().strip()
+
+    def unanswered(sock) -> bool:
+        sock.setsockopt(zmq.RCVTIMEO, 700)
+        sock.send(msgpack.packb({"v": V, "type": "info"}))
+        try:
+            sock.recv()
+            return False
+        except zmq.Again:
+            return True
+        finally:
+            sock.close()
+
     with served(["controller=pid", f"serve.keys={keys}"], tmp_path / "rec") as endpoint:
-        c = Connection(endpoint, str(keys))
-        assert c.request({"v": 1, "type": "info"}, 5.0)["controller"] == "pid"
-        c.close()
-        plain = req_socket(endpoint)
-        plain.setsockopt(zmq.RCVTIMEO, 500)
-        plain.send(msgpack.packb({"v": 1, "type": "info"}))
-        with pytest.raises(zmq.Again):
-            plain.recv()  # no handshake without the server's key: no reply
-        plain.close()
+        for name in ("client", "second"):
+            c = Connection(endpoint, str(keys)) if name == "client" else None
+            if c is None:  # the second client's own pair
+                s = req_socket(endpoint, curve_serverkey=server_public,
+                               curve_publickey=(keys / "second.key").read_bytes().strip(),
+                               curve_secretkey=(keys / "second.key_secret").read_bytes().strip())
+                assert ask(s, {"v": V, "type": "info"})["controller"] == "pid"
+                s.close()
+            else:
+                assert c.request({"v": V, "type": "info"}, 5.0)["controller"] == "pid"
+                c.close()
+        stranger_public, stranger_secret = zmq.curve_keypair()
+        assert unanswered(req_socket(endpoint, curve_serverkey=server_public, curve_publickey=stranger_public,
+                                     curve_secretkey=stranger_secret))
+        assert unanswered(req_socket(endpoint))  # no handshake without the server's key: no reply
 
 
-def test_a_server_beyond_loopback_needs_keys_or_insecure():
+def test_a_key_directory_without_clients_or_with_a_bad_key_is_refused(tmp_path):
+    from micropush.serve import curve_keys
+
+    keys = tmp_path / "keys"
+    assert make_keys(str(keys)) == 0
+    (keys / "clients" / "x.key").write_text("not a key\n")
+    with pytest.raises(ServeError, match=r"x.key' is not allowed: it must hold one CurveZMQ key"):
+        curve_keys(str(keys))
+    for f in (keys / "clients").iterdir():
+        f.unlink()
+    with pytest.raises(ServeError, match="holds no client's public key"):
+        curve_keys(str(keys))
+    assert make_keys(str(keys), "../evil") == 2 and make_keys(str(tmp_path / "none"), "a") == 2
+
+
+def test_a_server_beyond_loopback_needs_keys():
     with pytest.raises(ServeError, match=r"serve.bind='tcp://0.0.0.0:5555' is not allowed without keys"):
         compose(["controller=pid", "serve.bind=tcp://0.0.0.0:5555"], "serve")
-    cfg, _ = compose(["controller=pid", "serve.bind=tcp://0.0.0.0:5555", "serve.insecure=true"], "serve")
-    assert cfg.serve.insecure
+    with pytest.raises(ServeError, match="insecure"):  # no way round it
+        compose(["controller=pid", "serve.bind=tcp://0.0.0.0:5555", "serve.insecure=true"], "serve")
     with pytest.raises(ServeError, match="task.judge=truth is not allowed with micropush.serve"):
         compose(["controller=pid", "task.judge=truth"], "serve")
     with pytest.raises(ServeError, match=r"serve.bind='udp://x' is not allowed: must be tcp://HOST:PORT"):
         compose(["controller=pid", "serve.bind=udp://x"], "serve")
+
+
+def test_ipc_binds_only_a_new_socket_in_the_run_directory(tmp_path):
+    """libzmq unlinks whatever is at the path it binds: an existing file, or one outside the run
+    directory, is refused before anything is written; a bare name lands in the run directory."""
+    victim = tmp_path / "precious.txt"
+    victim.write_text("data")
+    for bind in (f"ipc://{victim}", f"ipc://{tmp_path / 'elsewhere.sock'}", "ipc://../up.sock"):
+        cfg, choices = compose(["controller=pid", f"serve.bind={bind}", f"serve.record={tmp_path / 'rec'}"], "serve")
+        with pytest.raises(ServeError, match="is not allowed: .*(run directory|exists)"):
+            serve(cfg, choices)
+        assert victim.read_text() == "data" and not (tmp_path / "rec").exists()
+    cfg, choices = compose(["controller=pid", "serve.bind=ipc://serve.sock", f"serve.record={tmp_path / 'rec'}"], "serve")
+    ready, stop = [], threading.Event()
+    thread = threading.Thread(target=serve, args=(cfg, choices, ready.append, stop), daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 60
+        while not ready and thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert ready and ready[0] == f"ipc://{tmp_path / 'rec' / 'serve.sock'}"
+        s = req_socket(ready[0])
+        assert ask(s, {"v": V, "type": "info"})["controller"] == "pid"
+        s.close()
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+    assert not thread.is_alive() and not (tmp_path / "rec" / "serve.sock").exists()
+
+
+def test_one_client_owns_an_episode(tmp_path):
+    """A second client can neither step nor reset the first's episode; the owner can, and an
+    episode idle for serve.claim_after_s may be taken over."""
+    robot, cell = spawn(2)
+    with served(["controller=pid", "serve.claim_after_s=1.0"], tmp_path / "rec") as endpoint:
+        a, b = req_socket(endpoint), req_socket(endpoint)
+        tok = ask(a, {"v": V, "type": "reset", "seed": 2})["token"]
+        step = {"v": V, "type": "step", "seq": 0, "t": 0.0, "robot": robot, "cell": cell}
+        assert "error" not in ask(a, {**step, "token": tok})
+        refused = ask(b, {"v": V, "type": "reset", "seed": 9})
+        assert refused["code"] == "busy" and "in progress for another client" in refused["error"]
+        assert ask(b, {**step, "seq": 1, "t": 1 / 60})["code"] == "no_token"
+        stolen = ask(b, {**step, "seq": 1, "t": 1 / 60, "token": "0" * 24})
+        assert stolen["code"] == "not_owner" and tok not in stolen["error"]
+        reply = ask(a, {**step, "seq": 1, "t": 1 / 60, "token": tok})  # the owner's episode went on untouched
+        assert "error" not in reply and reply["seq"] == 1
+        tok2 = ask(a, {"v": V, "type": "reset", "seed": 4, "token": tok})["token"]  # the owner replaces its own
+        assert tok2 != tok and ask(a, {"v": V, "type": "info"})["seed"] == 4
+        time.sleep(1.2)  # the owner went away: after claim_after_s another client may take over
+        tok3 = ask(b, {"v": V, "type": "reset", "seed": 5})["token"]
+        assert ask(a, {**step, "token": tok2})["code"] == "not_owner"
+        assert "error" not in ask(b, {**step, "token": tok3})
+        a.close()
+        b.close()
+
+
+def test_a_step_far_ahead_is_refused_and_the_server_answers_on(tmp_path):
+    """One step with t=1e7 would have the camera's filter predict 6e8 frames: refused at once."""
+    robot, cell = spawn(0)
+    with served(["controller=pid", "sensing=camera", "serve.max_skip=30"], tmp_path / "rec") as endpoint:
+        s = req_socket(endpoint)
+        tok = ask(s, {"v": V, "type": "reset", "seed": 0})["token"]
+        step = {"v": V, "type": "step", "token": tok, "robot": robot, "cell": cell}
+        assert "error" not in ask(s, {**step, "seq": 0, "t": 0.0})
+        started = time.monotonic()
+        far = ask(s, {**step, "seq": 1, "t": 1e7})
+        assert "at most serve.max_skip=30" in far["error"] and time.monotonic() - started < 1.0
+        assert "error" not in ask(s, {**step, "seq": 1, "t": 30 / 60})  # 30 frames: within the bound
+        s.close()
 
 
 def start_server(port: int, record: Path, *overrides) -> subprocess.Popen:
@@ -357,10 +472,11 @@ def test_sigterm_closes_the_server_cleanly_and_the_recording_is_whole(tmp_path):
     p = start_server(port, tmp_path / "rec")
     try:
         s = req_socket(f"tcp://127.0.0.1:{port}")
-        ask(s, {"v": 1, "type": "reset", "seed": 1})
+        tok = ask(s, {"v": V, "type": "reset", "seed": 1})["token"]
         robot, cell = spawn(1)
         for k in range(50):
-            assert "error" not in ask(s, {"v": 1, "type": "step", "seq": k, "t": k / 60, "robot": robot, "cell": cell})
+            assert "error" not in ask(s, {"v": V, "type": "step", "token": tok, "seq": k, "t": k / 60, "robot": robot,
+                                          "cell": cell})
         s.close()
         p.send_signal(signal.SIGTERM)
         assert p.wait(timeout=10) == 0

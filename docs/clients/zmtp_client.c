@@ -7,7 +7,8 @@
  *   ./zmtp_client 127.0.0.1 5555 SEED < frames.txt
  *
  * stdin: one frame per line, "seq t robot_x robot_y cell_x cell_y" (s, px; no flow, both objects
- * seen). It resets the server with SEED, sends each frame as a step request and prints one line
+ * seen). It resets the server with SEED, sends each frame as a step request with the episode's
+ * token from the reset's reply, and prints one line
  * per reply: "seq u_x u_y freq done" (px/s, Hz), every number to 17 significant digits, or
  * "error <text>" for an error reply. Exit 0 when every reply came, 1 otherwise.
  */
@@ -230,6 +231,27 @@ static int print_reply(const unsigned char *buf, long n) {
     return 0;
 }
 
+/* The reset reply's "token" (a string the episode's owner sends with every step), or -1. */
+static int read_token(const unsigned char *buf, long n, char *tok, size_t cap) {
+    reader r = {buf, buf + n};
+    unsigned char b = *r.p++;
+    size_t pairs = (b & 0xf0) == 0x80 ? (size_t)(b & 0x0f) : (b == 0xde ? (size_t)be(r.p, 2) : 0);
+    if (b == 0xde) r.p += 2;
+    for (size_t i = 0; i < pairs; i++) {
+        const unsigned char *k, *s;
+        size_t kn, sn;
+        if (read_str(&r, &k, &kn)) return -1;
+        if (kn == 5 && !memcmp(k, "token", 5)) {
+            if (read_str(&r, &s, &sn) || sn >= cap) return -1;
+            memcpy(tok, s, sn);
+            tok[sn] = 0;
+            return 0;
+        }
+        if (skip(&r)) return -1;
+    }
+    return -1;
+}
+
 int main(int argc, char **argv) {
     if (argc != 4) {
         fprintf(stderr, "usage: %s HOST PORT SEED < frames.txt\n", argv[0]);
@@ -249,17 +271,23 @@ int main(int argc, char **argv) {
     static unsigned char buf[1 << 20];
     len = 0;
     put_map(3);
-    put_str("v"); put_uint(1);
+    put_str("v"); put_uint(2);
     put_str("type"); put_str("reset");
     put_str("seed"); put_uint((uint64_t)atoll(argv[3]));
-    if (send_request(out, len) || recv_reply(buf, sizeof buf) < 0) return 1;
+    long got;
+    char token[65];
+    if (send_request(out, len) || (got = recv_reply(buf, sizeof buf)) < 0 || read_token(buf, got, token, sizeof token)) {
+        fprintf(stderr, "the server did not start the episode\n");
+        return 1;
+    }
     unsigned long seq;
     double t, rx, ry, cx, cy;
     while (scanf("%lu %lf %lf %lf %lf %lf", &seq, &t, &rx, &ry, &cx, &cy) == 6) {
         len = 0;
-        put_map(8);
-        put_str("v"); put_uint(1);
+        put_map(9);
+        put_str("v"); put_uint(2);
         put_str("type"); put_str("step");
+        put_str("token"); put_str(token);
         put_str("seq"); put_uint(seq);
         put_str("t"); put_double(t);
         put_str("robot"); put_array(2); put_double(rx); put_double(ry);

@@ -83,18 +83,19 @@ class Connection:
         self.sock.close()
 
 
-def step_message(seq: int, obs, measured: dict | None = None) -> dict:
-    """What a rig sends for one frame: the seen positions (px), time (s), detections, flow (px/s).
-    `measured`: a camera tracker's own measurements ({name: (x, y) or None}), sent instead of the
-    filtered estimate, as a rig's tracker sends its centroids (the server filters them)."""
+def step_message(seq: int, obs, measured: dict | None = None, token: str | None = None) -> dict:
+    """What a rig sends for one frame: the seen positions (px), time (s), detections, flow (px/s),
+    and the episode's token (the reset reply's). `measured`: a camera tracker's own measurements
+    ({name: (x, y) or None}), sent instead of the filtered estimate, as a rig's tracker sends its
+    centroids (the server filters them)."""
     if measured is None:
         robot, cell = [float(obs.p_r[0]), float(obs.p_r[1])], [float(obs.p_c[0]), float(obs.p_c[1])]
         robot_ok, cell_ok = bool(obs.robot_ok), bool(obs.cell_ok)
     else:
         robot, cell = ([float(v) for v in measured[k]] if measured[k] is not None else None for k in ("robot", "cell"))
         robot_ok, cell_ok = robot is not None, cell is not None
-    msg = {"v": protocol.VERSION, "type": "step", "seq": seq, "t": float(obs.t), "robot": robot, "cell": cell,
-           "robot_ok": robot_ok, "cell_ok": cell_ok}
+    msg = {"v": protocol.VERSION, "type": "step", "token": token, "seq": seq, "t": float(obs.t), "robot": robot,
+           "cell": cell, "robot_ok": robot_ok, "cell_ok": cell_ok}
     if np.isfinite(obs.flow_speed):
         msg["flow_speed"] = float(obs.flow_speed)
     return msg
@@ -118,6 +119,7 @@ class RemoteController(Controller):
         self.conn, self.deadline_s, self.timeout_s, self.zero_after = conn, deadline_s, float(timeout_s), int(zero_after)
         self.measured = measured  # () -> a camera tracker's measurements, or None: send the seen state
         self.seed = 0
+        self.token: str | None = None  # the episode's, from its reset reply; sent with every step and reset
         self.stats: dict = {}
 
     def start(self, seed: int) -> RemoteController:
@@ -126,7 +128,9 @@ class RemoteController(Controller):
         return self
 
     def reset(self, rng: np.random.Generator) -> None:
-        self.conn.request({"v": protocol.VERSION, "type": "reset", "seed": self.seed}, self.timeout_s)
+        reply = self.conn.request({"v": protocol.VERSION, "type": "reset", "seed": self.seed, "token": self.token},
+                                  self.timeout_s)
+        self.token = reply["token"]
         self.seq = -1
         self.held = np.zeros(2)
         self.late_run = 0
@@ -139,7 +143,7 @@ class RemoteController(Controller):
     def act(self, obs) -> np.ndarray:
         self.seq += 1
         self.counts["frames"] += 1
-        msg = step_message(self.seq, obs, self.measured() if self.measured is not None else None)
+        msg = step_message(self.seq, obs, self.measured() if self.measured is not None else None, self.token)
         sent = time.monotonic()
         if self.deadline_s is None:
             reply = self.conn.request(msg, self.timeout_s)
@@ -179,8 +183,12 @@ class RemoteController(Controller):
             if reply.get("code") == "no_episode":  # a restarted server: resume where the rig is
                 self.counts["errors"] += 1
                 self.counts["resets"] += 1
-                self.conn.send({"v": protocol.VERSION, "type": "reset", "seed": self.seed, "waypoint": int(obs.index)})
+                self.conn.send({"v": protocol.VERSION, "type": "reset", "seed": self.seed, "waypoint": int(obs.index),
+                                "token": self.token})
                 return None
+            if reply.get("ok") and "token" in reply:  # a reset's reply (a restarted server's new episode)
+                self.token = reply["token"]
+                continue
             if "error" in reply:
                 if reply.get("seq", msg["seq"]) == msg["seq"]:
                     self.counts["errors"] += 1
@@ -195,8 +203,8 @@ class RemoteController(Controller):
         and counters (`episode_stats`)."""
         self.seq += 1
         try:
-            reply = self.conn.request(step_message(self.seq, obs, self.measured() if self.measured else None),
-                                      self.timeout_s)
+            reply = self.conn.request(step_message(self.seq, obs, self.measured() if self.measured else None,
+                                                   self.token), self.timeout_s)
         except ServerError:
             return
         if "error" not in reply:

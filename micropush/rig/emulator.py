@@ -62,6 +62,7 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     from micropush.build import build_task
     from micropush.jobs.eval import config_columns, write_results
     from micropush.resume_store import ResumeStore, config_key
+    from micropush.rig import protocol
     from micropush.rig.client import Connection, RemoteController, ServerError
     from micropush.rig.entry import ServeError, fresh_dir, run_config
 
@@ -79,7 +80,7 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     conn = Connection(rig.server, rig["keys"])
     try:
         try:
-            info = conn.request({"v": 1, "type": "info"}, float(rig.timeout_s))
+            info = conn.request({"v": protocol.VERSION, "type": "info"}, float(rig.timeout_s))
         except ServerError as e:
             raise EmulatorError(str(e)) from None
         differ = check_server(info, run)

@@ -4,15 +4,18 @@ Each message is one msgpack map with string keys (a JSON object is accepted with
 for debugging; the reply comes in the request's encoding). Every message carries `v`, the
 protocol version. Requests:
 
-- `{"v": 1, "type": "reset", "seed": 0}` (optional `"waypoint"`: the active waypoint to resume
-  from, for a server restarted mid-run);
-- `{"v": 1, "type": "step", "seq": 17, "t": 0.283, "robot": [x, y], "cell": [x, y]}` (px, s;
-  optional `"flow_speed"` px/s, `"robot_ok"`, `"cell_ok"`: a missed object's position may be
-  null, and is then predicted);
-- `{"v": 1, "type": "info"}`.
+- `{"v": 2, "type": "reset", "seed": 0}` (optional `"waypoint"`: the active waypoint to resume
+  from, for a server restarted mid-run; optional `"token"`: the client's last episode token, which
+  lets it replace its own episode in progress); the reply holds the episode's `token`;
+- `{"v": 2, "type": "step", "token": "...", "seq": 17, "t": 0.283, "robot": [x, y], "cell": [x, y]}`
+  (px, s; optional `"flow_speed"` px/s, `"robot_ok"`, `"cell_ok"`: a missed object's position may
+  be null, and is then predicted);
+- `{"v": 2, "type": "info"}`.
 
-Anything malformed, of an unknown `v` or `type`, or larger than the limit gets
-`{"v": 1, "error": "<one line>"}`. Nothing is ever unpickled: msgpack's extension types are
+The token makes one client the owner of an episode: a step without it is refused, and so is
+another client's reset while the episode is in progress (until it has been idle for the server's
+`claim_after_s`). Anything malformed, of an unknown `v` or `type`, or larger than the limit gets
+`{"v": 2, "error": "<one line>"}`. Nothing is ever unpickled: msgpack's extension types are
 refused, and the decoder's lengths are capped before it allocates.
 """
 
@@ -23,7 +26,8 @@ import math
 
 import msgpack
 
-VERSION = 1
+VERSION = 2  # 2: an episode token the client echoes (version 1 had none)
+TOKEN_CHARS = 64
 MAX_BYTES = 65536  # a step message is ~100 bytes; the info reply is the largest (the config)
 TYPES = ("reset", "step", "info")
 MSGPACK, JSON = "msgpack", "json"
@@ -140,6 +144,19 @@ def _point(msg: dict, key: str, seen: bool):
     return x, y
 
 
+def _token(msg: dict, *, required: bool):
+    """The episode token a client echoes (the reset reply's), or None where optional and absent."""
+    if "token" not in msg or (msg["token"] is None and not required):
+        if required:
+            raise ProtocolError(f"a {msg['type']} message needs 'token': the token of its episode's reset reply",
+                                "no_token")
+        return None
+    v = msg["token"]
+    if not isinstance(v, str) or not 0 < len(v) <= TOKEN_CHARS:
+        raise ProtocolError(f"token={_show(v)} is not allowed: must be the string of the reset reply's token")
+    return v
+
+
 def _show(v) -> str:
     text = repr(v)
     return text if len(text) <= 40 else text[:37] + "..."
@@ -148,7 +165,7 @@ def _show(v) -> str:
 def parse(msg: dict) -> dict:
     """A decoded request, checked: the same map with its fields typed (floats, ints, tuples)."""
     if "v" not in msg:
-        raise ProtocolError("a message needs 'v', the protocol version (1)")
+        raise ProtocolError(f"a message needs 'v', the protocol version ({VERSION})")
     if msg["v"] != VERSION or isinstance(msg["v"], bool):
         raise ProtocolError(f"v={_show(msg['v'])} is not allowed: this server speaks protocol version {VERSION}")
     kind = msg.get("type")
@@ -157,11 +174,11 @@ def parse(msg: dict) -> dict:
     if kind == "info":
         return {"type": kind}
     if kind == "reset":
-        out = {"type": kind, "seed": _integer(msg, "seed")}
+        out = {"type": kind, "seed": _integer(msg, "seed"), "token": _token(msg, required=False)}
         if msg.get("waypoint") is not None:
             out["waypoint"] = _integer(msg, "waypoint")
         return out
     robot_ok, cell_ok = _flag(msg, "robot_ok"), _flag(msg, "cell_ok")
-    return {"type": kind, "seq": _integer(msg, "seq"), "t": _number(msg, "t", low=0.0),
+    return {"type": kind, "token": _token(msg, required=True), "seq": _integer(msg, "seq"), "t": _number(msg, "t", low=0.0),
             "robot": _point(msg, "robot", robot_ok), "cell": _point(msg, "cell", cell_ok),
             "robot_ok": robot_ok, "cell_ok": cell_ok, "flow_speed": _number(msg, "flow_speed", required=False)}

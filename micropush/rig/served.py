@@ -15,6 +15,7 @@ Units: px, s, px/s, rad, Hz.
 from __future__ import annotations
 
 import math
+import secrets
 import time
 
 import numpy as np
@@ -176,12 +177,21 @@ class Served:
             later than it says `late`.
         log: called with each (request, reply, compute seconds) of a step, and with None at an
             episode's end (`micropush.rig.record.ServedLog`).
+        max_skip: the most frames one step may advance the episode (its `t` past the last step's);
+            beyond it the step is refused, so no message buys unbounded work (serve.max_skip).
+        claim_after_s: an episode in progress belongs to the client holding its token; another
+            client's reset replaces it only after it has had no step for this long (s).
+        clock: () -> s, monotonic (injected by tests).
     """
 
-    def __init__(self, task: PushingTask, controller: Controller, info: dict, budget_s: float | None = None, log=None):
+    def __init__(self, task: PushingTask, controller: Controller, info: dict, budget_s: float | None = None, log=None,
+                 max_skip: int = 60, claim_after_s: float = 30.0, clock=time.monotonic):
         if task.judge != "seen":
             raise ValueError("a served task judges on what it is sent: build it with task.judge=seen")
         self.task, self.controller, self.info, self.budget_s, self.log = task, controller, info, budget_s, log
+        self.max_skip, self.claim_after_s, self.clock = int(max_skip), float(claim_after_s), clock
+        self.token: str | None = None  # the episode's owner echoes it (a fresh random one per reset)
+        self.active = 0.0              # the clock at the episode's last reset or step
         if budget_s is not None and hasattr(controller, "set_time_limit"):
             controller.set_time_limit(budget_s)
         self.episode = 0       # episodes started
@@ -196,31 +206,44 @@ class Served:
         if req["type"] == "info":
             return {"v": VERSION, **self.info, "episode": self.episode, "seed": self.seed}
         if req["type"] == "reset":
-            return self.reset(req["seed"], req.get("waypoint"))
+            return self.reset(req["seed"], req.get("waypoint"), req.get("token"))
         return self.step(req)
 
-    def reset(self, seed: int, waypoint: int | None = None) -> dict:
-        """Start episode `seed` (the task's and controller's streams as an in-process episode's)."""
+    def reset(self, seed: int, waypoint: int | None = None, token: str | None = None) -> dict:
+        """Start episode `seed` (the task's and controller's streams as an in-process episode's).
+        An episode in progress is replaced only by its owner (`token`), or once idle for
+        `claim_after_s`; the reply's `token` makes the caller the new episode's owner."""
+        in_progress = self.seed is not None and not self.outcome
+        idle = self.clock() - self.active
+        if in_progress and token != self.token and idle < self.claim_after_s:
+            raise ProtocolError(f"a reset is not allowed now: episode {self.episode} is in progress for another client "
+                                f"(its owner resets with its token; any client may after {self.claim_after_s:g} s "
+                                f"without a step, serve.claim_after_s)", "busy")
+        if waypoint is not None and not waypoint < len(self.task.waypoints):
+            n = len(self.task.waypoints)
+            raise ProtocolError(f"waypoint={waypoint} is not allowed: the curve has {n} waypoints (0-{n - 1})")
         if self.seed is not None and self.log is not None:
             self.log(None, None, 0.0)  # the episode before, ended or not, is written
         task_rng, controller_rng = episode_rngs(seed)
         self.task.reset(task_rng)
         n = len(self.task.waypoints)
         if waypoint is not None:
-            if not waypoint < n:
-                raise ProtocolError(f"waypoint={waypoint} is not allowed: the curve has {n} waypoints (0-{n - 1})")
             self.task.tracker.reset(waypoint)
         self.controller.reset(controller_rng)
         self.episode += 1
         self.seed, self.last_seq, self.last_reply, self.outcome = seed, None, None, ""
+        self.token, self.active = secrets.token_hex(12), self.clock()
         self.u = np.zeros(2)
         return {"v": VERSION, "ok": True, "seed": seed, "episode": self.episode, "waypoint": self.task.tracker.index,
-                "waypoints": n, "dt": self.task.plant.dt}
+                "waypoints": n, "dt": self.task.plant.dt, "token": self.token}
 
     def step(self, req: dict) -> dict:
         seq = req["seq"]
         if self.seed is None:
             raise ProtocolError("a step is not allowed before a reset: send {type: reset, seed: N} first", "no_episode")
+        if req["token"] != self.token:
+            raise ProtocolError(f"token={req['token'][:8]!r}... is not allowed: episode {self.episode} belongs to "
+                                "the client whose reset reply holds its token", "not_owner")
         if self.last_seq is not None:
             if seq == self.last_seq:
                 return {**self.last_reply, "resent": True}  # a client's retry: the same answer, nothing stepped
@@ -232,6 +255,11 @@ class Served:
             if not req["t"] > self.task.plant.t:
                 raise ProtocolError(f"t={req['t']:g} is not allowed: it must be after the last step's "
                                     f"t={self.task.plant.t:g}")
+            frames = (req["t"] - self.task.plant.t) / self.task.plant.dt
+            if frames > self.max_skip + 0.5:  # every skipped frame is predicted: the work a message buys is bounded
+                raise ProtocolError(f"t={req['t']:g} is not allowed: {frames:.0f} frames after the last step's "
+                                    f"t={self.task.plant.t:g}, at most serve.max_skip={self.max_skip}")
+        self.active = self.clock()
         started = time.perf_counter()
         plant, task, controller = self.task.plant, self.task, self.controller
         if self.last_seq is None:

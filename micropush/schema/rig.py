@@ -28,18 +28,19 @@ def check_address(key: str, address: str) -> str:
 class ServeSchema:
     bind: str = MISSING
     keys: Optional[str] = None     # a directory of CurveZMQ keys (python -m micropush.serve keys DIR)
-    insecure: bool = False         # listen beyond loopback without keys
     budget_ms: Optional[float] = _opt(gt=0, le=10_000, unit="ms")
     max_bytes: int = _v(ge=256, le=16_777_216, unit="bytes")
+    max_skip: int = _v(ge=1, le=10_000, unit="frames")       # frames one step message may advance
+    claim_after_s: float = _v(gt=0, le=86_400, unit="s")     # an idle episode another client may replace
     record: Optional[str] = None   # the served episodes' recordings (null: runs/serve/<time>-<pid>)
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
         host = check_address(f"{key}.bind", node.bind)
-        if host and host not in LOOPBACK and node["keys"] is None and not node.insecure:
+        if host and host not in LOOPBACK and node["keys"] is None:
             raise ConfigError(f"{key}.bind={node.bind!r} is not allowed without keys: beyond 127.0.0.1 a server "
-                              f"needs CurveZMQ keys ({key}.keys=DIR, made by python -m micropush.serve keys DIR) or "
-                              f"an explicit {key}.insecure=true")
+                              f"authenticates its clients (CurveZMQ: {key}.keys=DIR, made by python -m "
+                              "micropush.serve keys DIR)")
 
 
 @dataclass
