@@ -94,9 +94,8 @@ def frames_of(record_dir: Path) -> tuple[list[dict], int]:
 
 def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds: float | None) -> dict:
     """Round trips of `count` back-to-back requests, or one per 1/60 s tick for `seconds`."""
-    from micropush.rig.client import Connection
-
     from micropush.rig import protocol
+    from micropush.rig.client import Connection
 
     conn = Connection(f"tcp://127.0.0.1:{port}")
     token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": seed}, 10.0)["token"]
