@@ -25,6 +25,11 @@ from micropush.sensing.render import FieldOfView
 from micropush.sensing.tracker import LOCATORS, Tracker, frame_region, min_crop
 
 RIG_FPS = 24.0  # the authors' rig's camera (docs/rig.md)
+# each numeric option's allowed range (lower exclusive, upper inclusive) and unit; why each bound:
+# a camera px beyond 100 um is no microscope's, a radius beyond 1000 px holds no frame a tracker
+# reads, an exposure beyond 10 s is no video's, and a crop beyond 4096 px decodes a whole sensor
+BOUNDS = {"px_size": (0.0, 100.0, "um per px"), "robot_radius": (0.0, 1000.0, "px"), "cell_radius": (0.0, 1000.0, "px"),
+          "fps": (0.0, 10000.0, "Hz"), "exposure": (0.0, 10.0, "s"), "crop": (2.0, 4096.0, "image px")}
 
 
 def parse(argv: list[str] | None) -> argparse.Namespace:
@@ -52,13 +57,11 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
 
 def check_args(a: argparse.Namespace) -> None:
     """One line per bad option, before anything is read or written."""
-    for name in ("px_size", "robot_radius", "cell_radius"):
+    for name, (lo, hi, unit) in BOUNDS.items():
         v = getattr(a, name)
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"--{name.replace('_', '-')}={v!r} is not allowed: must be > 0")
-    if a.fps is not None and not (np.isfinite(a.fps) and 0 < a.fps <= 10000):
-        raise ValueError(f"--fps={a.fps!r} is not allowed: must be in (0, 10000] Hz")
-    for name in ("robot_depth", "cell_depth"):
+        if v is not None and not (np.isfinite(v) and lo < v <= hi):
+            raise ValueError(f"--{name.replace('_', '-')}={v!r} is not allowed: must be in ({lo:g}, {hi:g}] {unit}")
+    for name in ("robot_depth", "cell_depth"):  # a fraction of the background's brightness
         v = getattr(a, name)
         if not 0 < v < 1:
             raise ValueError(f"--{name.replace('_', '-')}={v!r} is not allowed: must be in (0, 1)")
@@ -79,7 +82,11 @@ def track(frames, fps: float, px_size: float, robot_radius: float, cell_radius: 
                                  f"and frames of {frame.shape[1]}x{frame.shape[0]} px: it must hold the cell "
                                  f"({need:.0f} image px) and fit the frame")
             tracker = Tracker(fov, robot_radius, cell_radius, 1.0 / fps, **tracking)
+            shape = frame.shape
             ok = tracker.start(frame)
+        elif frame.shape != shape:
+            raise FramesError(f"frame {k} is not allowed: {frame.shape[1]}x{frame.shape[0]} px where the first frame "
+                              f"is {shape[1]}x{shape[0]} (a recording's frames share one size)")
         else:
             ok = tracker.step(frame_region(frame), lambda f=frame: f)
         p_r, _, p_c, _ = tracker.estimate(0)

@@ -151,6 +151,9 @@ def test_the_track_cli_reads_saved_frames_tiff_stacks_and_videos(tmp_path):
     (["frames", "-o", "r.txt"], "-o 'r.txt'"),
     (["frames", "-o", "r.parquet", "--cell-radius", "-1"], "--cell-radius=-1.0"),
     (["frames", "-o", "r.parquet", "--crop", "12"], "--crop=12"),
+    (["frames", "-o", "r.parquet", "--px-size", "1e300"], "--px-size=1e+300"),
+    (["frames", "-o", "r.parquet", "--exposure", "inf"], "--exposure=inf"),
+    (["frames", "-o", "r.parquet", "--robot-radius", "nan"], "--robot-radius=nan"),
 ])
 def test_the_track_cli_refuses_bad_input_in_one_line(tmp_path, args, names):
     (tmp_path / "notavideo.avi").write_text("not a video")
@@ -165,6 +168,55 @@ def test_the_track_cli_refuses_bad_input_in_one_line(tmp_path, args, names):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and names in lines[0], r.stderr
     assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing written
+
+
+def _png_claiming(path: Path, width: int, height: int) -> None:
+    """A small PNG whose header claims width x height px (its IHDR rewritten, CRC fixed)."""
+    import struct
+    import zlib
+
+    assert cv2.imwrite(str(path), np.zeros((4, 4), np.uint8))
+    raw = bytearray(path.read_bytes())
+    ihdr = raw.index(b"IHDR")
+    raw[ihdr + 4: ihdr + 12] = struct.pack(">II", width, height)
+    raw[ihdr + 17: ihdr + 21] = struct.pack(">I", zlib.crc32(bytes(raw[ihdr: ihdr + 17])))
+    path.write_bytes(bytes(raw))
+
+
+def test_frames_are_checked_from_their_header_and_share_one_size(tmp_path):
+    """A PNG claiming 20000x20000 px is refused before it is decoded, a FIFO is refused rather than
+    read for ever, and a frame of another size than the first is refused, each in one line."""
+    import os
+
+    from micropush.sensing.frames import MAX_PIXELS, FramesError, read_frames
+
+    big = tmp_path / "big"
+    big.mkdir()
+    _png_claiming(big / "f0.png", 20000, 20000)
+    assert 20000 * 20000 > MAX_PIXELS
+    with pytest.raises(FramesError, match=f"claims more than {MAX_PIXELS} px"):
+        next(read_frames(big))
+    _png_claiming(big / "f0.png", 5000, 5000)  # below Pillow's own bomb limit: our bound
+    with pytest.raises(FramesError, match="claims 5000x5000 px"):
+        next(read_frames(big))
+    fifo = tmp_path / "pipe.avi"
+    os.mkfifo(fifo)
+    with pytest.raises(FramesError, match="not a regular file"):
+        next(read_frames(fifo))
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    ms = make("sensing", "camera").microscope
+    ms.reset(np.random.default_rng(0))
+    scene = {"robot": [(0.0, 0.0)], "cell": [(40.0, 0.0)], "robot_radius": 7.0, "cell_radius": 10.0}
+    img = ms.render(scene, ms.frame_params(0.0))
+    cv2.imwrite(str(mixed / "f0.png"), img)
+    cv2.imwrite(str(mixed / "f1.png"), img[:-8, :-8])
+    out = tmp_path / "m.parquet"
+    r = subprocess.run([sys.executable, "-m", "micropush.track", str(mixed), "-o", str(out), "--fps", "24"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "frame 1 is not allowed" in r.stderr and "632x472" in r.stderr
+    assert not out.exists()
 
 
 def test_below_the_control_rate_the_controller_runs_at_the_frame_rate():
