@@ -143,7 +143,7 @@ def test_a_magscope_workbook_is_read_with_what_it_assumed(tmp_path):
     # 0.69 um per camera px, 0.345 um per simulator px: 2 simulator px per camera px, y up
     k = 100
     assert rows.robot_x[k] == pytest.approx(2 * 0.2 * k) and rows.robot_y[k] == pytest.approx(2 * 0.1 * k)
-    assert rows.heading[k] == pytest.approx(-0.5 * (k // 24)) and rows.freq[13] == 5.0
+    assert rows.heading[k] == pytest.approx(0.5 * (k // 24)) and rows.freq[13] == 5.0  # Alpha: a y-up angle
     text = " ".join(said)
     assert "camera px" in text and "no 'Cell 1' sheet" in text and "flipped" in text
     recording.check(rows, "wb")
@@ -213,7 +213,7 @@ def test_a_workbook_without_the_expected_sheets_is_refused_in_one_line(tmp_path)
     wb.save(tmp_path / "w.xlsx")
     r = run("-m", "micropush.magscope", "import", str(tmp_path / "w.xlsx"), "-o", str(tmp_path / "r.parquet"))
     lines = [line for line in r.stderr.splitlines() if line.strip()]
-    assert r.returncode == 2 and len(lines) == 1 and "lacks the sheet(s) 'Magnetic Field Actions', 'Robot 1'" in lines[0]
+    assert r.returncode == 2 and len(lines) == 1 and "lacks the sheet 'Magnetic Field Actions'" in lines[0]
     assert not (tmp_path / "r.parquet").exists()
 
 

@@ -3,7 +3,7 @@ frame, and what a calibration reads (docs/rig.md, Contract 1).
 
 Columns (px, s, rad, Hz; x right, y up): t, frame, robot_x, robot_y, cell_x, cell_y, robot_ok,
 cell_ok, heading, freq (the field command from this frame until the next; NaN where none is known,
-as for a video); optional u_x, u_y, flow_speed, waypoint. A JSON sidecar beside it
+as for a video); optional u_x, u_y, flow_speed, waypoint, robot_track. A JSON sidecar beside it
 (`<name>.json`) names the px size (um per px), the frame rate (Hz), the radii (px), the channel and
 where the recording came from.
 """
@@ -22,7 +22,9 @@ from micropush.atomic import atomic, write_atomic
 from micropush.task.curves import UM_PER_PX
 
 COLUMNS = ("t", "frame", "robot_x", "robot_y", "cell_x", "cell_y", "robot_ok", "cell_ok", "heading", "freq")
-OPTIONAL = ("u_x", "u_y", "flow_speed", "waypoint")
+# robot_track: which tracked object the robot's row is (a MagScope sheet's name passes to another
+# robot once the first leaves the image; micropush.rig.magscope numbers the tracks)
+OPTIONAL = ("u_x", "u_y", "flow_speed", "waypoint", "robot_track")
 SUFFIXES = (".parquet", ".csv")
 
 

@@ -109,15 +109,21 @@ class Simulator:
         self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps)
         self.sensing = sensing if sensing is not None else StateSensing(position_noise, velocity_filter_tau)
 
+        self.set_interval(self.dt, self.n_sub)
+        self._brown: NormalStream | None = None
+        self.t = 0.0
+        self.steps = 0
+
+    def set_interval(self, dt: float, n_sub: int) -> None:
+        """Step the frames that follow over dt (s) in n_sub substeps: a recording's own uneven clock
+        replayed frame by frame (micropush.magscope replay); the constructor's dt and n_sub otherwise."""
+        self.dt, self.n_sub = float(dt), int(n_sub)
         h = self.dt / self.n_sub
         self._h = h
         self._lag = 1.0 - math.exp(-h / self.tau_act) if self.tau_act > 0 else 1.0
         # Brownian velocity per substep: displacement sqrt(2 D h) xi, so velocity sqrt(2 D / h) xi
         self._b_r = math.sqrt(2.0 * self.D_r / h)
         self._b_c = math.sqrt(2.0 * self.D_c / h)
-        self._brown: NormalStream | None = None
-        self.t = 0.0
-        self.steps = 0
 
     # ------------------------------------------------------------------ state
     @property
