@@ -83,7 +83,7 @@ RESULTS := analysis/results
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
 STUDIES := main-table alpha-sweep alpha-sweep-shipped robustness generalisation stress-training stress-eval gating learning-curve \
 	mpc-tuning pid-tuning mpc-reference perception perception-optics calibration-fit calibration-recovery calibration-mpc-tuning calibration-pid-tuning \
-	calibration-training calibration
+	calibration-training calibration actuation-sweep
 TRAIN ?= sac
 SEEDS ?= 0
 CONTENDERS ?=
@@ -107,6 +107,7 @@ calibration-fit: ## record the excitation protocol (5 x 1 min) and 4 held-out ep
 calibration-recovery: ## does the calibration recover plants it was not told? 20 drawn plants, 5 min of excitation each, calibrated: analysis/results/calibration/recovery.csv (tables/calibration_recovery.md)
 calibration-mpc-tuning: ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
 calibration-pid-tuning: ## the PID's parameters tuned on the calibrated plant as calibration-mpc-tuning tunes the MPC's; best in runs/calibration_pid_tuning/optimization_results.yaml
+actuation-sweep: ## the lab's real frequency sweep (tests/data/magscope) calibrated robot-only, and each half of its steps predicting the other: conf/simulator/lab_sweep.yaml, analysis/results/actuation_sweep
 calibration-training: ## three train=lean residuals on the calibrated plant (rerun to resume), shipped as micropush/policies/rig_residual_s0-s2
 alpha-sweep: ## the paper's alpha sweep: train alpha in {0.05, 0.15, 0.30} on clover, then 20 seeds each; TRAIN=fast SEEDS=0,1,2 for the cheaper protocol and more seeds; keeps the rows of trainings it did not rerun
 robustness: ## the robustness study: 4 controllers x clover, square x 21 stress levels x 20 seeds; refreshes analysis/results

@@ -19,6 +19,6 @@ from importlib import import_module
 
 # in the order `all` draws them
 MODULES = ("main_table", "alpha_sweep", "robustness", "generalisation", "stress", "gating", "learning_curve",
-           "mpc_tuning", "perception", "calibration", "curves_figure")
+           "mpc_tuning", "perception", "calibration", "actuation", "curves_figure")
 
 STUDIES = {s.name: s for module in MODULES for s in import_module(f"analysis.{module}").STUDIES}

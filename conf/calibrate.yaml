@@ -12,3 +12,4 @@ name: null                # write conf/simulator/<name>.yaml (and conf/flow/<nam
 overwrite: false          # replace an existing conf/simulator/<name>.yaml
 conf_dir: null            # where simulator/<name>.yaml goes (null: the project's conf/; another: use it with hydra.searchpath=[file://DIR])
 out: null                 # the report's directory (null: runs/calibrate/<time>-<pid>)
+split: null               # a robot-only sweep: fit its even or odd steps (in frequency order) only, predict the others

@@ -16,6 +16,12 @@ bounds and search). In order:
    error of the fitted and the nominal plant on the fitted and the held-out recordings, and the
    recordings' noise floor; with `name`, conf/simulator/<name>.yaml (usable as simulator=<name>).
 
+A robot-only sweep (recordings where the cell is detected in no frame: the lab's speed-frequency
+sweep) calibrates the actuation alone, on the recorded clock (`micropush.calibration.actuation`):
+the latency and lag, the proportional gain and a monotone speed-frequency map with the stuck
+threshold, each with a bootstrap interval over steps; with `name`, the map goes into the plant
+config as simulator.speed_map.
+
 Nothing is written until the fit is done; a refused input writes nothing.
 """
 
@@ -30,6 +36,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.config import CONF_DIR, one_line
@@ -66,6 +73,9 @@ def check(cfg: DictConfig) -> None:
     recs = OmegaConf.select(cfg, "recordings", throw_on_missing=False)
     if OmegaConf.is_missing(cfg, "recordings") or recs is None or len(recs) == 0:
         raise ConfigError("recordings is not allowed empty: pass recordings=[a.parquet,...] (docs/rig.md, Contract 1)")
+    if cfg.split is not None and cfg.name is not None:
+        raise ConfigError(f"split={cfg.split} is not allowed with name={cfg.name}: a plant is written from every step "
+                          "(split holds half of them out to judge the map)")
     if cfg.name is not None:
         if not NAME.match(str(cfg.name)) or cfg.name == "default":
             raise ConfigError(f"name={cfg.name!r} is not allowed: a config name is a letter then letters, digits or "
@@ -117,6 +127,114 @@ def plan(cfg: DictConfig, flows: list[bool]) -> tuple[list[str], list[str]]:
     return names, notes
 
 
+def robot_only(paths) -> bool:
+    """Whether every recording is a robot-only sweep (the cell detected in no frame)."""
+    from micropush.rig import recording
+
+    return all(not recording.read(p)[0]["cell_ok"].any() for p in paths)
+
+
+def run_actuation(cfg: DictConfig) -> dict:
+    """The actuation of one robot-only sweep: what the report holds."""
+    from micropush.calibration import actuation
+    from micropush.rig import recording
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    if len(cfg.recordings) != 1:
+        raise CalibrationError(f"recordings are not allowed: {len(cfg.recordings)} robot-only sweeps; calibrate one "
+                               "sweep at a time (heldout=[...] judges the others)")
+    act = cfg.calibration.actuation
+    lo, hi = (int(v) for v in act.latency_frames)
+    tau_lo, tau_hi = (float(v) for v in cfg.calibration.bounds.tau_act)
+    opts = {"latencies": range(lo, hi + 1), "taus": actuation.tau_grid(tau_lo, tau_hi, int(act.tau_points)),
+            "trim_s": float(act.trim_s), "min_step_s": float(act.min_step_s), "stuck_factor": float(act.stuck_factor)}
+    df, meta = recording.read(cfg.recordings[0])
+    name = f"recordings {str(cfg.recordings[0])!r}"
+    actuation.check_sweep(df, name)
+    sweep = actuation.sweep_of(df, name)
+    rep = actuation.calibrate(sweep, bootstrap=int(cfg.calibration.search.bootstrap),
+                              seed=int(cfg.calibration.search.seed), name=name, split=cfg.split, **opts)
+    notes = []
+    L = rep["values"]["latency_steps"]
+    if L in (lo, hi) and lo != hi:
+        notes.append(f"the latency {L} frames lies on its bound calibration.actuation.latency_frames=[{lo}, {hi}]: widen it")
+    if "robot_track" in df and df["robot_track"].nunique() > 1:
+        notes.append(f"the sweep holds {df['robot_track'].nunique()} tracks (another robot took the sheet when one left "
+                     "the image): each velocity is taken within one track, the map is the field's on both")
+    held = []
+    for p in cfg.heldout:
+        hdf, _ = recording.read(p)
+        actuation.check_sweep(hdf, f"heldout {str(p)!r}")
+        hs = actuation.sweep_of(hdf, str(p))
+        st = actuation.steps_of(hs, opts["min_step_s"])
+        tb = actuation.tables(hs, st, [L], [rep["values"]["tau_act"]], opts["trim_s"])
+        m = rep["speed_map"]
+        held.append({"recording": str(p), "freq_hz": st.freq.tolist(), "measured_px_s": tb.speed[0].tolist(),
+                     "map_px_s": actuation.interp_map(np.asarray(m["freq_hz"]), np.asarray(m["speed_px_s"]), st.freq).tolist(),
+                     "proportional_px_s": (rep["values"]["k_px_s_per_hz"] * st.freq).tolist()})
+    t = df["t"].to_numpy(float)
+    return {"kind": "actuation", "recordings": [str(p) for p in cfg.recordings], "heldout": held,
+            "frame_rate": float((len(t) - 1) / (t[-1] - t[0])), "frames": len(df), "notes": notes,
+            "nominal": {"k_f": float(cfg.simulator.k_f), "tau_act": float(cfg.simulator.tau_act),
+                        "latency_steps": int(cfg.simulator.latency_steps)},
+            "px_size_um": meta.get("px_size_um"), **rep,
+            "identified": {k: bool(iv is not None and all(math.isfinite(x) for x in iv)
+                                   and max(abs(iv[0] - rep["values"][k]), abs(iv[1] - rep["values"][k]))
+                                   <= WEAK * abs(rep["values"][k])) if rep["values"][k] else bool(iv == [0.0, 0.0])
+                           for k, iv in rep["intervals"].items()},
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+
+
+def actuation_md(rep: dict) -> str:
+    v, iv = rep["values"], rep["intervals"]
+    rows = [("latency_steps", "frames"), ("tau_act", "s"), ("k_px_s_per_hz", "px/s per Hz"), ("stuck_hz", "Hz")]
+    lines = [f"# Actuation of a robot-only sweep: {rep['recordings'][0]}", "",
+             f"{rep['frames']} frames at {rep['frame_rate']:.4g} fps (mean), {rep['steps']} frequency steps; "
+             f"{rep['wall_s']:.1f} s wall, {rep['cpu_s']:.1f} s CPU; the speed noise with no field "
+             f"{rep['noise_speed_px_s']:.3g} px/s.", "",
+             "| quantity | unit | fitted | 95% interval (steps resampled, latency re-chosen) |", "|---|---|---|---|"]
+    for k, unit in rows:
+        lines.append(f"| {k} | {unit} | {fmt(v[k])} | {'[' + ', '.join(fmt(x) for x in iv[k]) + ']' if iv[k] else '-'} |")
+    lines += ["", "The speed-frequency map (monotone, piecewise linear):", "", "| Hz | px/s | 95% interval |", "|---|---|---|"]
+    m, band = rep["speed_map"], rep.get("speed_map_interval")
+    for i, (f, sp) in enumerate(zip(m["freq_hz"], m["speed_px_s"])):
+        lines.append(f"| {f:.3f} | {sp:.2f} | {'[' + f'{band[0][i]:.2f}, {band[1][i]:.2f}' + ']' if band else '-'} |")
+    for h in rep["heldout"] + ([{"recording": f"steps ({rep['split']} steps fitted)", **rep["heldout_steps"]}]
+                               if "heldout_steps" in rep else []):
+        meas, mp, pr = (np.asarray(h[k]) for k in ("measured_px_s", "map_px_s", "proportional_px_s"))
+        sel = (np.asarray(h["freq_hz"]) >= 1) & (meas > 0)
+        lines += ["", f"Held out {h['recording']}: the per-step median speed from 1 Hz up, relative error: the map "
+                      f"median {np.median(np.abs(mp[sel] / meas[sel] - 1)):.1%} (max {np.max(np.abs(mp[sel] / meas[sel] - 1)):.1%}), "
+                      f"the proportional gain median {np.median(np.abs(pr[sel] / meas[sel] - 1)):.1%} "
+                      f"(max {np.max(np.abs(pr[sel] / meas[sel] - 1)):.1%})."]
+    for n in rep["notes"]:
+        lines += ["", f"- {n}"]
+    return "\n".join(lines) + "\n"
+
+
+def actuation_yaml(rep: dict, name: str) -> str:
+    """conf/simulator/<name>.yaml of a robot-only sweep: the default plant with its actuation."""
+    v, iv = rep["values"], rep["intervals"]
+    m = rep["speed_map"]
+    head = [f"# {name}: the actuation fitted by python -m micropush.calibrate to a robot-only sweep",
+            f"# ({rep['recordings'][0]}: {rep['frames']} frames at {rep['frame_rate']:.4g} fps; report: {rep.get('out', '')}).",
+            "# latency_steps counts frames of the sweep: use it at its frame rate. The rest is the nominal plant.",
+            "defaults:", "  - default", "  - _self_", ""]
+    body = [f"latency_steps: {int(v['latency_steps'])}  # 95% [{fmt(iv['latency_steps'][0])}, {fmt(iv['latency_steps'][1])}]"
+            if iv["latency_steps"] else f"latency_steps: {int(v['latency_steps'])}",
+            f"tau_act: {round(float(v['tau_act']), 6)!r}" + (f"  # 95% [{fmt(iv['tau_act'][0])}, {fmt(iv['tau_act'][1])}]" if iv["tau_act"] else ""),
+            f"k_f: {round(float(v['k_px_s_per_hz']), 6)!r}  # the proportional fit, px/s per Hz"
+            + (f" (95% [{fmt(iv['k_px_s_per_hz'][0])}, {fmt(iv['k_px_s_per_hz'][1])}])" if iv["k_px_s_per_hz"] else "")
+            + "; the map below replaces it",
+            "gain_factor: 1.0",
+            (f"# stuck below {v['stuck_hz']:.4g} Hz" if v["stuck_hz"] > 0 else
+             "# no stuck threshold: at every swept frequency the robot rolls faster than it wanders with no field"),
+            "speed_map:",
+            f"  freq_hz: [{', '.join(repr(round(float(x), 6)) for x in m['freq_hz'])}]",
+            f"  speed_px_s: [{', '.join(repr(round(float(x), 6)) for x in m['speed_px_s'])}]"]
+    return "\n".join(head + body) + "\n"
+
+
 def run(cfg: DictConfig) -> dict:
     """The calibration of a checked config: everything the report holds."""
 
@@ -125,6 +243,9 @@ def run(cfg: DictConfig) -> dict:
     from micropush.calibration.replay import Fixed, Replay, windows
 
     t0, c0 = time.perf_counter(), time.process_time()
+    if cfg.split is not None:
+        raise CalibrationError(f"split={cfg.split} is not allowed here: it holds out steps of a robot-only sweep, and "
+                               "these recordings detect the cell")
     tracks, metas, flows = load(cfg.recordings, "recordings")
     held, held_metas, _ = load(cfg.heldout, "heldout recordings") if cfg.heldout else ([], [], [])
     if held and round(held[0].dt, 9) != round(tracks[0].dt, 9):
@@ -246,13 +367,15 @@ def write(rep: dict, cfg: DictConfig) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     rep["out"] = str(out)
     text = json.dumps(rep, indent=2, sort_keys=True, default=float) + "\n"
+    robot = rep.get("kind") == "actuation"
     atomic(out / "calibration.json", lambda tmp: Path(tmp).write_text(text))
-    atomic(out / "report.md", lambda tmp: Path(tmp).write_text(report_md(rep)))
+    atomic(out / "report.md", lambda tmp: Path(tmp).write_text(actuation_md(rep) if robot else report_md(rep)))
     atomic(out / "config.yaml", lambda tmp: Path(tmp).write_text(OmegaConf.to_yaml(cfg)))
     if cfg.name is not None:
         target = conf_dir(cfg) / "simulator" / f"{cfg.name}.yaml"
-        atomic(target, lambda tmp: Path(tmp).write_text(simulator_yaml(rep, str(cfg.name))))
-        if "flow_scale" in rep["searched"]:
+        yaml = actuation_yaml(rep, str(cfg.name)) if robot else simulator_yaml(rep, str(cfg.name))
+        atomic(target, lambda tmp: Path(tmp).write_text(yaml))
+        if "flow_scale" in rep.get("searched", []):
             flow = (f"# {cfg.name}: the paper's flow felt flow_scale times as strongly (python -m micropush.calibrate; "
                     f"report: {out}).\ndefaults:\n  - poiseuille\n  - _self_\n\nscale: {round(rep['values']['flow_scale'], 6)!r}\n")
             atomic(conf_dir(cfg) / "flow" / f"{cfg.name}.yaml", lambda tmp: Path(tmp).write_text(flow))
@@ -272,12 +395,12 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as e:  # noqa: BLE001 - Hydra's own errors span lines
             raise ConfigError(one_line(e)) from None
         check(cfg)
-        rep = run(cfg)
+        rep = run_actuation(cfg) if robot_only(cfg.recordings) else run(cfg)
         out = write(rep, cfg)
     except (ConfigError, CalibrationError, RecordingError, ValueError) as e:
         print(f"micropush: error: {e}", file=sys.stderr)
         return 2
-    print(report_md(rep), end="")
+    print(actuation_md(rep) if rep.get("kind") == "actuation" else report_md(rep), end="")
     print(f"wrote {out}" + (f" and {conf_dir(cfg) / 'simulator' / f'{cfg.name}.yaml'}" if cfg.name else ""))
     return 0
 

@@ -139,7 +139,7 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
     clipped = walls = 0
     lim_r = float(sim_cfg.half_extent) - float(sim_cfg.robot_radius)
     for k in range(k0, len(rows)):
-        speed = sim.k_f * freq[k]
+        speed = sim.actuator.map.speed(freq[k])
         clipped += speed > sim.v_max
         u = speed * np.array((math.cos(heading[k]), math.sin(heading[k])))
         out.append({"t": t[k] - t[k0], "frame": int(rows.frame.iloc[k]), "robot_x": obs.p_r[0], "robot_y": obs.p_r[1],
@@ -157,7 +157,7 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
                              "larger simulator.half_extent")
     if clipped:
         said.append(f"{int(clipped)} frame(s) ask more than the envelope v_max = {sim.v_max:g} px/s "
-                    f"({sim.v_max / sim.k_f:.3g} Hz): clipped there (simulator.v_max to change)")
+                    f"({sim.actuator.map.frequency(sim.v_max):.3g} Hz): clipped there (simulator.v_max to change)")
     if walls:
         said.append(f"the simulated robot met the workspace's wall in {int(walls)} frame(s)")
     info = {**meta, "source": {"kind": "micropush.magscope replay", "workbook": meta["source"]["workbook"],

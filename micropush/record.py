@@ -21,6 +21,7 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from micropush.rig import recording
+from micropush.sim.actuation import SpeedMap
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         meta = recording.sidecar_meta(cfg, {"kind": "micropush.record", "run": str(run)})
         out = a.out or run / "recordings"
         for seed in seeds:
-            rows = recording.from_trace(trace[trace.seed == seed], float(cfg.simulator.k_f))
+            rows = recording.from_trace(trace[trace.seed == seed], SpeedMap.of(cfg.simulator))
             recording.write(rows, out / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})
     except (ValueError, recording.RecordingError) as e:
         print(f"micropush: error: {e}", file=sys.stderr)

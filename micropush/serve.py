@@ -64,7 +64,8 @@ def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     kalman = None
     if sensing.get("microscope") is not None:  # the camera's filter, on the positions a rig's tracker sends
         kalman = (float(sensing.accel_sigma), float(sensing.meas_sigma), int(sensing.latency))
-    actuator = Actuator(float(sim.v_max), float(sim.envelope_eps), float(sim.k_f), int(sim.latency_steps))
+    actuator = Actuator(float(sim.v_max), float(sim.envelope_eps), float(sim.k_f), int(sim.latency_steps),
+                        sim.get("speed_map"))
     wire = WirePlant(plant.dt, plant.robot_radius, plant.cell_radius, actuator,
                      tau=float(sim.velocity_filter_tau), kalman=kalman)
     from hydra.utils import instantiate

@@ -17,6 +17,12 @@ horizon: 30               # frames per rollout: 0.5 s at 60 fps; restarted from 
 stride: 30                # frames between rollout starts
 samples: 4                # a rollout's prediction: the mean of this many with Brownian motion (simulator.diffusion_*,
                           # common draws for every candidate); 0: the motion without it, which biases the contact values
+actuation:                # a robot-only sweep (no cell detected anywhere): the actuation alone, on the recorded clock
+  latency_frames: [0, 8]  # latencies enumerated (frames of the sweep; 8 frames is 1/3 s at 24 fps)
+  tau_points: 24          # lags tried: 0 and this many, log-spaced in bounds.tau_act (the best refined by a parabola)
+  trim_s: 1.0             # each step's first seconds: its transient, not used for its speed
+  min_step_s: 2.0         # a step: a frequency held at least this long
+  stuck_factor: 3.0       # the stuck threshold: where the map's speed stays below this times the robot's no-field wander
 search:
   delta: 1.0              # pseudo-Huber scale, px: a mistracked frame costs linearly beyond it
   generations: 150        # CMA-ES generations of the full search

@@ -27,3 +27,5 @@ contact_gap: 1.5          # h_ct of the proximity contact indicator I_ct, px
 position_noise: 0.25      # sigma_p of sensed positions, px
 velocity_filter_tau: 0.1  # exponential filter of finite-difference velocities, s
 latency_steps: 0          # d: the command applied at step k is the one computed at k - d (zeros first)
+speed_map: null           # {freq_hz: [...], speed_px_s: [...]}: a calibrated monotone table in place of k_f
+                          # (python -m micropush.calibrate on a robot-only sweep writes it)

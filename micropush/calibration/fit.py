@@ -209,13 +209,20 @@ def fit(replay: Replay, nominal: dict[str, float], names: list[str], bounds: dic
         per = {d: obj.per_window(p[0][None, :], d)[0][0] for d, p in probes.items()} if len(candidates) > 1 else {}
         weights = np.stack([np.bincount(rng.integers(0, W, W), minlength=W).astype(float) for _ in range(search.bootstrap)])
         draws = {n: [] for n in names}
+        lat = np.full(search.bootstrap, latency)
         if per:  # each resample's latency: the probe whose optimum fits its windows best
             lat = np.array(list(per))[np.argmin(np.stack([weights @ per[d] for d in per]), axis=0)]
             draws["latency_steps"] = [float(v) for v in lat]
         elif "latency_steps" in names:  # one candidate: it is the interval
             draws["latency_steps"] = [float(latency)] * search.bootstrap
         if continuous:
-            xb = first_order_resamples(obj, x, latency, weights, search.curvature_step)
+            # each resample's continuous values moved from the optimum at its own latency (the full
+            # search's, or that latency's probe): an interval not conditional on one latency
+            xb = np.empty((search.bootstrap, len(x)))
+            for d in np.unique(lat):
+                sel = lat == d
+                xb[sel] = first_order_resamples(obj, x if d == latency else probes[int(d)][0], int(d), weights[sel],
+                                                search.curvature_step)
             moved = obj.to_values(xb)
             for n in continuous:
                 draws[n] = [float(v) for v in moved[n]]

@@ -29,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from micropush.atomic import write_atomic
 from micropush.config import flatten
+from micropush.sim.actuation import SpeedMap
 
 # what must be the same on both sides for the served task to be the emulator's
 SHARED = ("curve", "task")
@@ -171,5 +172,5 @@ def _recordings(out: Path, run: DictConfig) -> None:
     trace = pd.read_parquet(trace_file)
     meta = sidecar_meta(run, {"kind": "micropush.rig", "run": str(out)})
     for seed in sorted(trace.seed.unique()):
-        rows = from_trace(trace[trace.seed == seed], float(run.simulator.k_f))
+        rows = from_trace(trace[trace.seed == seed], SpeedMap.of(run.simulator))
         recording.write(rows, out / "recordings" / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})

@@ -105,8 +105,9 @@ def _plain(v):
     return v
 
 
-def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
-    """One episode's trace rows (in step order) as a recording's rows."""
+def from_trace(trace: pd.DataFrame, speed_map) -> pd.DataFrame:
+    """One episode's trace rows (in step order) as a recording's rows; `speed_map` (a
+    micropush.sim.actuation.SpeedMap) turns each command's speed into the field's frequency."""
     trace = trace.sort_values("step", kind="stable").reset_index(drop=True)
     # trace row k holds the state after step k and the command sent during step k: the command
     # sent from that frame on is the next row's (the plant's latency delays it further)
@@ -116,7 +117,7 @@ def from_trace(trace: pd.DataFrame, k_f: float) -> pd.DataFrame:
     return pd.DataFrame({
         "t": trace.t - trace.t.iloc[0], "frame": trace.step.astype(int), "robot_x": trace.seen_robot_x, "robot_y": trace.seen_robot_y,
         "cell_x": trace.seen_cell_x, "cell_y": trace.seen_cell_y, "robot_ok": trace.robot_ok.astype(bool),
-        "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed / k_f,
+        "cell_ok": trace.cell_ok.astype(bool), "heading": heading.ffill(), "freq": speed.map(speed_map.frequency),
         "u_x": u_x, "u_y": u_y, "flow_speed": trace.flow_speed.shift(-1), "waypoint": trace.waypoint.astype(int),
     })
 

@@ -102,7 +102,7 @@ class WirePlant:
         the received measurement becomes the current one; returns the command applied."""
         applied = self.actuator.command(u)
         self.sent_heading, self.sent_frequency = field_command(float(self.u_sent[0]), float(self.u_sent[1]),
-                                                               self.actuator.k_f, self.sent_heading)
+                                                               self.actuator.map, self.sent_heading)
         m, self._next = self._next, None
         # the frames since the last measurement, from t: a rig that skipped one reports it so
         frames = max(1, round((m["t"] - self._t_last) / self.dt))
@@ -280,7 +280,7 @@ class Served:
             sent, heading, freq = [0.0, 0.0], plant.sent_heading, 0.0
         else:
             sent = [float(x) for x in plant.actuator.enveloped_command(u)]
-            heading, freq = field_command(sent[0], sent[1], plant.actuator.k_f, plant.sent_heading)
+            heading, freq = field_command(sent[0], sent[1], plant.actuator.map, plant.sent_heading)
         reply = {"v": VERSION, "seq": seq, "u": sent, "heading": heading, "freq": freq, "phase": controller.phase,
                  "waypoint": task.tracker.index, "done": bool(outcome), "outcome": outcome or None,
                  "u_nominal": [float(x) for x in controller.nominal], "action": [float(x) for x in controller.action],

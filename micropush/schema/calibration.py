@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, List, Optional
 
 from omegaconf import MISSING, DictConfig
 
@@ -15,16 +16,32 @@ FITTABLE = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_c
 
 @dataclass
 class SearchSchema:
-    delta: float = _v(gt=0, unit="px")
+    # upper bounds: a population or a patience beyond them is no search a machine finishes
+    delta: float = _v(gt=0, le=1e6, unit="px")
     generations: int = _v(ge=0, le=100000)
     probe_generations: int = _v(ge=0, le=100000)
     sigma0: float = _v(gt=0, le=1)
-    population: Optional[int] = _opt(ge=2)
-    tol: float = _v(ge=0)
-    patience: int = _v(ge=1)
+    population: Optional[int] = _opt(ge=2, le=10000)
+    tol: float = _v(ge=0, le=1)
+    patience: int = _v(ge=1, le=100000)
     bootstrap: int = _v(ge=0, le=100000)
     curvature_step: float = _v(gt=0, le=0.5)
-    seed: int = _v(ge=0)
+    seed: int = _v(ge=0, le=2**32 - 1)
+
+
+@dataclass
+class ActuationSchema:
+    latency_frames: List[int] = MISSING
+    tau_points: int = _v(ge=1, le=200)
+    trim_s: float = _v(ge=0, le=600, unit="s")
+    min_step_s: float = _v(gt=0, le=3600, unit="s")
+    stuck_factor: float = _v(gt=0, le=1000)
+
+    @staticmethod
+    def cross_check(node: DictConfig, key: str) -> None:
+        b = list(node.latency_frames)
+        if len(b) != 2 or not all(int(v) == v for v in b) or not 0 <= b[0] <= b[1] <= 60:
+            raise ConfigError(f"{key}.latency_frames={b} is not allowed: [low, high], integers with 0 <= low <= high <= 60")
 
 
 @dataclass
@@ -33,6 +50,7 @@ class CalibrationSchema:
     horizon: int = _v(ge=1, le=10000, unit="frames")
     stride: int = _v(ge=1, le=10000, unit="frames")
     samples: int = _v(ge=0, le=1000)
+    actuation: ActuationSchema = field(default_factory=ActuationSchema)
     search: SearchSchema = field(default_factory=SearchSchema)
 
     @staticmethod
@@ -42,8 +60,12 @@ class CalibrationSchema:
                 raise ConfigError(f"{key}.bounds.{name} is not allowed: a bound is set for a fittable quantity "
                                   f"({', '.join(FITTABLE)})")
             b = node.bounds[name]
-            if len(b) != 2 or not float(b[0]) < float(b[1]):
-                raise ConfigError(f"{key}.bounds.{name}={list(b)} is not allowed: must be [low, high] with low < high")
+            if len(b) != 2 or not float(b[0]) < float(b[1]) or not all(math.isfinite(float(v)) for v in b):
+                raise ConfigError(f"{key}.bounds.{name}={list(b)} is not allowed: must be [low, high], finite, with "
+                                  "low < high")
+            if name == "latency_steps" and float(b[1]) > 60:
+                raise ConfigError(f"{key}.bounds.latency_steps={list(b)} is not allowed: at most 60 frames (each "
+                                  "latency is searched in turn)")
 
 
 def check_fit(cfg: DictConfig) -> None:

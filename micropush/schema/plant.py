@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from omegaconf import MISSING, DictConfig
 
@@ -39,11 +39,26 @@ class SimulatorSchema:
     position_noise: float = _v(ge=0, unit="px")
     velocity_filter_tau: float = _v(ge=0, unit="s")
     latency_steps: int = _v(ge=0, le=10000, unit="steps")  # and below task.max_steps (check_across)
+    # {freq_hz: [...], speed_px_s: [...]}: a calibrated monotone speed-frequency table in place of k_f
+    speed_map: Optional[Any] = None
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
         _order(node, key, "touch_gap", "near_field_gap")
         _order(node, key, "mu_kinetic", "mu_static")
+        if node.get("speed_map") is not None:
+            from micropush.sim.actuation import SpeedMap
+
+            m = node.speed_map
+            if not hasattr(m, "keys") or set(m.keys()) != {"freq_hz", "speed_px_s"}:
+                raise ConfigError(f"{key}.speed_map is not allowed: it is {{freq_hz: [...], speed_px_s: [...]}}")
+            try:
+                top = SpeedMap(list(m.freq_hz), list(m.speed_px_s), f"{key}.speed_map").top_speed
+            except (ValueError, TypeError) as e:
+                raise ConfigError(str(e)) from None
+            if float(node.v_max) > top:
+                raise ConfigError(f"{key}.v_max={node.v_max} is not allowed with {key}.speed_map: above its top speed "
+                                  f"{top:g} px/s")
 
 
 # --------------------------------------------------------------------------- flow

@@ -61,6 +61,9 @@ class Simulator:
             vision-to-coil delay of a real setup); zero commands before the first.
         sensing: what a controller sees (`micropush.sensing`); None: `StateSensing(position_noise,
             velocity_filter_tau)`.
+        speed_map: a calibrated rolling speed against frequency ({freq_hz, speed_px_s} lists, a
+            monotone table; `micropush.sim.actuation.SpeedMap`) in place of the proportional k_f;
+            None: v = k_f f.
     """
 
     def __init__(
@@ -91,6 +94,7 @@ class Simulator:
         position_noise: float,
         velocity_filter_tau: float,
         latency_steps: int,
+        speed_map: dict | None,
         sensing=None,
     ):
         self.flow = flow if flow is not None else NoFlow()
@@ -106,7 +110,7 @@ class Simulator:
         self.h_nf, self.ell, self.h_touch = float(near_field_gap), float(lubrication_length), float(touch_gap)
         self.mu_s, self.mu_k = float(mu_static), float(mu_kinetic)
         self.contact_gap = float(contact_gap)
-        self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps)
+        self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps, speed_map)
         self.sensing = sensing if sensing is not None else StateSensing(position_noise, velocity_filter_tau)
 
         self.set_interval(self.dt, self.n_sub)
@@ -271,7 +275,10 @@ class Simulator:
         steps ago)."""
         u = self.actuator.command(u)
         heading = self.actuator.heading
-        g = self.gain_factor * self.k_f * self.actuator.frequency
+        m = self.actuator.map
+        # the proportional map as it always was written (the golden traces are bit for bit)
+        g = (self.gain_factor * self.k_f * self.actuator.frequency if m.k_f is not None
+             else self.gain_factor * m.speed(self.actuator.frequency))
         tx, ty = g * math.cos(heading), g * math.sin(heading)
 
         flow, brown = self.flow, self._brown
