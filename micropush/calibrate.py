@@ -99,6 +99,7 @@ def load(paths, what: str):
     tracks, metas, flows = [], [], []
     for p in paths:
         df, meta = recording.read(p)
+        check_sidecar(meta, f"{what} {str(p)!r}")
         tracks.append(track(df, meta, f"{what} {str(p)!r}"))
         metas.append(meta)
         flows.append("flow_speed" in df and bool(df["flow_speed"].notna().any()))
@@ -107,6 +108,22 @@ def load(paths, what: str):
         raise CalibrationError(f"{what} are not allowed together: their frame rates differ ({', '.join(f'{r:g}' for r in sorted(rates))} "
                                "fps); calibrate each rate on its own")
     return tracks, metas, flows
+
+
+# the sidecar's numbers a calibration reads, each > 0 and finite (the channel's centreline and axis
+# finite); a NaN radius would calibrate to NaN and write it into a plant config
+SIDECAR_POSITIVE = ("px_size_um", "frame_rate", "robot_radius", "cell_radius", "workspace_half_extent_px")
+
+
+def check_sidecar(meta: dict, name: str) -> None:
+    for key in SIDECAR_POSITIVE:
+        v = meta.get(key)
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 1e6):
+            raise CalibrationError(f"{name} is not allowed: its sidecar's {key}={v!r} (a number in (0, 1e6])")
+    for key, v in (meta.get("channel") or {}).items():
+        if not (isinstance(v, (int, float)) and math.isfinite(v)) or (key == "half_width" and not v > 0):
+            raise CalibrationError(f"{name} is not allowed: its sidecar's channel.{key}={v!r} (a finite number"
+                                   f"{', > 0' if key == 'half_width' else ''})")
 
 
 def plan(cfg: DictConfig, flows: list[bool]) -> tuple[list[str], list[str]]:
@@ -150,6 +167,7 @@ def run_actuation(cfg: DictConfig) -> dict:
             "trim_s": float(act.trim_s), "min_step_s": float(act.min_step_s), "stuck_factor": float(act.stuck_factor)}
     df, meta = recording.read(cfg.recordings[0])
     name = f"recordings {str(cfg.recordings[0])!r}"
+    check_sidecar(meta, name)
     actuation.check_sweep(df, name)
     sweep = actuation.sweep_of(df, name)
     rep = actuation.calibrate(sweep, bootstrap=int(cfg.calibration.search.bootstrap),
@@ -258,6 +276,17 @@ def run(cfg: DictConfig) -> dict:
     for key in ("robot_radius", "cell_radius"):
         if meta.get(key) is not None:
             sim[key] = float(meta[key])
+    reach = max(float(np.nanmax(np.abs(np.r_[t.robot[t.robot_ok].ravel(), t.cell[t.cell_ok].ravel()]), initial=0.0))
+                for t in tracks + held)
+    need = reach + max(float(sim["robot_radius"]), float(sim["cell_radius"]))
+    if need > float(sim["half_extent"]):  # the replay's walls would clip the recorded motion
+        fov = max(float(m.get("workspace_half_extent_px") or 0.0) for m in metas + held_metas)
+        if fov < need:
+            raise CalibrationError(f"recordings are not allowed with simulator.half_extent={sim['half_extent']:g}: their "
+                                   f"positions reach {reach:.0f} px from the origin and the workspace's walls would clip "
+                                   f"them; give simulator.half_extent={math.ceil(need)} or more")
+        sim["half_extent"] = fov
+        notes.append(f"the workspace widened to half-extent {fov:g} px (the recordings' sidecar) to hold their positions")
     dt = tracks[0].dt
     sim["n_sub"] = max(1, round(int(sim["n_sub"]) * dt / float(sim["dt"])))
     fixed = Fixed.from_simulator(sim, channel)
@@ -297,7 +326,7 @@ def run(cfg: DictConfig) -> dict:
         "first_guesses": first, "nominal": nominal, "values": {k: values[k] for k in nominal},
         "intervals": {k: list(v) for k, v in result.intervals.items()},
         "not_separated": [{"a": a, "b": b, "r": r} for a, b, r in result.correlated], "products": products,
-        "identified": {k: identified(values[k], iv) for k, iv in result.intervals.items()},
+        "identified": {k: identified(values[k], iv, bounds.get(k)) for k, iv in result.intervals.items()},
         "bootstrap": search.bootstrap, "samples": samples, "loss": result.loss, "latency_losses": {str(k): v for k, v in result.latency_losses.items()},
         "rms_error_px": errors, "noise": noise, "noise_floor_px": noise_floor,
         "evaluations": result.evaluations, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
@@ -305,9 +334,14 @@ def run(cfg: DictConfig) -> dict:
     }
 
 
-def identified(value: float, interval) -> bool:
-    """The 95% interval stays within +-WEAK of the value (a latency: it is one integer)."""
+def identified(value: float, interval, bounds=None) -> bool:
+    """The 95% interval is finite, inside the bounds, and stays within +-WEAK of the value (a
+    latency: it is one integer)."""
     lo, hi = interval
+    if not all(math.isfinite(x) for x in (value, lo, hi)):
+        return False
+    if bounds is not None and not (bounds[0] <= lo <= hi <= bounds[1]):
+        return False
     return bool(max(abs(lo - value), abs(hi - value)) <= WEAK * abs(value)) if value else bool(lo == hi == 0)
 
 

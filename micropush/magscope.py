@@ -30,7 +30,7 @@ from micropush.rig import magscope, recording
 from micropush.task.curves import UM_PER_PX
 
 
-def parse(argv):
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m micropush.magscope", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     for name in ("import", "replay"):
@@ -52,6 +52,11 @@ def parse(argv):
     s = sub.add_parser("export")
     s.add_argument("recording")
     s.add_argument("-o", "--output", required=True)
+    return p
+
+
+def parse(argv):
+    p = parser()
     a, rest = p.parse_known_args(argv)
     # replay's Hydra overrides (key=value) may come anywhere after the workbook
     bad = [r for r in rest if a.command != "replay" or "=" not in r or r.startswith("-")]
@@ -80,6 +85,8 @@ def check(a) -> None:
         v = getattr(a, key, None)
         if v is not None and not 1 <= v <= 1000:
             raise ValueError(f"--{key}={v!r} is not allowed: a sheet number in [1, 1000]")
+    if getattr(a, "seed", None) is not None and not 0 <= a.seed < 2**32:
+        raise ValueError(f"--seed={a.seed!r} is not allowed: an integer in [0, 2^32)")
     suffixes = (".xlsx",) if a.command == "export" else recording.SUFFIXES
     if Path(a.output).suffix not in suffixes:
         raise ValueError(f"-o {a.output!r} is not allowed: must end in {' or '.join(suffixes)}")

@@ -32,7 +32,7 @@ BOUNDS = {"px_size": (0.0, 100.0, "um per px"), "robot_radius": (0.0, 1000.0, "p
           "fps": (0.0, 10000.0, "Hz"), "exposure": (0.0, 10.0, "s"), "crop": (2.0, 4096.0, "image px")}
 
 
-def parse(argv: list[str] | None) -> argparse.Namespace:
+def parser() -> argparse.ArgumentParser:
     """The options; their defaults are the shipped config's (conf/simulator/default.yaml and
     conf/sensing/camera.yaml: the radii, the camera's optics and its tracker)."""
     from micropush.config import option_values
@@ -50,7 +50,14 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--robot-depth", type=float, default=cam["robot_depth"], help="(default %(default)s)")
     p.add_argument("--cell-depth", type=float, default=cam["cell_depth"], help="(default %(default)s)")
     p.add_argument("--exposure", type=float, default=cam["microscope"]["exposure"], help="s (default %(default)s)")
-    a = p.parse_args(argv)
+    return p
+
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    from micropush.config import option_values
+
+    a = parser().parse_args(argv)
+    cam = option_values("sensing", "camera")
     a.filter = {k: cam[k] for k in ("search_after", "accel_sigma", "meas_sigma")}  # the camera's Kalman filter
     return a
 

@@ -196,6 +196,12 @@ def recording_file(tmp_path, **edit) -> Path:
     (lambda p: (recording_file(p), pd.read_csv(p / "rec.csv").drop(columns=["freq"]).to_csv(p / "rec.csv", index=False))[0],
      [], "lacks the column(s) freq"),
     (lambda p: recording_file(p), ["name=default"], "name='default' is not allowed"),
+    (lambda p: (recording_file(p), (p / "rec.json").write_text('{"robot_radius": NaN, "frame_rate": 60}'))[0], [],
+     "its sidecar's robot_radius=nan"),
+    (lambda p: recording_file(p, robot_x=np.linspace(0, 500, 200)), ["fit=[gain_factor]"], "their positions reach 500 px"),
+    (lambda p: recording_file(p), ["fit=[tau_act]", "calibration.bounds.tau_act=[0.01,inf]"],
+     "calibration.bounds.tau_act=[0.01, inf] is not allowed"),
+    (lambda p: recording_file(p), ["calibration.search.population=1000000000"], "calibration.search.population"),
 ])
 def test_bad_calibration_input_is_refused_in_one_line_and_nothing_is_written(tmp_path, make, args, names):
     rec = make(tmp_path)

@@ -210,6 +210,35 @@ def test_every_integer_field_of_every_schema_has_an_upper_bound():
     assert not unbounded, unbounded
 
 
+def test_every_number_of_the_rig_tools_has_an_upper_bound():
+    """The rig-side entry points: every numeric field of the sensing, serve, rig and calibration
+    schemas (floats too: their renderers, filters and searches overflow or allocate on a huge
+    one), and every numeric option of `micropush.track` and `micropush.magscope` (their BOUNDS),
+    is bounded above."""
+    import argparse
+
+    from micropush import magscope, track
+
+    rig = ("MicroscopeSchema", "CameraSensingSchema", "ServeSchema", "RigSchema", "SearchSchema", "ActuationSchema",
+           "CalibrationSchema")
+    unbounded = []
+    for key, f in schema_fields():
+        meta, kind = f.metadata, str(f.type)
+        if key.split(".")[0] in rig and ("int" in kind or "float" in kind) and "List" not in kind:
+            if not (meta.get("le") is not None or meta.get("lt") is not None or meta.get("choices")):
+                unbounded.append(key)
+    assert not unbounded, unbounded
+    # the options each CLI checks by hand beside its BOUNDS table (a fraction, a sheet number, a
+    # point, a seed), each with its own range in its check
+    checked = {"robot_depth", "cell_depth", "origin", "start", "robot", "cell", "seed"}
+    for module in (track, magscope):
+        p = module.parser()
+        subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        actions = list(p._actions) + [x for s in subs for sp in s.choices.values() for x in sp._actions]
+        numeric = {a.dest for a in actions if a.type in (int, float)}
+        assert numeric and numeric <= set(module.BOUNDS) | checked, (module.__name__, sorted(numeric - set(module.BOUNDS) - checked))
+
+
 def test_a_policy_shape_record_is_checked_before_anything_is_allocated(tmp_path):
     import torch
 

@@ -16,6 +16,9 @@ class StateSensingSchema:
     _target_: Optional[str] = None
 
 
+# upper bounds: a camera's real range, far beyond: a 12-bit sensor reads at most 4095 DN, a full
+# well holds up to 1e6 electrons, a tracked object accelerates at most a few 1e4 px/s^2; beyond
+# them the renderer's and the filter's arithmetic overflows (1e160 and up)
 @dataclass
 class MicroscopeSchema:
     _target_: str = "micropush.sensing.render.Microscope"
@@ -26,15 +29,15 @@ class MicroscopeSchema:
     background: float = _v(gt=0, le=1)
     vignetting: float = _v(ge=0, lt=1)
     drift: float = _v(ge=0, lt=1)
-    drift_period: float = _v(gt=0, unit="s")
+    drift_period: float = _v(gt=0, le=1e6, unit="s")
     psf_sigma: float = _v(gt=0, le=20, unit="px")
     exposure: float = _v(ge=0, le=1, unit="s")
     robot_contrast: float = _v(gt=0, le=1)
     cell_contrast: float = _v(ge=0, le=1)
     ring_contrast: float = _v(ge=0, le=1)
     ring_width: float = _v(gt=0, le=20, unit="px")
-    full_well: float = _v(gt=0, unit="electrons")
-    read_noise: float = _v(ge=0, unit="DN")
+    full_well: float = _v(gt=0, le=1e7, unit="electrons")
+    read_noise: float = _v(ge=0, le=1e4, unit="DN")
     blur_samples: int = _v(ge=1, le=32)
 
     @staticmethod
@@ -56,6 +59,6 @@ class CameraSensingSchema:
     robot_depth: float = _v(gt=0, lt=1)
     cell_depth: float = _v(gt=0, lt=1)
     search_after: int = _v(ge=1, le=10000, unit="frames")
-    accel_sigma: float = _v(gt=0, unit="px/s^2")
-    meas_sigma: float = _v(gt=0, unit="px")
+    accel_sigma: float = _v(gt=0, le=1e7, unit="px/s^2")
+    meas_sigma: float = _v(gt=0, le=1e4, unit="px")
     save_frames: bool = False
