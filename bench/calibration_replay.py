@@ -11,6 +11,7 @@ of 10; and without the samples (0), the motion the first fits used.
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -19,7 +20,8 @@ from micropush.calibration.replay import Fixed, Replay, Track, windows
 from micropush.config import make, option_values
 from micropush.sim.flow import RecordedFlow
 
-N, HORIZON, POP = 3600, 30, 10  # one minute at 60 fps
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few frames: the tests run every benchmark so
+N, HORIZON, POP = (360 if SHORT else 3600), 30, 10  # one minute at 60 fps
 
 
 def recording(seed: int = 0) -> tuple[Track, float]:

@@ -16,16 +16,16 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 GOAL_MEDIAN_MS, GOAL_P99_MS, GOAL_EPISODE_RATIO = 2.0, 5.0, 5.0
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few frames: the tests run every benchmark so
 
 
 def frame_costs(locator: str, n: int = 1500, gap: float = 0.05) -> np.ndarray:
-    from micropush.sensing.camera import CameraSensing
-    from micropush.sensing.render import Microscope
+    from micropush.config import make
 
     class Plant:
         dt, robot_radius, cell_radius = 1.0 / 60.0, 7.0, 10.0
 
-    cam = CameraSensing(Microscope(), locator=locator)
+    cam = make("sensing", "camera", locator=locator)  # the shipped camera and its tracker
     cam.reset(np.random.default_rng(0), Plant)
     rx, ry = -100.0, 0.0
     cam.measure(rx, ry, rx + 17.0 + gap, ry, first=True)
@@ -48,7 +48,7 @@ def episode_seconds(sensing: str, seeds=(0, 1)) -> tuple[float, int]:
     from micropush.config import compose_config
     from micropush.rollout import run_episode
 
-    cfg = compose_config(["controller=mpc", "curve=clover", f"sensing={sensing}"])
+    cfg = compose_config(["controller=mpc", "curve=clover", f"sensing={sensing}", *(["task.max_steps=20"] if SHORT else [])])
     task, controller = build_task(cfg), build_controller(cfg)
     steps, t0 = 0, time.process_time()
     for s in seeds:
@@ -64,7 +64,7 @@ def main() -> None:
     print("camera sensing, per frame (640x480: render the crops, locate both, filter; wall time on one core)")
     # in contact both locators fit circles through the outlines; apart, each uses its own locate
     for locator, gap, n in (("opencv", 0.05, 1500), ("opencv", 30.0, 1500), ("trackpy", 30.0, 300)):
-        c = frame_costs(locator, n, gap)
+        c = frame_costs(locator, 20 if SHORT else n, gap)
         med, p99 = np.median(c), np.percentile(c, 99)
         verdict = "meets" if med <= GOAL_MEDIAN_MS and p99 <= GOAL_P99_MS else "MISSES"
         where = "in contact" if gap < 1 else "apart"

@@ -15,6 +15,7 @@ the targets: outside Clarabel <= 1/4 of the step, the residual's extra <= 0.1 ms
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -23,6 +24,7 @@ from micropush.config import make, option_values
 from micropush.seeding import episode_rngs
 
 TARGET_MS = 0.5
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few steps: the tests run every benchmark so
 
 
 def record(steps: int = 1200) -> list:
@@ -82,7 +84,7 @@ def main() -> None:
     from micropush.control.policy_file import resolve_policy
     from micropush.control.residual import observation
 
-    observations = record()
+    observations = record(40 if SHORT else 1200)
     step, clarabel_solve, clarabel_update = time_steps(make("controller", "mpc"), observations)
     plain, _, _ = time_steps(make("controller", "mpc", fast_path=False), observations)
     python = step - clarabel_solve - clarabel_update

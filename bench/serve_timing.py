@@ -32,6 +32,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 CORE = {0}
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few frames: the tests run every benchmark so
+EPISODE = ["task.max_steps=60"] if SHORT else []        # the recorded episode's task, on both sides
 
 
 def pin() -> None:
@@ -92,13 +94,17 @@ def frames_of(record_dir: Path) -> tuple[list[dict], int]:
     return requests(df), int(meta["seed"])
 
 
-def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds: float | None) -> dict:
-    """Round trips of `count` back-to-back requests, or one per 1/60 s tick for `seconds`."""
+def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds: float | None,
+           token: str | None = None) -> dict:
+    """Round trips of `count` back-to-back requests, or one per 1/60 s tick for `seconds`; `token`:
+    the episode this client owns already (one client owns an episode: a reset without it is refused
+    while that episode runs)."""
     from micropush.rig import protocol
     from micropush.rig.client import Connection
 
     conn = Connection(f"tcp://127.0.0.1:{port}")
-    token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": seed}, 10.0)["token"]
+    token = conn.request({"v": protocol.VERSION, "type": "reset", "seed": seed, **({"token": token} if token else {})},
+                         10.0)["token"]
     rtt, lost, k, sent = [], 0, 0, 0
     start = time.monotonic()
     tick = 1.0 / 60.0
@@ -124,7 +130,7 @@ def rounds(port: int, frames: list[dict], seed: int, count: int | None, seconds:
         conn.close()
     ms = np.asarray(rtt) * 1e3
     return {"requests": sent, "p50_ms": float(np.median(ms)), "p99_ms": float(np.percentile(ms, 99)),
-            "max_ms": float(ms.max()), "lost_or_reordered": lost}
+            "max_ms": float(ms.max()), "lost_or_reordered": lost, "token": token}
 
 
 def emulate(controller: str, minutes: float, sensing: list[str], tmp: Path, episode_s: float) -> dict:
@@ -154,9 +160,10 @@ def emulate(controller: str, minutes: float, sensing: list[str], tmp: Path, epis
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--noop-server", type=int, help=argparse.SUPPRESS)
-    ap.add_argument("--frames", type=int, default=3000, help="unpaced requests per controller")
-    ap.add_argument("--paced-s", type=float, default=30.0, help="seconds paced at 60 Hz per controller")
-    ap.add_argument("--minutes", type=float, default=5.0, help="minutes of emulated frames per deadline run (0: none)")
+    ap.add_argument("--frames", type=int, default=20 if SHORT else 3000, help="unpaced requests per controller")
+    ap.add_argument("--paced-s", type=float, default=0.5 if SHORT else 30.0, help="seconds paced at 60 Hz per controller")
+    ap.add_argument("--minutes", type=float, default=0.0 if SHORT else 5.0,
+                    help="minutes of emulated frames per deadline run (0: none)")
     a = ap.parse_args()
     if a.noop_server is not None:
         noop_server(a.noop_server)
@@ -166,9 +173,9 @@ def main() -> None:
         tmp = Path(d)
         # the frames: one closed-loop MPC episode, recorded by the server in lockstep
         port = free_port()
-        server = start("mpc", port, tmp / "frames")
+        server = start("mpc", port, tmp / "frames", *EPISODE)
         try:
-            subprocess.run([sys.executable, "-m", "micropush.rig", "controller=mpc", "eval.episodes=1", "--lockstep",
+            subprocess.run([sys.executable, "-m", "micropush.rig", "controller=mpc", "eval.episodes=1", "--lockstep", *EPISODE,
                             f"rig.server=tcp://127.0.0.1:{port}", f"rig.out={tmp / 'frames_rig'}"], cwd=ROOT,
                            check=True, capture_output=True, preexec_fn=pin, timeout=600)
         finally:
@@ -181,9 +188,12 @@ def main() -> None:
             port = free_port()
             server = start(controller, port, tmp / f"rt_{controller}")
             try:
+                token = None
                 for mode, kw in (("unpaced", {"count": a.frames, "seconds": None}),
                                  ("paced 60 Hz", {"count": None, "seconds": a.paced_s})):
-                    rows.append({"controller": controller, "mode": mode, **rounds(port, frames, seed, **kw)})
+                    r = rounds(port, frames, seed, token=token, **kw)
+                    token = r.pop("token")
+                    rows.append({"controller": controller, "mode": mode, **r})
             finally:
                 stop(server)
         table = pd.DataFrame(rows)

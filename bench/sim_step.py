@@ -6,6 +6,7 @@ the 20,000 steps/s target of the simulator issue and real time (60 steps/s).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -13,6 +14,7 @@ import numpy as np
 from micropush.config import make
 
 TARGET = 20_000.0  # steps/s
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few steps: the tests run every benchmark so
 
 
 def steps_per_second(flow, n: int = 30_000, repeats: int = 5) -> float:
@@ -34,7 +36,7 @@ def steps_per_second(flow, n: int = 30_000, repeats: int = 5) -> float:
 def main() -> None:
     print("simulator step loop (one env, 4 substeps, sensing; median of 5 x 30k steps)")
     for name, flow in (("flow=none", make("flow", "none")), ("flow=poiseuille", make("flow", "poiseuille"))):
-        rate = steps_per_second(flow)
+        rate = steps_per_second(flow, 300, 1) if SHORT else steps_per_second(flow)
         verdict = "meets" if rate >= TARGET else "BELOW"
         print(f"  {name:16s} {rate:10,.0f} steps/s  ({1e6 / rate:6.1f} us/step; {verdict} the target "
               f"{TARGET:,.0f} steps/s; {rate / 60:,.0f}x real time)")

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
@@ -32,7 +33,8 @@ from micropush.learn.env import ResidualPushEnv
 from micropush.learn.fused_loss import native_bf16, tanh_normal_log_prob
 from micropush.learn.sac import SACTrainer
 
-WARMUP = 1000
+SHORT = os.environ.get("MICROPUSH_BENCH_SHORT") == "1"  # a few steps: the tests run every benchmark so
+WARMUP = 300 if SHORT else 1000
 
 
 def make_env(seed: int = 0) -> ResidualPushEnv:
@@ -172,7 +174,7 @@ def protocols(steps: int) -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--steps", type=int, default=1000, help="timed environment steps after the warm-up")
+    p.add_argument("--steps", type=int, default=10 if SHORT else 1000, help="timed environment steps after the warm-up")
     p.add_argument("--protocols", action="store_true", help="only the protocols' table (sac, fast, lean)")
     args = p.parse_args()
     torch.set_num_threads(1)
@@ -194,7 +196,7 @@ def main() -> None:
     normed = ours(4 * args.steps, "fused", "fp32", preset="fast", critic_layernorm=True)[0]
     print(f"  train=fast train.critic_layernorm=true {normed:6.1f} env steps/s ({fast / normed:.2f} of train=fast's time)",
           flush=True)
-    floor = bare_update_ms()
+    floor = bare_update_ms(5 if SHORT else 300)
     ref = sb3(args.steps)
     print(f"SAC training throughput, {args.steps} env steps after {WARMUP} warm-up steps, 1 thread")
     for name, rate in rates.items():

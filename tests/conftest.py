@@ -7,7 +7,7 @@ import pytest
 FIRST = ("test_make_figures_redraws", "test_calibrate_recovers", "test_each_bad_input", "test_make_tables_redraws",
          "test_an_interrupted_evaluation", "test_a_killed_sweep", "test_kill_and_resume", "test_same_seed_same_numbers",
          "test_tables_and_figures_from_a_small_multirun", "test_smoke_training", "test_lockstep_emulation",
-         "test_a_training_and_an_evaluation_reach", "test_a_workbook_is_exported")
+         "test_a_training_and_an_evaluation_reach", "test_a_workbook_is_exported", "test_every_benchmark_runs")
 
 
 def pytest_collection_modifyitems(config, items):
