@@ -18,9 +18,11 @@ def current_umask() -> int:
     return mask
 
 
-def atomic(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
+def atomic(path: str | os.PathLike, write: Callable[[str], Any], replace: bool = True) -> Path:
     """Call `write(tmp)` on a temporary file beside `path`, then rename it onto `path`: readers
-    never see a partial file, and a crash leaves the previous one."""
+    never see a partial file, and a crash leaves the previous one. `replace=False`: `path` must not
+    exist, checked and claimed in one step (a hard link), so that of two writers at once one gets
+    FileExistsError rather than both "writing" and one losing."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -28,7 +30,10 @@ def atomic(path: str | os.PathLike, write: Callable[[str], Any]) -> Path:
     try:
         write(tmp)
         os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it private: give it what open() would
-        os.replace(tmp, path)
+        if replace:
+            os.replace(tmp, path)
+        else:
+            os.link(tmp, path)  # FileExistsError where another writer was first
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)

@@ -395,24 +395,43 @@ def simulator_yaml(rep: dict, name: str) -> str:
 
 
 def write(rep: dict, cfg: DictConfig) -> Path:
+    """The report into `out` and, with `name`, the plant config; each file claimed as it is written
+    (`atomic(..., replace=False)`): two calibrations with one `out` or one `name` at once, and the
+    second is refused in one line with nothing of its own left, where both used to say "wrote"."""
     from micropush.atomic import atomic
 
     out = Path(cfg.out) if cfg.out is not None else Path("runs") / "calibrate" / f"{datetime.now():%Y-%m-%d_%H-%M-%S.%f}-{os.getpid()}"
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     rep["out"] = str(out)
     text = json.dumps(rep, indent=2, sort_keys=True, default=float) + "\n"
     robot = rep.get("kind") == "actuation"
-    atomic(out / "calibration.json", lambda tmp: Path(tmp).write_text(text))
+    try:
+        atomic(out / "calibration.json", lambda tmp: Path(tmp).write_text(text), replace=False)
+    except FileExistsError:
+        raise CalibrationError(f"out={str(out)!r} is not allowed: another calibration wrote into it meanwhile") from None
+    written = [out / "calibration.json"]
+    target = None
+    try:
+        if cfg.name is not None:
+            target = conf_dir(cfg) / "simulator" / f"{cfg.name}.yaml"
+            yaml = actuation_yaml(rep, str(cfg.name)) if robot else simulator_yaml(rep, str(cfg.name))
+            atomic(target, lambda tmp: Path(tmp).write_text(yaml), replace=bool(cfg.overwrite))
+            written.append(target)
+            if "flow_scale" in rep.get("searched", []):
+                target = conf_dir(cfg) / "flow" / f"{cfg.name}.yaml"
+                flow = (f"# {cfg.name}: the paper's flow felt flow_scale times as strongly (python -m micropush.calibrate; "
+                        f"report: {out}).\ndefaults:\n  - poiseuille\n  - _self_\n\nscale: {round(rep['values']['flow_scale'], 6)!r}\n")
+                atomic(target, lambda tmp: Path(tmp).write_text(flow), replace=bool(cfg.overwrite))
+    except FileExistsError:
+        for f in written:  # a refused calibration leaves nothing of its own
+            f.unlink(missing_ok=True)
+        if made and not any(out.iterdir()):
+            out.rmdir()
+        raise CalibrationError(f"name={cfg.name} is not allowed: {target} was written meanwhile by another calibration "
+                               "(overwrite=true replaces it)") from None
     atomic(out / "report.md", lambda tmp: Path(tmp).write_text(actuation_md(rep) if robot else report_md(rep)))
     atomic(out / "config.yaml", lambda tmp: Path(tmp).write_text(OmegaConf.to_yaml(cfg)))
-    if cfg.name is not None:
-        target = conf_dir(cfg) / "simulator" / f"{cfg.name}.yaml"
-        yaml = actuation_yaml(rep, str(cfg.name)) if robot else simulator_yaml(rep, str(cfg.name))
-        atomic(target, lambda tmp: Path(tmp).write_text(yaml))
-        if "flow_scale" in rep.get("searched", []):
-            flow = (f"# {cfg.name}: the paper's flow felt flow_scale times as strongly (python -m micropush.calibrate; "
-                    f"report: {out}).\ndefaults:\n  - poiseuille\n  - _self_\n\nscale: {round(rep['values']['flow_scale'], 6)!r}\n")
-            atomic(conf_dir(cfg) / "flow" / f"{cfg.name}.yaml", lambda tmp: Path(tmp).write_text(flow))
     return out
 
 

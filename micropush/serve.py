@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from micropush.config import one_line
 from micropush.rig import protocol
-from micropush.rig.entry import ServeError, compose, fresh_dir, run_config
+from micropush.rig.entry import ServeError, claim, compose, fresh_dir, run_config
 
 POLL_MS = 100  # how often the loop looks up from the socket for a signal
 
@@ -253,6 +253,18 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
         if made_dir:
             out.rmdir()  # a refused run writes nothing
         raise ServeError(f"serve.bind={cfg.serve.bind!r} is not allowed: {e}") from None
+    try:  # bound: the recording directory is this server's from now on
+        claim(out, "serve.record")
+    except ServeError:
+        sock.close()
+        if auth is not None:
+            auth.stop()
+        ctx.term()
+        if sock_file is not None:
+            sock_file.unlink(missing_ok=True)
+        if made_dir and not any(out.iterdir()):
+            out.rmdir()
+        raise
     stop = []
     busy = [False]
 

@@ -328,3 +328,29 @@ def test_the_excitation_protocol_switches_rests_and_pushes_by_its_seed():
     switch = u0[90:150]
     assert len({tuple(switch[k]) for k in range(0, 60, 6)}) == 10  # a new command every 0.1 s
     assert all(np.array_equal(switch[k], switch[k - k % 6]) for k in range(60))
+
+
+def test_two_calibrations_of_one_name_at_once_never_both_say_wrote(tmp_path):
+    """The plant config is claimed as it is written: a name another calibration wrote after this
+    one's check is refused in one line, and this one leaves nothing (its report neither)."""
+    from micropush import calibrate
+
+    conf = tmp_path / "conf"
+    cfg = calibrate.compose([f"recordings=[{tmp_path / 'r.parquet'}]", "name=twice", f"conf_dir={conf}",
+                             f"out={tmp_path / 'out'}"])
+    rep = {"kind": "actuation", "recordings": ["r.parquet"], "frames": 10, "frame_rate": 24.0,
+           "values": {"latency_steps": 1, "tau_act": 0.01, "k_px_s_per_hz": 8.0, "stuck_hz": 0.0},
+           "intervals": {"latency_steps": [1, 1], "tau_act": [0.01, 0.02], "k_px_s_per_hz": [7.5, 8.5],
+                         "stuck_hz": [0.0, 0.0]},
+           "speed_map": {"freq_hz": [0.0, 1.0, 2.0], "speed_px_s": [0.0, 8.0, 16.0]}, "speed_map_interval": None,
+           "steps": 3, "wall_s": 1.0, "cpu_s": 1.0, "noise_speed_px_s": 0.5, "heldout": [], "notes": []}
+    (conf / "simulator").mkdir(parents=True)
+    (conf / "simulator" / "twice.yaml").write_text("# the other calibration's\n")  # written meanwhile
+    with pytest.raises(calibrate.CalibrationError, match="name=twice is not allowed: .*twice.yaml was written meanwhile"):
+        calibrate.write(rep, cfg)
+    assert (conf / "simulator" / "twice.yaml").read_text() == "# the other calibration's\n"
+    assert not (tmp_path / "out").exists()
+    (conf / "simulator" / "twice.yaml").unlink()
+    assert calibrate.write(rep, cfg) == tmp_path / "out" and "speed_map:" in (conf / "simulator" / "twice.yaml").read_text()
+    with pytest.raises(calibrate.CalibrationError, match="another calibration wrote into it meanwhile"):
+        calibrate.write(rep, cfg)  # the same out: claimed

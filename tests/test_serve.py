@@ -556,3 +556,19 @@ def test_the_emulator_runs_on_the_frame_clock_at_24_fps_with_a_camera(tmp_path):
     df, _ = recording.read(tmp_path / "rec" / "episode_0001.parquet")
     trace = pd.read_parquet(tmp_path / "rig" / "trace.parquet")
     assert len(df) == 49 and not np.allclose(df.robot_x.iloc[1:].to_numpy(), trace.seen_robot_x.to_numpy())
+
+
+def test_two_servers_never_share_a_recording_directory(tmp_path):
+    """Two servers started with one serve.record: the first claims it when it binds, the second
+    is refused in one line and writes nothing there."""
+    from micropush.rig.entry import ServeError, claim
+
+    with served(["controller=pid"], tmp_path / "rec"):
+        assert (tmp_path / "rec" / ".claimed").read_text().strip() == str(os.getpid())
+        with pytest.raises(ServeError, match="another run writes into it"):
+            claim(tmp_path / "rec", "serve.record")
+        before = sorted(os.listdir(tmp_path / "rec"))
+        cfg, choices = compose(["controller=pid", "serve.bind=tcp://127.0.0.1:*", f"serve.record={tmp_path / 'rec'}"], "serve")
+        with pytest.raises(ServeError, match="serve.record=.* is not allowed"):
+            serve(cfg, choices)
+        assert sorted(os.listdir(tmp_path / "rec")) == before

@@ -46,6 +46,21 @@ def run_config(cfg: DictConfig, group: str) -> DictConfig:
     return OmegaConf.create(tree)
 
 
+def claim(out: Path, key: str) -> Path:
+    """Make `out` this run's: created if need be, and a marker `.claimed` (this pid) made in one
+    exclusive step, so that of two runs started at once with one directory the second is refused
+    (ServeError, one line) before it writes anything there."""
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        fd = os.open(out / ".claimed", os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except FileExistsError:
+        raise ServeError(f"{key}={str(out)!r} is not allowed: another run writes into it (two runs never share a "
+                         "directory)") from None
+    with os.fdopen(fd, "w") as fh:
+        fh.write(f"{os.getpid()}\n")
+    return out
+
+
 def fresh_dir(key: str, value: str | None, root: str) -> Path:
     """An entry's output directory: `value` if it is new or empty (else ServeError, one line: two
     runs never share a directory), or `<root>/<time>-<pid>`."""
