@@ -49,13 +49,25 @@ def main(argv: list[str] | None = None) -> int:
                              f"{', '.join(map(str, sorted(trace.seed.unique())))}")
         meta = recording.sidecar_meta(cfg, {"kind": "micropush.record", "run": str(run)})
         out = a.out or run / "recordings"
+        said = []
         for seed in seeds:
-            rows = recording.from_trace(trace[trace.seed == seed], SpeedMap.of(cfg.simulator))
+            ep = trace[trace.seed == seed]
+            if "invalid" in ep and ep["invalid"].astype(bool).any():
+                # an invalid episode's last step holds no state to record: the steps before it are
+                ep = ep[~ep["invalid"].astype(bool)]
+                said.append(f"seed {int(seed)}: its episode ended invalid (a command or state not finite): the "
+                            f"{len(ep)} step(s) before its last recorded")
+            if ep.empty:
+                said.append(f"seed {int(seed)}: no step before its invalid one; not recorded")
+                continue
+            rows = recording.from_trace(ep, SpeedMap.of(cfg.simulator))
             recording.write(rows, out / f"seed_{int(seed):04d}.parquet", {**meta, "seed": int(seed)})
     except (ValueError, recording.RecordingError) as e:
         print(f"micropush: error: {e}", file=sys.stderr)
         return 2
-    print(f"wrote {len(seeds)} recording(s) into {out} at {meta['frame_rate']:g} fps")
+    for line in said:
+        print(line)
+    print(f"wrote {len(seeds) - sum('not recorded' in x for x in said)} recording(s) into {out} at {meta['frame_rate']:g} fps")
     return 0
 
 

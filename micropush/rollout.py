@@ -28,6 +28,9 @@ TRACE_COLUMNS = (
     "seen_robot_x", "seen_robot_y", "seen_cell_x", "seen_cell_y", "robot_ok", "cell_ok",
     # the command sent this step (enveloped, before the latency): what a rig records
     "sent_x", "sent_y",
+    # 1 on an invalid episode's last step (a command or state that is not finite; the episode's
+    # row names which): its positions are not a state to record
+    "invalid",
 )
 
 
@@ -75,13 +78,18 @@ class Episode:
         if self.trace is not None:
             goal = task.tracker.goal
             nominal = controller.nominal
+            invalid = result.outcome == INVALID
+            # a command that is not finite is never sent: the plant did not step, and the row is the
+            # step it would have been (its step number and time one on), not a copy of the last one
+            unsent = invalid and task.invalid == "command"
+            step_no, t = (plant.steps + 1, plant.t + plant.dt) if unsent else (plant.steps, plant.t)
             for key, value in zip(
                 TRACE_COLUMNS,
-                (plant.steps, plant.t, *after.robot, *after.cell, task.tracker.index, goal[0], goal[1],
+                (step_no, t, *after.robot, *after.cell, task.tracker.index, goal[0], goal[1],
                  result.cte, int(contact), applied[0], applied[1], nominal[0], nominal[1], before.flow_speed,
                  controller.phase, before.cell_drift[0], before.cell_drift[1], controller.action[0],
                  controller.action[1], seen.p_r[0], seen.p_r[1], seen.p_c[0], seen.p_c[1], int(seen.robot_ok),
-                 int(seen.cell_ok), plant.u_sent[0], plant.u_sent[1]),
+                 int(seen.cell_ok), plant.u_sent[0], plant.u_sent[1], int(invalid)),
             ):
                 self.trace[key].append(value)
         return result

@@ -172,8 +172,12 @@ class Viewer:
         self.line_flow.set_data(c["t"], c["flow_speed"])
         span = max(self.duration(), float(c["t"][-1]) if len(c["t"]) else 1.0)
         self.ax_cte.set_xlim(0, span)
-        self.ax_cte.set_ylim(0, max(self.geo.max_cte * 1.1, float(np.abs(c["cte"]).max()) * 1.1))
-        fmax = max(1.0, float(np.abs(c["flow_speed"]).max()) * 1.1, self.geo.flow_peak)
+        # an invalid episode's last step has no CTE (NaN): the limits from the finite values
+        cte = np.abs(np.asarray(c["cte"], float))
+        flow = np.abs(np.asarray(c["flow_speed"], float))
+        top = float(cte[np.isfinite(cte)].max()) if np.isfinite(cte).any() else 0.0
+        self.ax_cte.set_ylim(0, max(self.geo.max_cte * 1.1, top * 1.1))
+        fmax = max(1.0, float(flow[np.isfinite(flow)].max()) * 1.1 if np.isfinite(flow).any() else 1.0, self.geo.flow_peak)
         self.ax_flow.set_ylim(-fmax, fmax)
         self._series_len = len(c["t"])
 

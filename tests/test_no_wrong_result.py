@@ -81,6 +81,54 @@ def test_an_invalid_episode_is_a_row_with_its_quantity_and_counts_as_failure(tmp
     assert summary_table(pd.read_csv(tmp_path / "run" / "episodes.csv"), ["controller"]).success.iloc[0] == 0
 
 
+class NanAfter:
+    """A PID that sends a command that is not finite at its `k`-th step (a broken controller)."""
+
+    def __init__(self, k: int):
+        self.pid, self.k = make("controller", "pid"), k
+
+    def __getattr__(self, name):
+        return getattr(self.pid, name)
+
+    def reset(self, rng):
+        self.n = 0
+        self.pid.reset(rng)
+
+    def act(self, obs):
+        self.n += 1
+        u = self.pid.act(obs)
+        return np.array([math.nan, 0.0]) if self.n == self.k else u
+
+
+def test_an_invalid_episode_is_traced_truthfully_and_recorded_up_to_it(tmp_path):
+    """The trace of an episode whose 5th command is NaN: its last row marked invalid, one step and
+    one frame on from the last (not a copy of it); micropush.record then writes every seed, that
+    seed's steps before its invalid one, and says so; the viewer draws it."""
+    from micropush.rollout import run_episode
+
+    task = make_task(make_sim(), circle(n_waypoints=140, radius=90.0))
+    row, trace = run_episode(task, NanAfter(5), seed=0)
+    assert row["outcome"] == INVALID and row["invalid"] == "command"
+    assert list(trace["invalid"]) == [0, 0, 0, 0, 1] and list(trace["step"]) == [1, 2, 3, 4, 5]
+    assert (np.diff(trace["t"]) > 0).all()
+    run = tmp_path / "run"
+    p = cli(*SHORT, "eval.episodes=2", "task.max_steps=20", "eval.trace=true", f"hydra.run.dir={run}")
+    assert p.returncode == 0, p.stderr[-2000:]
+    tr = pd.read_parquet(run / "trace.parquet")
+    assert "invalid" in tr and not tr.invalid.any()
+    last = tr.index[tr.seed == 1][-1]  # seed 1 ends as an invalid episode would
+    tr.loc[last, ["invalid", "cte", "robot_x", "cell_x"]] = [1, np.nan, np.nan, np.nan]
+    tr.to_parquet(run / "trace.parquet", index=False)
+    p = subprocess.run([sys.executable, "-m", "micropush.record", str(run)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "seed 1: its episode ended invalid" in p.stdout and "wrote 2 recording(s)" in p.stdout
+    assert len(pd.read_parquet(run / "recordings" / "seed_0001.parquet")) == int((tr.seed == 1).sum()) - 1
+    p = subprocess.run([sys.executable, "-m", "micropush.view", str(run), "--seed", "1", "--save", str(tmp_path / "s.png")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+
+
 # --------------------------------------------------------------------------- one run, one directory
 def test_two_runs_started_together_keep_both_results(tmp_path):
     procs = [subprocess.Popen([sys.executable, "-m", "micropush.run", *SHORT, "eval.episodes=3"], cwd=tmp_path,
