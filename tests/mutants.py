@@ -46,6 +46,12 @@ MUTANTS = (
            "target = reward + self.gamma * next_value", LOOP),
     Mutant("update ignores the reward scale", "micropush/learn/sac.py",
            "r = torch.as_tensor(self.rew_scale(r.numpy()), dtype=torch.float32)", "r = r", LOOP),
+    Mutant("collect stores a truncation as a termination", "micropush/learn/sac.py",
+           '"terminated": torch.tensor([term])}', '"terminated": torch.tensor([term or trunc])}', LOOP),
+    Mutant("the observation normaliser fed the next observation", "micropush/learn/sac.py",
+           "self.obs_norm.update(obs)", "self.obs_norm.update(next_obs)", LOOP),
+    Mutant("the reward scale's return runs on through a truncation", "micropush/learn/sac.py",
+           "self.rew_scale.observe(r, term or trunc)", "self.rew_scale.observe(r, term)", LOOP),
     # physics and the envelope
     Mutant("envelope at 0.9 v_max", "micropush/sim/actuation.py",
            "scale = min(1.0, v_max / (math.hypot(ux, uy) + eps))", "scale = min(1.0, 0.9 * v_max / (math.hypot(ux, uy) + eps))",

@@ -148,3 +148,63 @@ def test_sac_learns_a_small_task_in_a_few_thousand_steps(tmp_path):
     a = policy(torch.from_numpy(x)).numpy()
     learned = -np.sum((a - x / 2) ** 2, axis=1).mean()
     assert learned > -0.05, learned  # random actions score about -0.83
+
+
+class Scripted:
+    """An episode stream whose every value is distinct and known: episode e starts at (100 e, -1);
+    its step k returns (100 e + k, k), reward 10 e + k + 0.5, terminated at k = 3 in even
+    episodes, truncated at k = 2 in odd ones."""
+
+    obs_dim = 2
+    action_spec = Bounded(low=-1.0, high=1.0, shape=(2,))
+
+    def __init__(self):
+        self.e, self.k, self.returned = -1, 0, []
+
+    def seed_episodes(self, seed: int) -> None:
+        pass
+
+    def reset(self) -> TensorDict:
+        self.e, self.k = self.e + 1, 0
+        return TensorDict({"observation": torch.tensor([100.0 * self.e, -1.0], dtype=torch.float64)}, [])
+
+    def step_numpy(self, action):
+        self.k += 1
+        term = self.e % 2 == 0 and self.k == 3
+        trunc = self.e % 2 == 1 and self.k == 2
+        out = (np.array([100.0 * self.e + self.k, float(self.k)]), 10.0 * self.e + self.k + 0.5, term, trunc)
+        self.returned.append((np.asarray(action).copy(), *out))
+        return out
+
+
+def test_collect_stores_what_the_environment_returned_field_by_field(tmp_path):
+    """Each stored transition is the observation the action was taken on, that action, and the
+    environment's next observation and reward; `terminated` is the environment's termination alone
+    (a truncation is stored as not terminated, so that it bootstraps); the observation normaliser is
+    fed the observation acted on, the reward scale each reward with the episode's end (either kind)."""
+    env = Scripted()
+    t = SACTrainer(env, train_config("smoke", hidden=[8, 8], batch_size=4, learning_starts=100, total_steps=100,
+                                     progress=False), tmp_path, hooks=[])
+    fed_obs, fed_rew = [], []
+    update, observe = t.obs_norm.update, t.rew_scale.observe
+    t.obs_norm.update = lambda x: (fed_obs.append(np.array(x, copy=True)), update(x))[1]
+    t.rew_scale.observe = lambda r, done: (fed_rew.append((r, done)), observe(r, done))[1]
+    t.obs = env.reset()["observation"].numpy()
+    acted_on = []
+    for _ in range(12):
+        acted_on.append(t.obs.copy())
+        t.collect()
+    stored = t.buffer.storage[:12]
+    for i, (action, nxt, r, term, trunc) in enumerate(env.returned):
+        assert np.array_equal(stored["observation"][i].numpy(), acted_on[i])
+        assert np.allclose(stored["action"][i].numpy(), action)
+        assert np.array_equal(stored["next", "observation"][i].numpy(), nxt)
+        assert float(stored["next", "reward"][i]) == pytest.approx(r)
+        assert bool(stored["next", "terminated"][i]) is bool(term), (i, term, trunc)
+        assert np.array_equal(fed_obs[i], acted_on[i])
+        assert fed_rew[i] == (r, term or trunc)
+    assert any(trunc for *_, trunc in env.returned) and any(term for *_, term, _ in env.returned)
+    assert t.episodes == sum(term or trunc for *_, term, trunc in env.returned)
+    # after an episode's end the next transition starts from the new episode's first observation
+    ends = [i for i, (*_, term, trunc) in enumerate(env.returned) if term or trunc]
+    assert all(acted_on[i + 1][1] == -1.0 for i in ends if i + 1 < len(acted_on))
