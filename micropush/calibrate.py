@@ -47,6 +47,9 @@ FLOW = ("flow_coupling_robot", "flow_coupling_cell", "flow_scale")
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 # a value whose 95% interval reaches further than this fraction of it is reported weakly identified
 WEAK = 0.05
+# substeps a replayed frame may take (simulator.n_sub's own bound): a recording at 0.006 fps would
+# otherwise ask the replay for gigabytes of draws
+MAX_SUBSTEPS = 1000
 
 
 class CalibrationError(ValueError):
@@ -289,6 +292,10 @@ def run(cfg: DictConfig) -> dict:
         notes.append(f"the workspace widened to half-extent {fov:g} px (the recordings' sidecar) to hold their positions")
     dt = tracks[0].dt
     sim["n_sub"] = max(1, round(int(sim["n_sub"]) * dt / float(sim["dt"])))
+    if sim["n_sub"] > MAX_SUBSTEPS:  # each rollout holds (horizon, substeps, 4, windows) draws
+        raise CalibrationError(f"recordings at {1 / dt:.3g} fps are not allowed: each frame would take {sim['n_sub']} "
+                               f"substeps of the simulator's (at most {MAX_SUBSTEPS}); a recording for a fit runs at "
+                               f"{sim['n_sub'] / dt / MAX_SUBSTEPS:.3g} fps or more")
     fixed = Fixed.from_simulator(sim, channel)
     nominal = {k: float(sim[k]) for k in ("gain_factor", "tau_act", "mobility_ratio", "flow_coupling_robot",
                                            "flow_coupling_cell", "mu_static", "mu_kinetic")}

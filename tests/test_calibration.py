@@ -202,6 +202,7 @@ def recording_file(tmp_path, **edit) -> Path:
     (lambda p: recording_file(p), ["fit=[tau_act]", "calibration.bounds.tau_act=[0.01,inf]"],
      "calibration.bounds.tau_act=[0.01, inf] is not allowed"),
     (lambda p: recording_file(p), ["calibration.search.population=1000000000"], "calibration.search.population"),
+    (lambda p: recording_file(p, t=np.arange(200) / 0.006), ["fit=[gain_factor]"], "recordings at 0.006 fps are not allowed"),
 ])
 def test_bad_calibration_input_is_refused_in_one_line_and_nothing_is_written(tmp_path, make, args, names):
     rec = make(tmp_path)
