@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import collect, steps_label  # noqa: E402
+from analysis.collect import collect, read_published, steps_label  # noqa: E402
 from analysis.render import ci_cells, validation_curves, write  # noqa: E402
 from analysis.stats import N_BOOT, cube, keyed_rng, mean_diff, mean_stat, stratified_bootstrap  # noqa: E402
 from analysis.study import Publish, Study  # noqa: E402
@@ -115,12 +115,12 @@ def training_figure(root: Path, out: Path) -> None:
     logs = {}
     for d in sorted(root.glob("resrl_clover_a*")):
         log = d / "eval.csv"
-        if log.exists() and "val_success_diff" in pd.read_csv(log, nrows=1):
-            logs[d.name.removeprefix("resrl_clover_")] = pd.read_csv(log)
+        if log.exists() and "val_success_diff" in (rows := read_published(log)):
+            logs[d.name.removeprefix("resrl_clover_")] = rows
     if not logs:
         return
-    cells = pd.read_csv(next(d / "validation_reference.csv" for d in sorted(root.glob("resrl_clover_a*"))
-                             if (d / "validation_reference.csv").exists()))
+    cells = read_published(next(d / "validation_reference.csv" for d in sorted(root.glob("resrl_clover_a*"))
+                                if (d / "validation_reference.csv").exists()))
     validation_curves(logs, out, "alpha_training",
                       f"paired against the MPC alone on the same {len(cells)} episodes: "
                       f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"

@@ -37,6 +37,20 @@ def write_manifest(path: Path, study: str, rows: int) -> Path:
     return atomic(path.parent / MANIFEST, lambda tmp: Path(tmp).write_text(text))
 
 
+# a training's logs, published into one folder per training, under one manifest listing each
+TRAINING_LOGS = ("eval.csv", "validation.csv", "validation_reference.csv", "eval_reference.csv")
+
+
+def write_training_manifest(folder: Path, study: str) -> Path:
+    """One training's published logs (TRAINING_LOGS present in `folder`) under one manifest: each
+    file's name, rows and sha256, as a study's episode file has."""
+    from micropush.atomic import atomic
+
+    files = [manifest(folder / n, study, len(pd.read_csv(folder / n))) for n in TRAINING_LOGS if (folder / n).exists()]
+    text = json.dumps({"study": study, "files": files}, indent=2) + "\n"
+    return atomic(folder / MANIFEST, lambda tmp: Path(tmp).write_text(text))
+
+
 def read_published(f: Path) -> pd.DataFrame:
     """A results file, checked against the manifest beside it where there is one (a published
     study's): a short, corrupt, edited or foreign file is refused in one line naming it."""
@@ -47,7 +61,12 @@ def read_published(f: Path) -> pd.DataFrame:
                "restore it (git checkout) or republish its study")
     listed = f.parent / MANIFEST
     if listed.exists():
-        want = json.loads(listed.read_text())
+        top = json.loads(listed.read_text())
+        # a study's episode file: the manifest is its entry; a training's logs: one entry per file
+        want = next((e for e in top.get("files", [top]) if e.get("file") == f.name), {})
+        if top.get("files") is not None and not want:
+            refuse(f"{f} is not allowed: its folder's {MANIFEST} does not list it (a foreign file); remove it or "
+                   f"republish study {top.get('study')}")
         got = manifest(f, want.get("study", ""), len(df))
         if want.get("file") == f.name and (got["rows"], got["sha256"]) != (want.get("rows"), want.get("sha256")):
             refuse(f"{f} is not the file its {MANIFEST} lists ({got['rows']} rows against {want.get('rows')}, or other "

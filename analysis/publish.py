@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.collect import RESULTS, collect, failed_jobs, write_manifest
+from analysis.collect import RESULTS, TRAINING_LOGS, collect, failed_jobs, write_manifest, write_training_manifest
 from micropush.atomic import write_atomic
 
 ORDER = ["controller", "curve", "controller.alpha", "train.seed", "seed"]
@@ -94,9 +94,10 @@ def publish_training(roots: list[str], out: Path = RESULTS, study: str = "traini
         for log in sorted(Path(root).rglob("eval.csv")):
             if Path(log.parent.name).match(pattern):
                 # the log, the validation's episodes and the MPC alone on the same episodes
-                for name in ("eval.csv", "validation.csv", "validation_reference.csv"):
+                for name in TRAINING_LOGS:
                     if log.with_name(name).exists():
                         written.append(write_atomic(pd.read_csv(log.with_name(name)), out / study / log.parent.name / name))
+                written.append(write_training_manifest(out / study / log.parent.name, study))
     if not written:
         raise SystemExit(f"no eval.csv of a {pattern} train dir under {', '.join(roots)}")
     return written

@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
-from analysis.collect import BASE, TUNED, collect, labelled, method_labels, method_of, steps_label  # noqa: E402
+from analysis.collect import BASE, TUNED, collect, labelled, method_labels, method_of, read_published, steps_label  # noqa: E402
 from analysis.render import band, ci_cells, facets, save, validation_curves, write  # noqa: E402
 from analysis.stats import (  # noqa: E402
     GROUPS,
@@ -204,12 +204,12 @@ def figure(t: pd.DataFrame, df: pd.DataFrame, out: Path, name: str, labels: dict
 
 
 def training_figure(root: Path, out: Path) -> None:
-    logs = [(d.name, pd.read_csv(d / "eval.csv")) for d in sorted(root.glob("stress_*")) if (d / "eval.csv").exists()]
+    logs = [(d.name, read_published(d / "eval.csv")) for d in sorted(root.glob("stress_*")) if (d / "eval.csv").exists()]
     # two kinds of log: the paired validation's (val_success_diff; train=fast and lean) and the paper
     # protocol's six trainings, validated unpaired against eval_reference.csv (their own figure)
     paired = {name.removeprefix("stress_"): log for name, log in logs if "val_success_diff" in log}
     if paired:
-        cells = pd.read_csv(next(root.glob("stress_*/validation_reference.csv")))
+        cells = read_published(next(root.glob("stress_*/validation_reference.csv")))
         validation_curves(paired, out, "stress_validation",
                           f"paired against the MPC alone on the same {len(cells)} episodes: "
                           f"{', '.join(sorted(cells.cell.unique()))} (curve_flow scale), seeds {cells.seed.min()}-"
@@ -224,7 +224,7 @@ def training_figure(root: Path, out: Path) -> None:
         for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):
             # markers too: a training with a single logged row is a point, which a bare line hides
             ax.plot(log.step / 1000, log[col], lw=1.1, marker="o", ms=2, color=colours[name], label=name.removeprefix("stress_"))
-    refs = [pd.read_csv(d / "eval_reference.csv") for d in sorted(root.glob("stress_*")) if (d / "eval_reference.csv").exists()]
+    refs = [read_published(d / "eval_reference.csv") for d in sorted(root.glob("stress_*")) if (d / "eval_reference.csv").exists()]
     if refs:  # the trainings share their validation task, so their references are one level
         ref = pd.concat(refs).drop_duplicates(subset=["eval_success", "eval_return", "eval_cte"])
         for ax, col in zip(axes, ("eval_success", "eval_return", "eval_cte")):

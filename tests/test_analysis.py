@@ -206,3 +206,27 @@ def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
     assert p.returncode == 2 and "'all' draws tables or figures" in p.stderr
     p = subprocess.run([sys.executable, "-m", "analysis", "list"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 0 and p.stdout.count("\n") == len(STUDIES) and "robustness" in p.stdout
+
+
+def test_a_published_training_log_is_checked_against_its_manifest(tmp_path, capsys):
+    """Training logs carry a manifest as the study files do: an edited eval.csv, or a log the
+    manifest does not list, is refused in one line naming it."""
+    import shutil
+
+    from analysis.collect import read_published, write_training_manifest
+
+    src = next(p.parent for p in sorted((ROOT / "analysis" / "results" / "stress_training").glob("*/manifest.json")))
+    d = tmp_path / src.name
+    shutil.copytree(src, d)
+    assert len(read_published(d / "eval.csv")) > 0
+    lines = (d / "eval.csv").read_text().splitlines()
+    (d / "eval.csv").write_text("\n".join(lines[:-1]) + "\n")  # a row lost
+    with pytest.raises(SystemExit):
+        read_published(d / "eval.csv")
+    assert "is not the file its manifest.json lists" in capsys.readouterr().err
+    write_training_manifest(d, "stress_training")
+    assert len(read_published(d / "eval.csv")) == len(lines) - 2
+    shutil.copy(d / "eval.csv", d / "validation_extra.csv")
+    with pytest.raises(SystemExit):
+        read_published(d / "validation_extra.csv")
+    assert "does not list it" in capsys.readouterr().err
