@@ -1,5 +1,7 @@
 """The stress study's statistics: the stratified bootstrap and rliable's probability of improvement."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -62,8 +64,10 @@ def test_publish_stress_training_copies_only_the_stress_logs(tmp_path):
         tmp_path / "train" / "stress_a030_s0" / "validation_reference.csv", index=False)
     written = publish_training([str(tmp_path / "train")], tmp_path / "out", "stress_training", "stress_*")
     assert [(p.parent.name, p.name) for p in written] == [
-        ("stress_a030_s0", name) for name in ("eval.csv", "validation.csv", "validation_reference.csv")]
+        ("stress_a030_s0", name) for name in ("eval.csv", "validation.csv", "validation_reference.csv", "manifest.json")]
     assert (tmp_path / "out" / "stress_training" / "stress_a030_s0" / "validation_reference.csv").exists()
+    listed = json.loads((tmp_path / "out" / "stress_training" / "stress_a030_s0" / "manifest.json").read_text())
+    assert [f["file"] for f in listed["files"]] == ["eval.csv", "validation.csv", "validation_reference.csv"]
 
 
 def test_training_figure_shows_a_single_logged_row_and_the_mpc_reference(tmp_path, monkeypatch):
