@@ -176,9 +176,9 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
     return pd.DataFrame(out), info, said
 
 
-def actions_only(path: str, fps: float | None, start: tuple[float, float]) -> tuple[pd.DataFrame, dict, list[str]]:
-    """An action-only workbook (the "Apply Excel Actions" input) as the rows a replay reads."""
-    sheets = magscope.sheets_of(path)
+def actions_only(path: str, sheets: dict, fps: float | None,
+                 start: tuple[float, float]) -> tuple[pd.DataFrame, dict, list[str]]:
+    """An action-only workbook (the "Apply Excel Actions" input, its `sheets` read) as the rows a replay reads."""
     actions, said = magscope.read_actions(sheets, f"workbook {path!r}")
     rate = 24.0 if fps is None else fps
     said.append(f"an action-only workbook: {len(actions)} frames at {rate:g} fps"
@@ -202,12 +202,13 @@ def main(argv: list[str] | None = None) -> int:
             magscope.write_workbook(df, meta, a.output)
             print(f"wrote {a.output}: {len(df)} frames")
             return 0
-        if a.command == "replay" and not magscope.robot_sheets(magscope.sheets_of(a.workbook)):
-            rows, meta, said = actions_only(a.workbook, a.fps, tuple(a.start))
+        sheets = magscope.sheets_of(a.workbook)  # read once
+        if a.command == "replay" and not magscope.robot_sheets(sheets):
+            rows, meta, said = actions_only(a.workbook, sheets, a.fps, tuple(a.start))
         else:
             rows, meta, said = magscope.read_workbook(a.workbook, a.px_size, a.fps,
                                                       tuple(a.origin) if a.origin else None, a.y_up, a.robot, a.cell,
-                                                      a.um_per_px)
+                                                      a.um_per_px, sheets)
         recording.check(rows, f"workbook {a.workbook!r}")
         if a.command == "replay":
             rows, meta, more = replay(rows, meta, a.overrides, a.seed)

@@ -197,13 +197,14 @@ def frames(tmp_path_factory):
     return d
 
 
-@st.composite
-def track_case(draw):
-    opts = draw(st.lists(st.sampled_from(TRACK_OPTIONS), min_size=1, max_size=2, unique=True))
-    args = []
-    for o in opts:
-        args.append(f"{o}={draw(st.integers(-5, 5000)) if o == '--crop' else draw(NUMBERS)}")
-    return args
+def settings_of(names: tuple[str, ...], value) -> st.SearchStrategy:
+    """One or two of `names`, each as NAME=VALUE with `value(name)` its strategy."""
+    return st.lists(st.sampled_from(names), min_size=1, max_size=2, unique=True).flatmap(
+        lambda keys: st.tuples(*(value(k).map(lambda v, k=k: f"{k}={v}") for k in keys)).map(list))
+
+
+def track_case() -> st.SearchStrategy:
+    return settings_of(TRACK_OPTIONS, lambda o: st.integers(-5, 5000).map(str) if o == "--crop" else NUMBERS)
 
 
 def walk_track(frames: Path, tmp: Path, args: list[str]) -> None:
@@ -231,19 +232,16 @@ def sweep(tmp_path_factory):
     return path
 
 
-@st.composite
-def calibrate_case(draw):
-    keys = draw(st.lists(st.sampled_from(CALIBRATE_KEYS), min_size=1, max_size=2, unique=True))
-    out = []
-    for k in keys:
-        if k in ("calibration.bounds.tau_act", "calibration.actuation.latency_frames"):
-            v = f"[{draw(NUMBERS)},{draw(NUMBERS)}]"
-        elif k == "split":
-            v = draw(st.sampled_from(["even", "odd", "null", "third", "1"]))
-        else:
-            v = draw(st.one_of(NUMBERS, st.integers(-5, 10**7).map(str)))
-        out.append(f"{k}={v}")
-    return out
+def calibrate_value(key: str) -> st.SearchStrategy:
+    if key in ("calibration.bounds.tau_act", "calibration.actuation.latency_frames"):
+        return st.tuples(NUMBERS, NUMBERS).map(lambda p: f"[{p[0]},{p[1]}]")
+    if key == "split":
+        return st.sampled_from(["even", "odd", "null", "third", "1"])
+    return st.one_of(NUMBERS, st.integers(-5, 10**7).map(str))
+
+
+def calibrate_case() -> st.SearchStrategy:
+    return settings_of(CALIBRATE_KEYS, calibrate_value)
 
 
 def walk_calibrate(sweep: Path, tmp: Path, overrides: list[str]) -> None:

@@ -226,7 +226,8 @@ def read_actions(sheets: dict, name: str) -> tuple[pd.DataFrame, list[str]]:
 
 def read_workbook(path: str | os.PathLike, px_size: float = UM_PER_PX, fps: float | None = None,
                   origin_um: tuple[float, float] | None = None, y_up: bool = False,
-                  robot: int = 1, cell: int = 1, um_per_px: float | None = None) -> tuple[pd.DataFrame, dict, list[str]]:
+                  robot: int = 1, cell: int = 1, um_per_px: float | None = None,
+                  sheets: dict | None = None) -> tuple[pd.DataFrame, dict, list[str]]:
     """A MagScope workbook as a recording (Contract 1 rows), its sidecar and what was assumed.
 
     Args:
@@ -238,10 +239,11 @@ def read_workbook(path: str | os.PathLike, px_size: float = UM_PER_PX, fps: floa
         robot, cell: which "Robot i" and "Cell j" sheets (the others are named in what is said).
         um_per_px: um per camera px where a sheet in camera px has no pixel2um column (None: the
             rig's 0.345, said).
+        sheets: the workbook's sheets, read already (`sheets_of`); None: read here.
     """
     path = Path(path)
     name = f"workbook {str(path)!r}"
-    sheets = sheets_of(path)
+    sheets = sheets_of(path) if sheets is None else sheets
     actions, said = read_actions(sheets, name)
     robots = robot_sheets(sheets)
     rname, cname = f"Robot {robot}", f"Cell {cell}"

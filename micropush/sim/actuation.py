@@ -97,21 +97,20 @@ def envelope(u: np.ndarray, v_max: float, eps: float) -> np.ndarray:
     return np.array((ux * scale, uy * scale))
 
 
-def field_command(ux: float, uy: float, speed_map: "SpeedMap | float", last_heading: float) -> tuple[float, float]:
+def field_command(ux: float, uy: float, speed_map: SpeedMap, last_heading: float) -> tuple[float, float]:
     """Express an (enveloped) velocity command as a rotating field.
 
     Args:
         ux, uy: command (px/s).
-        speed_map: the plant's speed-frequency map (a number: the proportional k_f, px/s per Hz).
+        speed_map: the plant's speed-frequency map (`SpeedMap.linear(k_f)` for the proportional one).
         last_heading: heading (rad) kept when the command is zero, since a zero field has none.
 
     Returns:
         (heading psi in rad, frequency f in Hz).
     """
-    m = speed_map if isinstance(speed_map, SpeedMap) else SpeedMap.linear(speed_map)
     speed = math.hypot(ux, uy)
     heading = math.atan2(uy, ux) if speed > 0.0 else last_heading
-    return heading, m.frequency(speed)
+    return heading, speed_map.frequency(speed)
 
 
 class Actuator:
