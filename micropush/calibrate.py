@@ -191,7 +191,7 @@ def run_actuation(cfg: DictConfig) -> dict:
         tb = actuation.tables(hs, st, [L], [rep["values"]["tau_act"]], opts["trim_s"])
         m = rep["speed_map"]
         held.append({"recording": str(p), "freq_hz": st.freq.tolist(), "measured_px_s": tb.speed[0].tolist(),
-                     "map_px_s": actuation.interp_map(np.asarray(m["freq_hz"]), np.asarray(m["speed_px_s"]), st.freq).tolist(),
+                     "map_px_s": np.interp(st.freq, m["freq_hz"], m["speed_px_s"]).tolist(),
                      "proportional_px_s": (rep["values"]["k_px_s_per_hz"] * st.freq).tolist()})
     t = df["t"].to_numpy(float)
     return {"kind": "actuation", "recordings": [str(p) for p in cfg.recordings], "heldout": held,

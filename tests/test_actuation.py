@@ -138,6 +138,7 @@ def test_the_real_sweep_calibrates_its_actuation(tmp_path):
     (lambda df: df, ["split=third"], "split='third' is not allowed"),
     (lambda df: df, ["split=even", "name=x"], "split=even is not allowed with name=x"),
     (lambda df: df, ["calibration.actuation.latency_frames=[0,100]"], "latency_frames=[0, 100] is not allowed"),
+    (lambda df: df, ["calibration.actuation.trim_s=10"], "calibration.actuation.trim_s=10 is not allowed"),
 ])
 def test_a_bad_sweep_is_refused_in_one_line_and_nothing_is_written(tmp_path, edit, args, names):
     rec = tmp_path / "sweep.parquet"

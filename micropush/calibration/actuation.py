@@ -136,6 +136,7 @@ def tables(sw: Sweep, st: Steps, latencies, taus, trim_s: float) -> Tables:
     L_all, T_all = np.asarray(latencies, int), np.asarray(taus, float)
     speed = np.zeros((len(L_all), S))
     sse = np.zeros((len(L_all), len(T_all), S))
+    order = np.argsort(st.freq)
     for i, L in enumerate(L_all):
         h = delayed(sw.heading, int(L))
         f = delayed(sw.freq, int(L))
@@ -144,7 +145,7 @@ def tables(sw: Sweep, st: Steps, latencies, taus, trim_s: float) -> Tables:
             m = used & (step_of == s)
             speed[i, s] = float(np.median(along[m])) if m.any() else np.nan
         # the speed each frame's (delayed) frequency asks for: its step's; none between steps
-        lookup = np.interp(f, st.freq[np.argsort(st.freq)], np.nan_to_num(speed[i][np.argsort(st.freq)]))
+        lookup = np.interp(f, st.freq[order], np.nan_to_num(speed[i][order]))
         target = lookup[:, None] * np.c_[np.cos(h), np.sin(h)]
         target[f == 0] = 0.0
         for j, tau in enumerate(T_all):
@@ -234,10 +235,6 @@ def estimate(tb: Tables, st: Steps, rows: np.ndarray, stuck_factor: float) -> di
             "map_freq": f, "map_speed": s, "stuck_hz": stuck_threshold(f, s, stuck_factor * tb.noise_speed)}
 
 
-def interp_map(f_map: np.ndarray, s_map: np.ndarray, f: np.ndarray) -> np.ndarray:
-    return np.interp(f, f_map, s_map)
-
-
 def calibrate(sw: Sweep, *, latencies, taus, trim_s: float, min_step_s: float, stuck_factor: float,
               bootstrap: int, seed: int, name: str, split: str | None = None) -> dict:
     """The actuation of one sweep: latency (frames), lag (s), the proportional gain and the
@@ -255,9 +252,16 @@ def calibrate(sw: Sweep, *, latencies, taus, trim_s: float, min_step_s: float, s
     if not np.isfinite(tb.noise_speed):
         raise SweepError(f"{name} is not allowed for an actuation calibration: the robot is not seen in any frame "
                          "without a field (0 Hz), where the speed noise is measured")
+    # the steps with frames left to measure once each step's transient is trimmed
+    usable = (tb.count > 0) & np.isfinite(tb.speed).all(axis=0)
+    if len(np.unique(st.freq[usable & moving])) < 3:
+        raise SweepError(f"calibration.actuation.trim_s={trim_s:g} is not allowed for {name}: it leaves "
+                         f"{len(np.unique(st.freq[usable & moving]))} field frequenc(ies) with frames to measure after "
+                         "each step's transient (at least 3)")
     order = np.argsort(st.freq, kind="stable")
+    order = order[usable[order]]
     if split is None:
-        rows, held = np.arange(len(st.freq)), np.array([], int)
+        rows, held = np.flatnonzero(usable), np.array([], int)
     elif split in ("even", "odd"):
         pick = 0 if split == "even" else 1
         rows, held = np.sort(order[pick::2]), np.sort(order[1 - pick::2])
@@ -272,7 +276,7 @@ def calibrate(sw: Sweep, *, latencies, taus, trim_s: float, min_step_s: float, s
         return [float(np.percentile(vals, 2.5)), float(np.percentile(vals, 97.5))] if len(vals) else None
 
     # the map's interval at each of its frequencies: the resampled maps interpolated there
-    maps = np.array([interp_map(d["map_freq"], d["map_speed"], best["map_freq"]) for d in draws]) if draws else None
+    maps = np.array([np.interp(best["map_freq"], d["map_freq"], d["map_speed"]) for d in draws]) if draws else None
     i = int(np.flatnonzero(tb.latencies == best["latency_steps"])[0])
     out = {
         "steps": int(len(rows)), "split": split, "frequencies_hz": st.freq[rows].tolist(),
@@ -291,7 +295,7 @@ def calibrate(sw: Sweep, *, latencies, taus, trim_s: float, min_step_s: float, s
     if len(held):
         f = st.freq[held]
         out["heldout_steps"] = {"freq_hz": f.tolist(), "measured_px_s": tb.speed[i, held].tolist(),
-                                "map_px_s": interp_map(best["map_freq"], best["map_speed"], f).tolist(),
+                                "map_px_s": np.interp(f, best["map_freq"], best["map_speed"]).tolist(),
                                 "proportional_px_s": (best["k"] * f).tolist()}
     return out
 
