@@ -27,8 +27,9 @@ def publish(study) -> None:
 
     how = study.publish
     if study.sweep is not None:
+        experiments = [study.runs] if study.runs else None  # None: each experiment whose sweep is study.sweep
         for path in publisher.publish_eval(study.results or study.name, [study.sweep], list(how.trace_seeds), RESULTS,
-                                           how.format, how.keep, how.phases):
+                                           how.format, how.keep, how.phases, experiments=experiments):
             print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KB)")
     if study.trainings is not None:
         subdir, pattern = study.trainings

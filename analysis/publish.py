@@ -59,9 +59,55 @@ def keep_committed(episodes: pd.DataFrame, committed: pd.DataFrame | None, colum
     return stable(pd.concat([episodes, rows], ignore_index=True)), kept
 
 
+def check_grid(study: str, roots: list[str], whole: bool, experiments: list[str] | None = None) -> None:
+    """Refuse, in one line, rows that are not a sweep of the study's own grid (micropush.study_grid):
+    a job run as no experiment, as another study's, or with a setting off the grid; with `whole`,
+    also a sweep that lacks some of the grid's jobs (publishing replaces every published row).
+    `experiments`: those the jobs may have run (None: those whose sweep dir is the root)."""
+    from omegaconf import OmegaConf
+
+    from micropush import study_grid
+
+    for root in roots:
+        allowed = experiments if experiments is not None else study_grid.experiments_writing(root)
+        jobs: dict[str, list[list[str]]] = {}
+        unrecorded = 0
+        for job in sorted({f.parent for pattern in ("episodes.csv", "episodes.parquet", "error.txt")
+                           for f in Path(root).rglob(pattern)}):
+            record = job / ".hydra" / "overrides.yaml"
+            if not record.exists():
+                if (job / "error.txt").exists():
+                    unrecorded += 1  # refused before it was accepted: failed.csv names it
+                    continue
+                raise SystemExit(f"{job}: its rows have no .hydra/overrides.yaml, so nothing says they are a sweep of the "
+                                 f"{study} study's grid; publish takes the jobs of `python -m analysis {study} run`")
+            overrides = [str(o) for o in OmegaConf.load(record)]
+            experiment = next((o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0].lstrip("+") == "experiment"), None)
+            if experiment not in allowed:
+                raise SystemExit(f"{job}: it ran {'experiment=' + experiment if experiment else 'no experiment'}, not the "
+                                 f"{study} study's ({', '.join(allowed) or 'none'}); publish refuses it")
+            off = study_grid.off_grid(experiment, overrides)
+            if off:
+                raise SystemExit(f"{job}: {off[0]} is off the grid of experiment={experiment} "
+                                 f"({', '.join(study_grid.grid(experiment))}); publish takes only a sweep of the study's grid")
+            jobs.setdefault(experiment, []).append(overrides)
+        if whole:
+            for experiment, ran in jobs.items():
+                missing = study_grid.missing_jobs(experiment, ran)
+                if len(missing) > unrecorded:
+                    raise SystemExit(f"{root}: {len(missing)} of the grid's jobs of experiment={experiment} have not run "
+                                     f"(e.g. {missing[0]}); publish replaces every published row, so it takes a whole "
+                                     f"sweep (python -m analysis {study} run)")
+
+
 def publish_eval(study: str, roots: list[str], trace_seeds: list[int], out: Path = RESULTS,
-                 fmt: str = "csv", keep: str | None = None, phases: bool = False) -> list[Path]:
+                 fmt: str = "csv", keep: str | None = None, phases: bool = False, grid: bool = True,
+                 experiments: list[str] | None = None) -> list[Path]:
+    """Publish the rows under `roots` into out/<study>; `grid`: refuse rows that are not a sweep
+    of the study's own grid (check_grid, `experiments` the ones it may have run)."""
     dest = out / study
+    if grid:
+        check_grid(study, roots, keep is None, experiments)
     episodes = collect(*roots)
     if phases:  # each run's per-phase columns, from its own trace (analysis.gating)
         from analysis.gating import with_phases

@@ -224,6 +224,29 @@ def precheck(args: list[str]) -> None:
                 fail(one_line(e))
 
 
+def off_grid_dir(args: list[str]) -> list[str]:
+    """`args`, with the sweep sent to a directory of its own where `experiment=<study>` is run with
+    settings off the study's grid (micropush.study_grid): the study's own folder, the one its
+    rows are published from, holds only sweeps of its grid."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from micropush import study_grid
+
+    plain = [a for a in args if not a.startswith("-")]
+    parsed = OverridesParser.create().parse_overrides(plain)
+    keys = {o.get_key_element().lstrip("+~"): o for o in parsed}
+    experiment = keys.get("experiment")
+    if experiment is None or experiment.is_sweep_override() or "hydra.sweep.dir" in keys:
+        return args
+    off = study_grid.off_grid(str(experiment.value()), plain)
+    if not off:
+        return args
+    own = study_grid.own_dir(str(experiment.value()), off)
+    print(f"micropush: {' '.join(off)} is off the grid of experiment={experiment.value()}: its jobs go to {own}, "
+          f"not the study's {study_grid.sweep_dir(str(experiment.value()))}", file=sys.stderr)
+    return [*args, f"hydra.sweep.dir={own}"]
+
+
 def check_stress_label(overrides: list[str]) -> None:
     """A stress option sets plant values and labels its rows with them (stress.axis, stress.level):
     an override of one of those values would leave the label untrue, so it is refused."""
@@ -277,6 +300,7 @@ def cli() -> None:
         print_help()
         return
     precheck(sys.argv[1:])
+    sys.argv[1:] = off_grid_dir(sys.argv[1:])
     main()
     if SweepReport.failed:
         sys.exit(1)

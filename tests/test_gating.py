@@ -68,15 +68,22 @@ def test_the_experiment_sweeps_the_mpc_the_gated_seeds_and_the_ablation_with_tra
 
 def test_gating_multirun_publish_and_table(tmp_path):
     """The real experiment, two contenders, one cell, two short episodes: the gated residual is zero
-    outside the push phase (to float32 rounding), the ungated one is not, and the table reads it."""
-    sweep = tmp_path / "sweep"
+    outside the push phase (to float32 rounding), the ungated one is not, and the table reads it.
+    Its short settings are off the study's grid: the sweep goes to a directory of its own and
+    publish refuses its rows, naming the setting, unless told to take any settings."""
     cmd = [sys.executable, "-m", "micropush.run", "experiment=gating", "+contender=stress_a030_s0,stress_a030_nogate_s0",
-           "stress=flow_scale_1.5", "curve=clover", "eval.episodes=2", "task.max_steps=250", f"hydra.sweep.dir={sweep}"]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+           "stress=flow_scale_1.5", "curve=clover", "eval.episodes=2", "task.max_steps=250"]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
+    assert "eval.episodes=2 task.max_steps=250 is off the grid of experiment=gating" in p.stderr
+    (sweep,) = (tmp_path / "runs").glob("gating+*")  # not runs/gating, where the study's rows are published from
+    assert not (tmp_path / "runs" / "gating").exists()
     from analysis.publish import publish_eval
 
-    publish_eval("gating", [str(sweep)], [], tmp_path / "results", "parquet", phases=True)
+    with pytest.raises(SystemExit, match=r"eval.episodes=2 is off the grid of experiment=gating \(contender, stress, curve\)"):
+        publish_eval("gating", [str(sweep)], [], tmp_path / "results", "parquet", phases=True, experiments=["gating"])
+    assert not (tmp_path / "results").exists()
+    publish_eval("gating", [str(sweep)], [], tmp_path / "results", "parquet", phases=True, grid=False)
     rows = pd.read_parquet(tmp_path / "results" / "gating" / "episodes.parquet")
     assert len(rows) == 4 and {f"steps_{p}" for p in PHASES} <= set(rows.columns)
     assert (rows[[f"steps_{p}" for p in PHASES]].sum(axis=1) == rows.steps).all()

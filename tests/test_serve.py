@@ -36,12 +36,15 @@ SHORT = ["eval.episodes=2", "task.max_steps=400"]  # episodes of at most 400 fra
 
 
 @contextmanager
-def served(overrides: list[str], record: Path):
-    """A server of `overrides` in a thread on a free loopback port; yields its endpoint."""
+def served(overrides: list[str], record: Path, handle: dict | None = None):
+    """A server of `overrides` in a thread on a free loopback port; yields its endpoint. `handle`
+    gets its stop event and thread (a test that stops it early)."""
     cfg, choices = compose([*overrides, "serve.bind=tcp://127.0.0.1:*", f"serve.record={record}"], "serve")
     ready, stop = [], threading.Event()
     thread = threading.Thread(target=serve, args=(cfg, choices, ready.append, stop), daemon=True)
     thread.start()
+    if handle is not None:
+        handle.update(stop=stop, thread=thread)
     deadline = time.monotonic() + 60
     while not ready and thread.is_alive() and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -120,6 +123,48 @@ def test_lockstep_emulation_equals_the_in_process_run(lockstep, controller):
     assert timing.server_agrees.all() and (timing.late == 0).all()
     # the rig's recordings are what micropush.record writes of the same run
     assert sorted(p.name for p in (rig / "recordings").glob("*.parquet")) == ["seed_0000.parquet", "seed_0001.parquet"]
+
+
+def test_a_lockstep_rig_whose_server_dies_keeps_its_episodes_and_resumes(lockstep, tmp_path, monkeypatch):
+    """The server stops before the second episode: the rig writes the first, says how to finish in
+    one line; rig.resume=true against a new server runs the second only, and the run is the
+    uninterrupted one byte for byte."""
+    from micropush.rig import emulator
+
+    inproc, _, _ = lockstep["pid"]
+    overrides = ["controller=pid", *SHORT]
+    handle, real = {}, emulator._episode
+
+    def dies_before_seed_1(task, remote, seed, *args):
+        if seed == 1:
+            handle["stop"].set()
+            handle["thread"].join(timeout=10)
+        return real(task, remote, seed, *args)
+
+    monkeypatch.setattr(emulator, "_episode", dies_before_seed_1)
+    rig = tmp_path / "rig"
+    with served(overrides, tmp_path / "rec1", handle) as endpoint:
+        cfg, choices = compose([*overrides, "rig.lockstep=true", "rig.timeout_s=2", f"rig.server={endpoint}",
+                                f"rig.out={rig}"], "rig")
+        with pytest.raises(emulator.EmulatorError, match=rf"kept 1 of 2 episodes in {rig} .* rerun with "
+                                                         rf"rig.resume=true rig.out={rig}$"):
+            emulator.emulate(cfg, choices)
+    assert len(pd.read_csv(rig / "episodes.csv")) == 1 and len(pd.read_csv(rig / "rig.csv")) == 1
+    monkeypatch.setattr(emulator, "_episode", real)
+    ran = []
+    monkeypatch.setattr(emulator, "_episode", lambda task, remote, seed, *a: ran.append(seed) or real(task, remote, seed, *a))
+    with served(overrides, tmp_path / "rec2") as endpoint:
+        cfg, choices = compose([*overrides, "rig.lockstep=true", f"rig.server={endpoint}", f"rig.out={rig}",
+                                "rig.resume=true"], "rig")
+        emulator.emulate(cfg, choices)
+    assert ran == [1]
+    assert (rig / "episodes.csv").read_bytes() == (inproc / "episodes.csv").read_bytes()
+    assert (rig / "trace.parquet").read_bytes() == (inproc / "trace.parquet").read_bytes()
+    assert pd.read_csv(rig / "rig.csv").seed.tolist() == [0, 1]
+    with pytest.raises(emulator.EmulatorError, match="rig.out=.* is not allowed with rig.resume=true: there is no such"):
+        cfg, choices = compose([*overrides, "rig.server=tcp://127.0.0.1:1", f"rig.out={tmp_path / 'none'}",
+                                "rig.resume=true", "rig.timeout_s=1"], "rig")
+        emulator.emulate(cfg, choices)
 
 
 def test_served_episodes_are_recorded_whole(lockstep):

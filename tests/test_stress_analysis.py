@@ -140,14 +140,14 @@ def test_publish_keeps_the_committed_rows_of_contenders_it_could_not_rerun(tmp_p
     run.mkdir(parents=True)
     pd.concat([rows("mpc", 0.5), rows("stress_a030_s0", 0.25)]).to_csv(run / "episodes.csv", index=False)
 
-    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet", keep="contender")
+    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet", keep="contender", grid=False)
     got = pd.read_parquet(out / "stress_eval" / "episodes.parquet").groupby("contender").success.agg(["size", "mean"])
     # mpc was rerun: its rows are the new ones only; s1 was not: its published rows stay
     assert got.to_dict("index") == {"mpc": {"size": 2, "mean": 0.5}, "stress_a030_s0": {"size": 2, "mean": 0.25},
                                     "stress_a030_s1": {"size": 2, "mean": 1.0}}
     assert "kept the committed rows of contender=stress_a030_s1" in capsys.readouterr().out
 
-    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet")  # without --keep: the runs alone
+    publish_eval("stress_eval", [str(tmp_path / "runs")], [], out, "parquet", grid=False)  # without --keep: the runs alone
     assert set(pd.read_parquet(out / "stress_eval" / "episodes.parquet").contender) == {"mpc", "stress_a030_s0"}
 
 

@@ -10,3 +10,4 @@ deadline_ms: null             # a reply later than this after the frame is late 
 zero_after: 6                 # after this many late frames in a row the field is zeroed (before: the last command held)
 timeout_s: 10.0               # lockstep: a reply not in after this long is an error
 out: null                     # the run directory (null: runs/rig/<time>-<pid>)
+resume: false                 # true: finish the interrupted run in rig.out (its finished episodes kept)

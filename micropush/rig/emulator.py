@@ -11,6 +11,11 @@ With `rig.lockstep=true` there is no clock: each frame waits for its reply, and 
 the in-process `python -m micropush.run task.judge=seen` run of the same overrides, byte for byte
 in episodes.csv and trace.parquet.
 
+Each finished episode is kept as it arrives (micropush.resume_store, as `micropush.run` keeps
+them): a Ctrl-C, a SIGTERM or a server that stops answering writes what is finished, marks the
+run incomplete and says how to finish it; `rig.resume=true rig.out=<that directory>` runs only
+the missing seeds, and in lockstep writes what an uninterrupted run would have.
+
 The run directory holds what a run's does (episodes.csv, trace.parquet, .hydra/config.yaml, so
 that `python -m micropush.record` works on it), one recording per episode (recordings/), and
 rig.csv: per episode the frames, late frames, zeroed frames, the server's resets and errors, the
@@ -60,9 +65,10 @@ def check_server(info: dict, run: DictConfig) -> list[str]:
 
 def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     """Run eval.episodes episodes against the server; returns the run directory."""
+    from micropush import rundir
     from micropush.build import build_task
-    from micropush.jobs.eval import config_columns, write_results
-    from micropush.resume_store import ResumeStore, config_key
+    from micropush.jobs.eval import config_columns
+    from micropush.resume_store import ResumeError
     from micropush.rig import protocol
     from micropush.rig.client import Connection, RemoteController, ServerError
     from micropush.rig.entry import ServeError, fresh_dir, run_config
@@ -70,9 +76,12 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
     rig = cfg.rig
     run = run_config(cfg, run_group)
     try:
-        out = fresh_dir("rig.out", cfg.rig.out, "runs/rig")
+        out = Path(rig.out) if rig.resume else fresh_dir("rig.out", cfg.rig.out, "runs/rig")
     except ServeError as e:
         raise EmulatorError(str(e)) from None
+    if rig.resume and not (out / "status.json").is_file():
+        raise EmulatorError(f"rig.out={str(out)!r} is not allowed with rig.resume=true: there is no such run "
+                            "directory to finish (no status.json)")
     try:
         task = build_task(run)
     except ValueError as e:
@@ -94,26 +103,11 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         seeds = [int(cfg.eval.seed) + i for i in range(int(cfg.eval.episodes))]
         columns = config_columns(run, choices)
         out.mkdir(parents=True, exist_ok=True)
-        (out / ".hydra").mkdir(exist_ok=True)
-        OmegaConf.save(run, out / ".hydra" / "config.yaml")
-        store = ResumeStore(out, config_key(columns), len(seeds))
-        store.start(False, seeds)
-        mode = "lockstep" if rig.lockstep else f"real time, {1.0 / dt:g} fps, deadline {deadline * 1e3:.3g} ms"
-        print(f"micropush.rig: {len(seeds)} episode(s) against {info.get('controller')} at {rig.server} ({mode})"
-              + (f"; the server's config differs in {', '.join(differ[:6])}{' ...' if len(differ) > 6 else ''}"
-                 if differ else ""), flush=True)
-        timing = []
-        previous = signal.signal(signal.SIGTERM, _terminate)
         try:
-            for seed in seeds:
-                timing.append(_episode(task, remote, seed, cfg, store, dt))
-        except KeyboardInterrupt:
-            print(f"micropush.rig: interrupted after {len(timing)} of {len(seeds)} episode(s)", flush=True)
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-        done = write_results(store, seeds, columns, choices, out)
-        write_atomic(pd.DataFrame(timing), out / "rig.csv")
-        _recordings(out, run)
+            with rundir.exclusive(out, "rig.out", "rig"):
+                timing, done = _run(task, remote, seeds, cfg, out, run, columns, choices, info, differ, dt, deadline)
+        except (rundir.RunDirError, ResumeError) as e:
+            raise EmulatorError(str(e)) from None
     finally:
         conn.close()
     summary = pd.DataFrame(timing)
@@ -125,6 +119,56 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
               f"{summary.rtt_max_ms.max():.3f} ms; server agreed on {int(summary.server_agrees.sum())}/{len(summary)}",
               flush=True)
     return out
+
+
+TIMING = "rig.csv"
+
+
+def _run(task, remote, seeds, cfg, out, run, columns, choices, info, differ, dt, deadline):
+    """The episodes not yet finished in `out` (all of them unless rig.resume), each kept as it
+    ends; what is finished is written however the run ends. Returns (timing rows, episodes written)."""
+    from micropush.jobs.eval import write_results
+    from micropush.resume_store import ResumeStore, config_key
+    from micropush.rig.client import ServerError
+
+    rig = cfg.rig
+    store = ResumeStore(out, config_key(columns), len(seeds))
+    timing = pd.read_csv(out / TIMING).to_dict("records") if rig.resume and (out / TIMING).exists() else []
+    if rig.resume and store.finished(seeds):
+        print(f"micropush.rig: complete already (rig.resume=true): kept {out / 'episodes.csv'}", flush=True)
+        return timing, len(seeds)
+    done = set(store.start(bool(rig.resume), seeds))
+    timing = [t for t in timing if int(t["seed"]) in done]  # a seed cut short is rerun whole
+    (out / ".hydra").mkdir(exist_ok=True)
+    OmegaConf.save(run, out / ".hydra" / "config.yaml")
+    todo = [s for s in seeds if s not in done]
+    mode = "lockstep" if rig.lockstep else f"real time, {1.0 / dt:g} fps, deadline {deadline * 1e3:.3g} ms"
+    print(f"micropush.rig: {len(todo)} episode(s)" + (f" ({len(done)} kept)" if done else "")
+          + f" against {info.get('controller')} at {rig.server} ({mode})"
+          + (f"; the server's config differs in {', '.join(differ[:6])}{' ...' if len(differ) > 6 else ''}"
+             if differ else ""), flush=True)
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    failure = None
+    try:
+        for seed in todo:
+            timing.append(_episode(task, remote, seed, cfg, store, dt))
+    except KeyboardInterrupt:
+        failure = "interrupted"
+    except ServerError as e:
+        failure = str(e)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    n = write_results(store, seeds, columns, choices, out)
+    write_atomic(pd.DataFrame(sorted(timing, key=lambda t: int(t["seed"]))), out / TIMING)
+    _recordings(out, run)
+    if failure is not None:
+        message = (f"{failure}; kept {n} of {len(seeds)} episodes in {out} (marked incomplete in status.json); "
+                   f"to finish, rerun with rig.resume=true rig.out={out}")
+        if failure == "interrupted":
+            print(f"micropush.rig: {message}", flush=True)
+        else:
+            raise EmulatorError(message)
+    return timing, n
 
 
 def _terminate(signum, frame):

@@ -52,7 +52,11 @@ class RigSchema:
     zero_after: int = _v(ge=1, le=1_000_000, unit="frames")
     timeout_s: float = _v(gt=0, le=3600, unit="s")
     out: Optional[str] = None           # the emulator's run directory (null: runs/rig/<time>-<pid>)
+    resume: bool = False                # finish the interrupted run in `out`, as eval.resume does
 
     @staticmethod
     def cross_check(node: DictConfig, key: str) -> None:
         check_address(f"{key}.server", node.server)
+        if node.resume and node.out is None:
+            raise ConfigError(f"{key}.resume=true is not allowed without {key}.out: name the interrupted run's "
+                              "directory (its finished episodes are kept, the rest run)")
