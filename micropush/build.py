@@ -70,13 +70,36 @@ def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: An
     check_sensing(cfg)
     step = control_step(cfg)
     sensing = instantiate(cfg.sensing) if cfg.get("sensing") is not None and cfg.sensing.get("_target_") else None
-    sim = instantiate(cfg.simulator, flow=flow, sensing=sensing, **{k: v for k, v in step.items() if k != "max_steps"})
+    sim = instantiate(cfg.simulator, flow=flow, sensing=sensing, predictor=build_predictor(cfg),
+                      **{k: v for k, v in step.items() if k != "max_steps"})
     waypoints = instantiate(curve)
     check_in_workspace(waypoints, cfg, curve)
     closed = bool(curve.get("closed", True))  # only a file curve can be open
     if "max_steps" in step:
         overrides = {"max_steps": step["max_steps"], **overrides}
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
+
+
+def build_predictor(cfg: DictConfig, model: NominalModel | None = None):
+    """The delay predictor of `cfg.sensing.predict` (None where it is off), on the controller's
+    nominal model (`model`, else the run's): its radii, push weights and, with
+    `sensing.predict_drift=measured`, its flow drift on the robot."""
+    sensing = cfg.get("sensing")
+    if sensing is None or not sensing.get("predict", False):
+        return None
+    from micropush.sensing.predictor import DelayPredictor
+
+    model = nominal_model(cfg) if model is None else model
+    drift = None
+    if sensing.get("predict_drift", "none") == "measured":
+        def drift(flow_speed, x, y, model=model):
+            d, _ = model.drifts(flow_speed, (x, y), (x, y))
+            return float(d[0]), float(d[1])
+    controller = cfg.controller.get("mpc", cfg.controller)  # a residual's nominal MPC
+    actuator = not bool(controller.get("delay_aware", False))  # else the MPC holds its own pending commands
+    substeps = int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
+    return DelayPredictor(model.contact_distance, float(cfg.simulator.touch_gap), model.weights, model.tau_act, substeps,
+                          drift, actuator=actuator)
 
 
 # a curve must be this many reach radii across (its larger half-size): smaller, and its laps are won

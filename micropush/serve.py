@@ -47,7 +47,7 @@ def info_fields(cfg: DictConfig, choices: dict, dt: float, budget_s: float | Non
 
 def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     """The served task, controller and log of a checked config."""
-    from micropush.build import build_controller, build_task, control_step
+    from micropush.build import build_controller, build_predictor, build_task, control_step
     from micropush.rig.recording import sidecar_meta
     from micropush.rig.served import Served, ServedLog, WirePlant
     from micropush.sim.actuation import Actuator
@@ -61,13 +61,16 @@ def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     plant = sim_task.plant
     sim = run.simulator
     sensing = run.get("sensing") or {}
-    kalman = None
+    kalman, capture_lag = None, 0
+    predictor = build_predictor(run)  # the in-process plant's, on the commands this server sends
     if sensing.get("microscope") is not None:  # the camera's filter, on the positions a rig's tracker sends
-        kalman = (float(sensing.accel_sigma), float(sensing.meas_sigma), int(sensing.latency))
+        # with a predictor the filter's estimate stays at capture and the predictor carries it
+        capture_lag = int(sensing.latency) if predictor is not None else 0
+        kalman = (float(sensing.accel_sigma), float(sensing.meas_sigma), int(sensing.latency) - capture_lag)
     actuator = Actuator(float(sim.v_max), float(sim.envelope_eps), float(sim.k_f), int(sim.latency_steps),
                         sim.get("speed_map"))
     wire = WirePlant(plant.dt, plant.robot_radius, plant.cell_radius, actuator,
-                     tau=float(sim.velocity_filter_tau), kalman=kalman)
+                     tau=float(sim.velocity_filter_tau), kalman=kalman, predictor=predictor, capture_lag=capture_lag)
     from hydra.utils import instantiate
 
     step = control_step(run)

@@ -58,6 +58,10 @@ BAD = [
     (["sensing=camera", "sensing.locator=hough"], "sensing.locator='hough'"),
     (["sensing=camera", "sensing.microscope.width=300"], "sensing.microscope.width=300"),
     (["sensing=camera", "sensing.crop=12"], "sensing.crop=12"),
+    (["sensing=camera", "sensing.frame_rate=24", "sensing.latency=90", "task.max_steps=200"], "sensing.latency=90"),
+    (["sensing=camera", "sensing.latency=1.5"], "sensing.latency=1.5"),
+    (["sensing.predict_drift=yes"], "sensing.predict_drift='yes'"),
+    (["controller=mpc", "controller.delay_aware=maybe"], "controller.delay_aware=maybe"),
     (["sensing=camera", "sensing.microscope.bit_depth=10"], "sensing.microscope.bit_depth=10"),
     # unknown top-level keys
     (["+foo=1"], "foo is not allowed"),

@@ -167,6 +167,24 @@ def test_a_lockstep_rig_whose_server_dies_keeps_its_episodes_and_resumes(lockste
         emulator.emulate(cfg, choices)
 
 
+def test_the_served_delay_predictor_is_the_in_process_one(tmp_path):
+    """State sensing, two steps of actuator latency, the predictor on: the server carries what the
+    rig measured over the commands it sent, and the lockstep run equals the in-process one."""
+    from micropush.rig.emulator import emulate
+
+    overrides = ["controller=pid", "eval.episodes=1", "task.max_steps=300", "simulator.latency_steps=2",
+                 "sensing.predict=true"]
+    inproc = tmp_path / "run"
+    p = run_cli("micropush.run", *overrides, "task.judge=seen", f"hydra.run.dir={inproc}")
+    assert p.returncode == 0, p.stderr
+    with served(overrides, tmp_path / "rec") as endpoint:
+        cfg, choices = compose([*overrides, "rig.lockstep=true", f"rig.server={endpoint}", f"rig.out={tmp_path / 'rig'}"],
+                               "rig")
+        emulate(cfg, choices)
+    assert (tmp_path / "rig" / "episodes.csv").read_bytes() == (inproc / "episodes.csv").read_bytes()
+    assert (tmp_path / "rig" / "trace.parquet").read_bytes() == (inproc / "trace.parquet").read_bytes()
+
+
 def test_served_episodes_are_recorded_whole(lockstep):
     _, rig, record = lockstep["mpc"]
     episodes = pd.read_csv(rig / "episodes.csv")
@@ -590,7 +608,8 @@ def test_serve_keys_refuses_a_used_directory(tmp_path):
 def test_the_emulator_runs_on_the_frame_clock_at_24_fps_with_a_camera(tmp_path):
     from micropush.rig.emulator import emulate
 
-    overrides = ["controller=mpc", "sensing=camera", "sensing.frame_rate=24", "task.max_steps=120", "eval.episodes=1"]  # 48 frames
+    overrides = ["controller=mpc", "sensing=camera", "sensing.frame_rate=24", "sensing.latency=2", "task.max_steps=120",
+                 "eval.episodes=1"]  # 48 frames, two late, compensated on the server
     with served(overrides, tmp_path / "rec") as endpoint:
         cfg, choices = compose([*overrides, f"rig.server={endpoint}", f"rig.out={tmp_path / 'rig'}"], "rig")
         emulate(cfg, choices)

@@ -18,6 +18,8 @@ defaults:
 _target_: micropush.control.mpc.MPCController
 # model: the nominal model (radii, v_max of the cone |u_t| <= v_max, mobility weights, flow
 # couplings, channel, dt) is the plant's (simulator.*, flow.*) unless controller.model.<key> is set
+tuned_dt: 0.016666666666666666  # s: the control step the values below were tuned at (60 Hz); at another step the
+                                # gains (PID) or horizon and model step (MPC) follow it by one rule (docs/model.md 7b)
 horizon: 6                # H model steps (0.1 s)
 model_dt: 0.016666666666666666  # s per model step
 weight_cell: 1.0          # cell tracking of the reference, per px^2
@@ -34,6 +36,7 @@ clearance: 4.0            # surface gap of the way round, px
 orbit_step_deg: 40.0      # arc look-ahead on the way round, deg
 contact_gap: 1.5          # sensed gap below which it reports contact and pushes, px
 flow_model: none          # none: the paper's nominal MPC; measured: uses the measured centreline speed
+delay_aware: false        # true: its last simulator.latency_steps commands are fixed inputs of its prediction (model.md 7b)
 fast_path: true           # direct Clarabel on the condensed problem (same problem as the cvxpy one, ~20x faster)
 solver_max_iter: 50       # Clarabel iterations; typical solves take about 10
 solver_tol: 1.0e-8        # Clarabel gap and feasibility tolerances (plan within ~5e-3 px/s of the optimum)

@@ -11,6 +11,8 @@ defaults:
 
 _target_: micropush.control.pid.PIDController
 # model: the nominal geometry, v_max and dt are the plant's unless controller.model.<key> is set
+tuned_dt: 0.016666666666666666  # s: the control step the values below were tuned at (60 Hz); at another step the
+                                # gains (PID) or horizon and model step (MPC) follow it by one rule (docs/model.md 7b)
 v_push: 50.0              # feed-forward push speed when aligned, px/s
 kp: 15.0                  # push-point error gain, 1/s
 ki: 2.0                   # integral gain, 1/s^2 (rejects the flow's slow pull on the robot)

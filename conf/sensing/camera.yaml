@@ -18,6 +18,9 @@ cell_depth: 0.06        # the cell: pixels darker than 1 - 0.06 of it (its body 
 search_after: 3         # missed frames before the whole frame is searched
 accel_sigma: 600.0      # px/s^2, the Kalman filter's white acceleration
 meas_sigma: 0.15        # px, its measurement noise
+predict: true           # delay compensation: the estimate at capture carried over latency + simulator.latency_steps
+                        # through the commands in flight (model.md 5b); false: constant velocity over latency only
+predict_drift: none     # measured: the predictor adds the flow's drift on the robot from the measured centreline speed
 save_frames: false      # write every frame it rendered as PNGs: <run dir>/frames/seed_<seed>/frame_<k>.png
 microscope:
   _target_: micropush.sensing.render.Microscope

@@ -6,3 +6,5 @@ defaults:
   - _self_
 
 _target_: null
+predict: false          # true: the seen state carried over simulator.latency_steps (the commands in flight; model.md 5b)
+predict_drift: none     # measured: the predictor adds the flow's drift on the robot from the measured centreline speed

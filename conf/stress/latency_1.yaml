@@ -9,3 +9,6 @@ stress:
   level: 1.0
 simulator:
   latency_steps: 1
+controller:
+  model:
+    latency_steps: 0   # the belief stays the nominal plant's (a delay-aware MPC holds none)

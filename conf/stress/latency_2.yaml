@@ -9,3 +9,6 @@ stress:
   level: 2.0
 simulator:
   latency_steps: 2
+controller:
+  model:
+    latency_steps: 0   # the belief stays the nominal plant's (a delay-aware MPC holds none)

@@ -9,3 +9,6 @@ stress:
   level: 3.0
 simulator:
   latency_steps: 3
+controller:
+  model:
+    latency_steps: 0   # the belief stays the nominal plant's (a delay-aware MPC holds none)

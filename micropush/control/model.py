@@ -28,6 +28,10 @@ class NominalModel:
         half_extent: the workspace is [-half_extent, half_extent]^2 (px): the residual's
             observation scale.
         dt: the control step (s).
+        tau_act: the actuation lag (s): the robot's rolling velocity follows the command as a
+            first-order lag (the delay predictor's model).
+        latency_steps: the actuator's latency d (control steps) the controller believes: a
+            delay-aware MPC holds the last d commands as fixed inputs.
         mobility_ratio: mu_r / mu_c of the push model (`weights` gives w_r, w_c).
         flow_coupling_robot, flow_coupling_cell: c_r, c_c of the drift model.
         channel: the channel geometry of the flow model.
@@ -39,6 +43,8 @@ class NominalModel:
     envelope_eps: float
     half_extent: float
     dt: float
+    tau_act: float
+    latency_steps: float
     mobility_ratio: float
     flow_coupling_robot: float
     flow_coupling_cell: float

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -32,6 +33,9 @@ from micropush.control.geometry import alignment_gate, orbit_target, unit
 from micropush.control.model import NominalModel
 from micropush.control.mpc_problem import CondensedFastPath, PushParams, PushProblem, Weights
 from micropush.control.pid import PIDController
+from micropush.sensing.predictor import DelayPredictor
+from micropush.sensing.state import Seen
+from micropush.sim.actuation import envelope
 from micropush.task.pushing import TaskObservation
 
 FLOW_MODELS = ("none", "measured")
@@ -52,12 +56,27 @@ def flow_aware_direction(to_goal: np.ndarray, drift: np.ndarray, push_speed: flo
     return unit(lam * g - drift, fallback=g)
 
 
+def control_step_rule(horizon: int, model_dt: float, tuned_dt: float, dt: float) -> tuple[int, float]:
+    """(H, model step in s) at the control step dt of a horizon and model step tuned at the control
+    step tuned_dt: the model step keeps its ratio to the control step, and the horizon is the
+    fewest model steps that span the tuned horizon's time H * model_dt. At the tuned step, the
+    tuned values (60 Hz: 6 steps of 1/60 s; 24 fps: 3 steps of 1/24 s)."""
+    if abs(dt - tuned_dt) <= 1e-12 * tuned_dt:
+        return horizon, model_dt
+    step = model_dt * dt / tuned_dt
+    return max(1, math.ceil(horizon * model_dt / step - 1e-9)), step
+
+
 class MPCController(Controller):
     """Args (px, s, px/s):
         model: the nominal model: geometry, the v_max of the cone |u_t| <= v_max, the push
             model's mobility weights, the drift model (flow couplings, channel) used when
             flow_model is "measured", and the control step of the fallback PID.
-        horizon: H model steps; model_dt: length of one (s).
+        horizon: H model steps; model_dt: length of one (s); both as tuned at the control step
+            tuned_dt (s). At the control step model.dt they become (`control_step_rule`): the
+            model step keeps its ratio to the control step, model_dt * dt / tuned_dt, and the
+            horizon the fewest model steps that span the tuned horizon's time; at the tuned
+            step, the values themselves.
         weight_cell, weight_robot, weight_effort, weight_smooth: the cost weights.
         v_ref: speed of the cell reference along the waypoints when aligned (px/s).
         path_points: waypoints ahead that the reference may run along.
@@ -70,6 +89,13 @@ class MPCController(Controller):
         contact_gap: sensed gap below which the controller reports contact and pushes (px).
         flow_model: "none" or "measured".
         fast_path: solve with `CondensedFastPath` (True) or through cvxpy's `solve` (False).
+        delay_aware: the commands it sent in the last model.latency_steps steps are fixed inputs
+            of its prediction: they are applied before its next command acts. With its linear
+            model and those inputs fixed, the horizon's first d states are known and their costs
+            constant, so the problem is the same MPC started from the state they lead to (its push
+            model rolled over them: `micropush.sensing.predictor`), its smoothness term taken
+            against the last of them; the run's delay predictor then leaves the actuator's latency
+            to it (`micropush.build.build_predictor`).
         solver_max_iter: Clarabel's iteration limit; solver_tol: its gap and feasibility tolerance.
         fallback: the gains of the PID it falls back to once no plan is left (`PIDController`'s
             v_push, kp, ki, kd, integral_limit, orbit_gain).
@@ -79,6 +105,7 @@ class MPCController(Controller):
         self,
         *,
         model: NominalModel,
+        tuned_dt: float,
         horizon: int,
         model_dt: float,
         weight_cell: float,
@@ -96,6 +123,7 @@ class MPCController(Controller):
         contact_gap: float,
         flow_model: str,
         fast_path: bool,
+        delay_aware: bool,
         solver_max_iter: int,
         solver_tol: float,
         fallback: Mapping[str, float],
@@ -107,7 +135,8 @@ class MPCController(Controller):
         self.R = model.contact_distance
         self.v_max = float(model.v_max)
         self.w_r, self.w_c = model.weights
-        self.H, self.model_dt = int(horizon), float(model_dt)
+        self.tuned_dt = float(tuned_dt)
+        self.H, self.model_dt = control_step_rule(int(horizon), float(model_dt), self.tuned_dt, float(model.dt))
         self.v_ref, self.path_points = float(v_ref), int(path_points)
         self.aim_distance = float(aim_distance)
         self.return_gain = float(return_gain)
@@ -122,9 +151,14 @@ class MPCController(Controller):
                     "tol_feas": solver_tol}
         self.solver_opts = settings
         self.fast = CondensedFastPath(self.problem, settings) if fast_path else None
-        self.pid = PIDController(model=model, **fallback, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
+        self.pid = PIDController(model=model, tuned_dt=tuned_dt, **fallback, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
+        self.delay_aware = bool(delay_aware)
+        self.latency = int(model.latency_steps) if self.delay_aware else 0
+        # its own push model over the pending commands, the lag stepped once a step (it knows no substeps)
+        self._pending = DelayPredictor(self.R, self.contact_gap, (self.w_r, self.w_c), model.tau_act, 1,
+                                       self._drift if flow_model == "measured" else None)
         # constants of every step (tuples: read-only), built once, not per call
         self._steps = np.arange(1, self.H + 1)
         self._ahead = np.arange(self.path_points)
@@ -133,7 +167,12 @@ class MPCController(Controller):
         self._no_plane_values = (-(self.v_max * self.model_dt * self.H + 1.0),) * self.H
         self.reset(np.random.default_rng(0))
 
+    def _drift(self, flow_speed: float, x: float, y: float) -> tuple[float, float]:
+        d, _ = self.model.drifts(flow_speed, (x, y), (x, y))
+        return float(d[0]), float(d[1])
+
     def reset(self, rng: np.random.Generator) -> None:
+        self._pending.reset(self.latency, self.model.dt)
         self.pid.reset(rng)
         self._path_waypoints, self._path_index = None, -1
         self.u_prev = np.zeros(2)
@@ -286,6 +325,16 @@ class MPCController(Controller):
         return self.problem.solve(**self.solver_opts)
 
     def act(self, obs: TaskObservation) -> np.ndarray:
+        if self.latency:  # from the state its pending commands lead to
+            ahead = self._pending.predict(Seen(obs.p_r, obs.p_c, obs.v_r, obs.v_c), obs.flow_speed)
+            obs = replace(obs, p_r=np.array(ahead.p_r), p_c=np.array(ahead.p_c), v_r=np.array(ahead.v_r),
+                          v_c=np.array(ahead.v_c))
+        u = self._act(obs)
+        if self.latency:
+            self._pending.record(envelope(u, self.v_max, self.model.envelope_eps))
+        return u
+
+    def _act(self, obs: TaskObservation) -> np.ndarray:
         self.phase, values = self.parameters(obs)
         self.contact = self.phase == "push"
         status, plan = self.solve(values)

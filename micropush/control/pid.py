@@ -24,10 +24,27 @@ from micropush.control.model import NominalModel
 from micropush.task.pushing import TaskObservation
 
 
+def discretised_gain(gain: float, tuned_dt: float, dt: float) -> float:
+    """A proportional velocity gain (1/s) tuned at the step `tuned_dt` (s), for the step `dt`: the
+    gain whose per-step error contraction gives the tuned one's decay per second. At the tuned
+    step, e' = (1 - k t0) e; that is the decay rate a = -ln(1 - k t0) / t0, which at dt is the gain
+    (1 - exp(-a dt)) / dt (the matched pole). At the tuned step the gain itself, bit for bit; a
+    tuned gain of 1/t0 or more (dead beat or beyond) is dead beat at dt too (1/dt)."""
+    if abs(dt - tuned_dt) <= 1e-12 * tuned_dt:
+        return gain
+    contraction = 1.0 - gain * tuned_dt
+    if contraction <= 0.0:
+        return 1.0 / dt
+    return (1.0 - contraction ** (dt / tuned_dt)) / dt
+
+
 class PIDController(Controller):
     """Args (px, s, px/s):
         model: the nominal model (radii, the v_max it plans with, the control step dt); the
             envelope clips at the plant's v_max.
+        tuned_dt: the control step the gains were tuned at (s); at another step kp and
+            orbit_gain are discretised for it (`discretised_gain`), ki and kd (rates and a ratio
+            of velocities) kept.
         v_push: feed-forward push speed when aligned (px/s).
         kp (1/s), ki (1/s^2), kd (-): PID gains on the push-point error.
         integral_limit: anti-windup clamp of the integral state (px s).
@@ -41,6 +58,7 @@ class PIDController(Controller):
         self,
         *,
         model: NominalModel,
+        tuned_dt: float,
         v_push: float,
         kp: float,
         ki: float,
@@ -56,14 +74,14 @@ class PIDController(Controller):
         self.model = model
         self.R = model.contact_distance
         self.v_max, self.v_push = float(model.v_max), float(v_push)
-        self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
+        self.dt, self.tuned_dt = float(model.dt), float(tuned_dt)
+        self.kp, self.ki, self.kd = discretised_gain(float(kp), self.tuned_dt, self.dt), float(ki), float(kd)
         self.integral_limit = float(integral_limit)
         self.gate = math.radians(gate_deg)
         self.orbit_angle = math.radians(orbit_angle_deg)
         self.clearance = float(clearance)
-        self.orbit_gain = float(orbit_gain)
+        self.orbit_gain = discretised_gain(float(orbit_gain), self.tuned_dt, self.dt)
         self.orbit_step = math.radians(orbit_step_deg)
-        self.dt = float(model.dt)
         self.integral = np.zeros(2)
 
     def reset(self, rng: np.random.Generator) -> None:

@@ -27,6 +27,17 @@ from micropush.control.residual import compose, obs_dim, observation
 from micropush.task.pushing import TaskObservation
 
 
+def trained_step(sidecar: dict | None) -> float | None:
+    """The control step (s) a policy's training ran at, from its sidecar's config: the camera's
+    frame interval where one set it, else the simulator's dt; None where it is not recorded."""
+    config = (sidecar or {}).get("config") or {}
+    dt = (config.get("simulator") or {}).get("dt")
+    rate = (config.get("sensing") or {}).get("frame_rate")
+    if dt is None:
+        return None
+    return 1.0 / float(rate) if rate is not None and float(rate) * float(dt) < 1.0 - 1e-9 else float(dt)
+
+
 class ResidualMPCController(Controller):
     """Args:
         mpc: the nominal MPC, or a factory `mpc(model=...)` of one (what Hydra builds from
@@ -55,6 +66,9 @@ class ResidualMPCController(Controller):
         self.gate, self.observe_flow = bool(gate), bool(observe_flow)
         self.nominal_name = str(nominal)  # (self.nominal is the MPC's command of the step)
         self.policy: ResidualPolicy | None = None
+        # the control step it acts at (s; its observation's velocities are px/s, its action held
+        # for the step) and the one its policy was trained at (None: not recorded, or no file)
+        self.dt, self.trained_dt = float(self.model.dt), None
         if isinstance(policy, ResidualPolicy):
             self.policy = policy
         elif self.alpha > 0 and policy is not None:
@@ -75,6 +89,7 @@ class ResidualMPCController(Controller):
                 # the policy's actions are fractions of its training bound: another alpha rescales them silently
                 raise ValueError(f"controller.alpha={self.alpha} is not allowed with controller.policy={policy!r}: it was "
                                  f"trained with alpha={trained} (pass controller.alpha={trained}, or a policy trained with {self.alpha})")
+            self.trained_dt = trained_step(read_sidecar(path))
             settings = policy_settings(path)
             trained_on = settings.get("nominal", "mpc")
             if trained_on != self.nominal_name:

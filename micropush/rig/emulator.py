@@ -99,6 +99,9 @@ def emulate(cfg: DictConfig, choices: dict, run_group: str = "rig") -> Path:
         # a camera's rig sends its tracker's measurements, which the server filters (not the estimate)
         camera = getattr(getattr(task.plant, "sensing", None), "microscope", None) is not None
         measured = (lambda: task.plant.sensing.tracker.measured) if camera else None
+        if not camera and task.plant.predictor is not None:
+            # a rig sends what it measured; the server's predictor carries it over the commands it sent
+            measured = lambda: {"robot": task.plant.measured.p_r, "cell": task.plant.measured.p_c}  # noqa: E731
         remote = RemoteController(conn, deadline, float(rig.timeout_s), int(rig.zero_after), measured)
         seeds = [int(cfg.eval.seed) + i for i in range(int(cfg.eval.episodes))]
         columns = config_columns(run, choices)

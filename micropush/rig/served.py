@@ -25,6 +25,7 @@ from micropush.plant import Observation
 from micropush.rig.protocol import VERSION, ProtocolError
 from micropush.seeding import episode_rngs
 from micropush.sensing.estimator import ConstantVelocityKalman, VelocityFilter
+from micropush.sensing.state import Seen
 from micropush.sim.actuation import Actuator, field_command
 from micropush.task.pushing import PushingTask
 
@@ -38,12 +39,20 @@ class WirePlant:
         actuator: the envelope, the latency (to report the heading the rig applies) and k_f.
         tau: the velocity filter's time constant (s), or None to use the Kalman filter:
         kalman: (accel_sigma px/s^2, meas_sigma px, frames ahead) of the camera's filter.
+        predictor: the delay predictor (`micropush.sensing.predictor`), the in-process plant's
+            own: the estimate carried `capture_lag` frames (the camera's latency, where the
+            Kalman filter does not predict across it) plus the actuator's latency, over the
+            commands this server sent; None: the estimate as it is.
+        capture_lag: frames between the estimate and the frame's arrival (the camera's latency
+            with a predictor, else 0).
     """
 
     def __init__(self, dt: float, robot_radius: float, cell_radius: float, actuator: Actuator,
-                 tau: float | None = 0.1, kalman: tuple[float, float, int] | None = None):
+                 tau: float | None = 0.1, kalman: tuple[float, float, int] | None = None,
+                 predictor=None, capture_lag: int = 0):
         self.dt, self.robot_radius, self.cell_radius = float(dt), float(robot_radius), float(cell_radius)
         self.actuator, self.tau, self.kalman = actuator, tau, kalman
+        self.predictor, self.capture_lag = predictor, int(capture_lag)
         self.t, self.steps = 0.0, 0
         self._next: dict | None = None
         self._seen: Observation | None = None
@@ -61,6 +70,8 @@ class WirePlant:
         self.actuator.reset(heading)
         self.sent_heading, self.sent_frequency = float(heading), 0.0
         self.t, self.steps, self._t_last = 0.0, 0, None
+        if self.predictor is not None:
+            self.predictor.reset(self.capture_lag + self.actuator.latency_steps * self.predictor.actuator, self.dt)
         p = [float(robot[0]), float(robot[1]), float(cell[0]), float(cell[1])]
         self._start(p)
         self._seen = self._view(p, self._velocities(), True, True, math.nan)
@@ -82,6 +93,10 @@ class WirePlant:
         return [*self.kf[0].x[2:], *self.kf[1].x[2:]]
 
     def _view(self, p, v, robot_ok, cell_ok, flow_speed) -> Observation:
+        if self.predictor is not None:  # carried to when the next command acts
+            seen = self.predictor.predict(Seen((p[0], p[1]), (p[2], p[3]), v[:2], v[2:]),
+                                          None if math.isnan(flow_speed) else flow_speed)
+            p, v = [*seen.p_r, *seen.p_c], [*seen.v_r, *seen.v_c]
         return Observation(t=self.t, p_r=np.array(p[:2]), p_c=np.array(p[2:]), v_r=np.array(v[:2]),
                            v_c=np.array(v[2:]), heading=self.actuator.heading, flow_speed=flow_speed,
                            robot_ok=robot_ok, cell_ok=cell_ok)
@@ -101,6 +116,8 @@ class WirePlant:
         """The command for the last measurement (enveloped, delayed for the reported heading), then
         the received measurement becomes the current one; returns the command applied."""
         applied = self.actuator.command(u)
+        if self.predictor is not None:
+            self.predictor.record(self.u_sent)
         self.sent_heading, self.sent_frequency = field_command(float(self.u_sent[0]), float(self.u_sent[1]),
                                                                self.actuator.map, self.sent_heading)
         m, self._next = self._next, None

@@ -100,6 +100,16 @@ def check_across(cfg: DictConfig) -> None:
     if "simulator" in cfg and "task" in cfg and cfg.simulator.latency_steps >= cfg.task.max_steps:
         raise ConfigError(f"simulator.latency_steps={cfg.simulator.latency_steps} is not allowed: must be < "
                           f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
+    sensing = cfg.get("sensing")
+    if sensing is not None and sensing.get("latency") is not None and "task" in cfg and "simulator" in cfg:
+        # the camera's frames late and the coil's steps: what the predictor carries, within the episode
+        dt, rate = float(cfg.simulator.dt), float(sensing.frame_rate)
+        steps = cfg.task.max_steps if rate * dt > 1.0 - 1e-9 else max(1, round(cfg.task.max_steps * dt * rate))
+        late = int(sensing.latency) + int(cfg.simulator.latency_steps)
+        if late >= steps:
+            raise ConfigError(f"sensing.latency={sensing.latency} is not allowed with simulator.latency_steps="
+                              f"{cfg.simulator.latency_steps}: {late} frames late must be fewer than the episode's "
+                              f"{steps} frames (task.max_steps={cfg.task.max_steps} at {rate:g} fps)")
 
 
 def validate(cfg: DictConfig, prefix: str = "", across: bool = True) -> None:

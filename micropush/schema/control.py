@@ -20,6 +20,8 @@ class NominalModelSchema:
     cell_radius: Optional[float] = _opt(gt=0, unit="px")
     v_max: Optional[float] = _opt(gt=0, unit="px/s")
     dt: Optional[float] = _opt(gt=0, unit="s")
+    tau_act: Optional[float] = _opt(ge=0, le=10, unit="s")
+    latency_steps: Optional[int] = _opt(ge=0, le=100, unit="steps")
     mobility_ratio: Optional[float] = _opt(gt=0)
     flow_coupling_robot: Optional[float] = _opt(ge=0)
     flow_coupling_cell: Optional[float] = _opt(ge=0)
@@ -44,6 +46,7 @@ class PIDGainsSchema:
 class PIDSchema(PIDGainsSchema):
     _target_: str = "micropush.control.pid.PIDController"
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
+    tuned_dt: float = _v(gt=0, le=10, unit="s")
     gate_deg: float = _v(gt=0, le=180, unit="deg")
     orbit_angle_deg: float = _v(gt=0, le=180, unit="deg")
     clearance: float = _v(ge=0, unit="px")
@@ -77,6 +80,7 @@ class MPCSchema:
     _target_: str = "micropush.control.mpc.MPCController"
     _partial_: bool = False   # true under controller=resrl: the residual controller builds it with its model
     model: NominalModelSchema = field(default_factory=NominalModelSchema)
+    tuned_dt: float = _v(gt=0, le=10, unit="s")
     horizon: int = _v(ge=1, le=100, unit="steps")  # the QP grows with it
     model_dt: float = _v(gt=0, unit="s")
     weight_cell: float = _v(ge=0)
@@ -94,6 +98,7 @@ class MPCSchema:
     contact_gap: float = _v(ge=0, unit="px")
     flow_model: str = _v(choices=("none", "measured"))
     fast_path: bool = MISSING
+    delay_aware: bool = False
     solver_max_iter: int = _v(ge=1, le=100_000)
     solver_tol: float = _v(gt=0)
     fallback: PIDGainsSchema = field(default_factory=PIDGainsSchema)

@@ -14,6 +14,8 @@ from micropush.schema.fields import ConfigError, _v
 class StateSensingSchema:
     # the simulator's own sensing (simulator.position_noise, simulator.velocity_filter_tau)
     _target_: Optional[str] = None
+    predict: bool = False                # delay compensation over simulator.latency_steps
+    predict_drift: str = _v(choices=("none", "measured"))
 
 
 # upper bounds: a camera's real range, far beyond: a 12-bit sensor reads at most 4095 DN, a full
@@ -62,3 +64,5 @@ class CameraSensingSchema:
     accel_sigma: float = _v(gt=0, le=1e7, unit="px/s^2")
     meas_sigma: float = _v(gt=0, le=1e4, unit="px")
     save_frames: bool = False
+    predict: bool = True                 # delay compensation over latency + simulator.latency_steps
+    predict_drift: str = _v(choices=("none", "measured"))

@@ -4,7 +4,9 @@ microscope image (`micropush.sensing.render`) and read by the tracker (`micropus
 The frame shows the scene `latency` frames ago (the camera-to-controller delay), blurred over the
 exposure; a frame is lost with probability `drop`. The tracker reads only the crops it needs, which
 the microscope renders alone (the same pixels as the whole frame's); the controller sees the
-tracker's estimate predicted `latency` frames ahead, and its velocity. Units: px, s, px/s.
+tracker's estimate predicted `latency` frames ahead at constant velocity, and its velocity; with
+`predict`, the estimate at the frame's capture, which the delay predictor
+(`micropush.sensing.predictor`) carries ahead over the commands in flight. Units: px, s, px/s.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ class CameraSensing:
         drop: probability that a frame is lost.
         save_frames: keep every rendered frame in `frames` (to save them; costs a whole-frame
             render each step).
+        predict: report the estimate at capture (`capture_lag` = latency frames old) for the
+            plant's delay predictor; False: predicted `latency` frames at constant velocity here.
+        predict_drift: the predictor's drift model ("none", "measured"; `micropush.build.build_predictor`).
         Others: the tracker's (`Tracker`): locator, crop, robot_depth, cell_depth, search_after,
             accel_sigma, meas_sigma.
     """
@@ -36,7 +41,7 @@ class CameraSensing:
     def __init__(self, microscope: Microscope, *, frame_rate: float, latency: int, drop: float,
                  locator: str, crop: int, robot_depth: float, cell_depth: float,
                  search_after: int, accel_sigma: float, meas_sigma: float,
-                 save_frames: bool):
+                 save_frames: bool, predict: bool, predict_drift: str):
         self.microscope = microscope
         self.frame_rate, self.latency, self.drop = float(frame_rate), int(latency), float(drop)
         self.tracking = {"locator": locator, "crop": int(crop), "robot_depth": float(robot_depth),
@@ -45,6 +50,8 @@ class CameraSensing:
         if locator not in LOCATORS:
             raise ValueError(f"sensing.locator={locator!r} is not allowed: use one of {', '.join(LOCATORS)}")
         self.save_frames = bool(save_frames)
+        self.predict, self.predict_drift = bool(predict), str(predict_drift)
+        self.capture_lag = self.latency if self.predict else 0  # frames between what it reports and now
         self.frames: list[np.ndarray] = []
         self.tracker: Tracker | None = None
 
@@ -85,9 +92,12 @@ class CameraSensing:
         else:
             ok = self.tracker.step(lambda box: ms.render(scene, params, box), lambda: ms.render(scene, params))
         p_r, v_r, p_c, v_c = self.tracker.estimate(self.latency)
-        # what the controller sees against what is true now (the latency's prediction included)
+        # the tracker's estimate carried to now at constant velocity against what is true now
+        # (the tracking account, whichever estimate the controller is given)
         self._errors["robot"].append(((p_r[0] - rx) ** 2 + (p_r[1] - ry) ** 2) ** 0.5)
         self._errors["cell"].append(((p_c[0] - cx) ** 2 + (p_c[1] - cy) ** 2) ** 0.5)
+        if self.predict:
+            p_r, v_r, p_c, v_c = self.tracker.estimate(0)
         self._missed["robot"] += not ok["robot"]
         self._missed["cell"] += not ok["cell"]
         return Seen((float(p_r[0]), float(p_r[1])), (float(p_c[0]), float(p_c[1])),

@@ -28,6 +28,8 @@ class StateSensing:
         velocity_filter_tau: the velocity filter's time constant (s).
     """
 
+    capture_lag = 0  # frames between what it reports and now: none, it sees the present
+
     def __init__(self, position_noise: float, velocity_filter_tau: float):
         self.sigma_p, self.tau = float(position_noise), float(velocity_filter_tau)
         self.filter: VelocityFilter | None = None

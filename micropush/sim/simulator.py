@@ -64,6 +64,9 @@ class Simulator:
         speed_map: a calibrated rolling speed against frequency ({freq_hz, speed_px_s} lists, a
             monotone table; `micropush.sim.actuation.SpeedMap`) in place of the proportional k_f;
             None: v = k_f f.
+        predictor: delay compensation (`micropush.sensing.predictor.DelayPredictor`): the seen
+            state carried through the sensing's capture lag and the actuator's latency over the
+            commands in flight; None: the controller sees the sensing's estimate as it is.
     """
 
     def __init__(
@@ -96,6 +99,7 @@ class Simulator:
         latency_steps: int,
         speed_map: dict | None,
         sensing=None,
+        predictor=None,
     ):
         self.flow = flow if flow is not None else NoFlow()
         self.dt, self.n_sub = float(dt), int(n_sub)
@@ -112,6 +116,7 @@ class Simulator:
         self.contact_gap = float(contact_gap)
         self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps, speed_map)
         self.sensing = sensing if sensing is not None else StateSensing(position_noise, velocity_filter_tau)
+        self.predictor = predictor
 
         self.set_interval(self.dt, self.n_sub)
         self._brown: NormalStream | None = None
@@ -225,6 +230,8 @@ class Simulator:
         self.steps = 0
         self.n_touch = self.n_stick = self.n_slip = 0  # substep counters of contact regimes
         self.sensing.reset(sense_rng, self)
+        if self.predictor is not None:  # the latency drawn for this episode (draw_plant) included
+            self.predictor.reset(self.sensing.capture_lag + self.actuator.latency_steps * self.predictor.actuator, self.dt)
         self.measure(first=True)
         return self.observe()
 
@@ -361,8 +368,14 @@ class Simulator:
     # ------------------------------------------------------------------ sensing
     def measure(self, first: bool = False) -> None:
         """Take this step's measurement through `sensing` (`first`: start its estimator afresh,
-        zero velocities). `step` and `reset` call it."""
-        self._seen = self.sensing.measure(self.rx, self.ry, self.cx, self.cy, first)
+        zero velocities), kept as `measured`; the controller's view is it carried by the
+        predictor, where there is one. `step` and `reset` call it."""
+        seen = self.measured = self.sensing.measure(self.rx, self.ry, self.cx, self.cy, first)
+        if self.predictor is not None:
+            if not first:
+                self.predictor.record(self.actuator.u_sent)
+            seen = self.predictor.predict(seen, self.flow.speed)
+        self._seen = seen
 
     def observe(self) -> Observation:
         """The controllers' view of the current step."""
