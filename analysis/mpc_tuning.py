@@ -48,9 +48,16 @@ REFERENCES = {"mpc": {"mpc": "paper-flow MPC (mpc.yaml)", "mpc_stress": "shipped
 WHAT = {"mpc": "the nominal MPC's", "pid": "the PID's"}
 
 
-def draw(roots, tables: Path | None, references=(), controller: str = "mpc") -> pd.DataFrame:
+# where each tuning ran, and the file that ships its rank 1
+CONDITIONS = {"stress": ("the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode)", "{c}_stress"),
+              "rig": ("the rig's conditions (clover, the camera at 24 fps with its delay predictor, latency ~ 0-3 "
+                      "frames and flow scale ~ U[1, 2.5] per episode)", "{c}_rig")}
+
+
+def draw(roots, tables: Path | None, references=(), controller: str = "mpc", condition: str = "stress") -> pd.DataFrame:
     """The table of `controller`'s tuning into `tables` (None: not written), the trials of `roots`
-    and then the controllers of REFERENCES found in `references`; returns it."""
+    and then the controllers of REFERENCES found in `references`; returns it. `condition`: a key
+    of CONDITIONS, where the trials ran."""
     params = PARAMS[controller]
     t = trials(collect(*roots), controller)
     shown = t.head(SHOWN).copy()
@@ -64,14 +71,18 @@ def draw(roots, tables: Path | None, references=(), controller: str = "mpc") -> 
     shown = shown.drop(columns=["success_lo", "success_hi"])
     for col in ("score", "cte", *params):
         shown[col] = [f"{v:.4g}" if col == "weight_smooth" else f"{v:.3f}" for v in shown[col]]
+    where, shipped = CONDITIONS[condition]
     note = (f"The {SHOWN} best of {len(t)} Optuna trials (TPE, seed 0) of {WHAT[controller]} parameters on validation "
-            "seeds 1000-1049 under the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode). "
+            f"seeds 1000-1049 under {where}. "
             "score: success - 0.01 x mean |CTE| (px), what the sweep maximised; success: mean [95% percentile-bootstrap "
-            f"CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/{controller}_stress.yaml. "
-            f"The last rows: the {controller.upper()} with its paper-flow parameters and with the shipped tuning on the same "
-            "episodes (experiment=mpc_reference).")
+            f"CI over the seeds]; cte: whole-episode mean |CTE| (px). Rank 1 is conf/controller/"
+            f"{shipped.format(c=controller)}.yaml.")
+    if references:
+        note += (f" The last rows: the {controller.upper()} with its paper-flow parameters and with the shipped tuning on "
+                 "the same episodes (experiment=mpc_reference).")
     if tables is not None:
-        write(shown, tables / f"{controller}_tuning", note)
+        write(shown, tables / (f"{controller}_tuning" if condition == "stress" else f"{controller}_{condition}_tuning"),
+              note)
     return shown
 
 
@@ -82,6 +93,12 @@ STUDIES = (
     Study("pid_tuning", "the PID's own parameters tuned under the stress randomisation (Optuna trials, the MPC's budget)",
           tables=lambda results, out: draw([results / "pid_tuning"], out, [results / "mpc_reference"], controller="pid"),
           sweep="runs/pid_tuning", publish=Publish(format="parquet"), blas_pin=True, needs=("mpc_reference",)),
+    Study("rig_mpc_tuning", "the nominal MPC's parameters tuned at the rig's conditions: 24 fps camera, 0-3 frames late",
+          tables=lambda results, out: draw([results / "rig_mpc_tuning"], out, controller="mpc", condition="rig"),
+          sweep="runs/rig_mpc_tuning", publish=Publish(format="parquet"), blas_pin=True),
+    Study("rig_pid_tuning", "the PID's parameters tuned at the rig's conditions: 24 fps camera, 0-3 frames late",
+          tables=lambda results, out: draw([results / "rig_pid_tuning"], out, controller="pid", condition="rig"),
+          sweep="runs/rig_pid_tuning", publish=Publish(format="parquet"), blas_pin=True),
     Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
           sweep="runs/mpc_reference", publish=Publish(keep="controller"), blas_pin=True),
 )

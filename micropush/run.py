@@ -232,6 +232,8 @@ def off_grid_dir(args: list[str]) -> list[str]:
 
     from micropush import study_grid
 
+    if any(a.startswith("-") and a not in ("-m", "--multirun") for a in args):
+        return args  # Hydra's inspection flags (--cfg job, --help): nothing runs
     plain = [a for a in args if not a.startswith("-")]
     parsed = OverridesParser.create().parse_overrides(plain)
     keys = {o.get_key_element().lstrip("+~"): o for o in parsed}

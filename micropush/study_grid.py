@@ -34,13 +34,29 @@ def _key(override) -> str:
 
 
 @lru_cache(maxsize=None)
+def _hydra_node(experiment: str):
+    """The experiment's composed `hydra` node (its defaults included: an experiment built on
+    another's sweep, as calibration_mpc_tuning on mpc_tuning)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    overrides = [f"experiment={experiment}"]
+    if GlobalHydra.instance().is_initialized():  # inside a Hydra app: its own loader composes
+        cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    else:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    params = cfg.hydra.sweeper.get("params")
+    return (OmegaConf.to_container(params) if params else {}), str(cfg.hydra.sweep.dir)
+
+
+@lru_cache(maxsize=None)
 def grid(experiment: str) -> dict[str, tuple[str, ...] | None]:
     """Each key the experiment sweeps -> the values it sweeps (a group's glob resolved against the
     group's options), or None where any value is on the grid (an Optuna interval)."""
-    path = Path(CONF_DIR) / "experiment" / f"{experiment}.yaml"
-    params = OmegaConf.select(OmegaConf.load(path), "hydra.sweeper.params") or {}
+    params = _hydra_node(experiment)[0]
     out: dict[str, tuple[str, ...] | None] = {}
-    for key, spec in OmegaConf.to_container(params).items():
+    for key, spec in params.items():
         name = key.lstrip("+~")
         text = str(spec).strip()
         if text.startswith("glob("):
@@ -57,8 +73,7 @@ def grid(experiment: str) -> dict[str, tuple[str, ...] | None]:
 
 def sweep_dir(experiment: str) -> str:
     """Where the experiment's sweep writes (its hydra.sweep.dir)."""
-    path = Path(CONF_DIR) / "experiment" / f"{experiment}.yaml"
-    return str(OmegaConf.select(OmegaConf.load(path), "hydra.sweep.dir"))
+    return _hydra_node(experiment)[1]
 
 
 def experiments_writing(directory: str) -> list[str]:
