@@ -47,8 +47,9 @@ mutants: $(STAMP) ## mutation check: apply each one-line bug of tests/mutants.py
 test-slurm: $(STAMP) ## a real single-node SLURM (installs slurm-wlm + munge with apt, as root), a two-job multirun through submitit; not in make test
 	bash tests/slurm/run.sh
 
-bench: $(STAMP) ## benchmarks: simulator steps/s, MPC step vs plain cvxpy, the camera per frame vs state sensing, the calibration replay vs the simulator, SAC training vs SB3, train=sac vs fast vs lean, the served controller's round trip vs a no-op server
+bench: $(STAMP) ## benchmarks: simulator steps/s and the delay predictor, the drift observer, MPC step vs plain cvxpy, the camera per frame vs state sensing, the calibration replay vs the simulator, SAC training vs SB3, train=sac vs fast vs lean, the served controller's round trip vs a no-op server
 	$(BIN)/python bench/sim_step.py
+	$(BIN)/python bench/drift_observer.py
 	$(BIN)/python bench/mpc_step.py
 	$(BIN)/python bench/camera_frame.py
 	$(BIN)/python bench/calibration_replay.py

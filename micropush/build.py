@@ -48,7 +48,7 @@ def check_sensing(cfg: DictConfig) -> None:
     control_step(cfg)
     ms, sim = sensing.microscope, cfg.simulator
     from micropush.sensing.tracker import min_crop
-    from micropush.task.curves import UM_PER_PX
+    from micropush.units import UM_PER_PX
 
     scale = UM_PER_PX / float(ms.px_size)
     need = 2.0 * float(sim.half_extent) * scale
@@ -70,7 +70,7 @@ def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: An
     check_sensing(cfg)
     step = control_step(cfg)
     sensing = instantiate(cfg.sensing) if cfg.get("sensing") is not None and cfg.sensing.get("_target_") else None
-    sim = instantiate(cfg.simulator, flow=flow, sensing=sensing, predictor=build_predictor(cfg),
+    sim = instantiate(cfg.simulator, flow=flow, sensing=sensing, predictor=build_predictor(cfg), observer=build_observer(cfg),
                       **{k: v for k, v in step.items() if k != "max_steps"})
     waypoints = instantiate(curve)
     check_in_workspace(waypoints, cfg, curve)
@@ -100,6 +100,20 @@ def build_predictor(cfg: DictConfig, model: NominalModel | None = None):
     substeps = int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
     return DelayPredictor(model.contact_distance, float(cfg.simulator.touch_gap), model.weights, model.tau_act, substeps,
                           drift, actuator=actuator)
+
+
+def build_observer(cfg: DictConfig, model: NominalModel | None = None):
+    """The drift observer of `cfg.sensing.observe_drift` (None where it is off), on the controller's
+    nominal model (`model`, else the run's): its channel, couplings, push weights and lag."""
+    sensing = cfg.get("sensing")
+    if sensing is None or not sensing.get("observe_drift", False):
+        return None
+    from micropush.sensing.observer import DriftObserver
+
+    model = nominal_model(cfg) if model is None else model
+    substeps = int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
+    return DriftObserver(model.channel, model.flow_coupling_robot, model.flow_coupling_cell, model.weights,
+                         model.tau_act, substeps, float(sensing.observer_tau))
 
 
 # a curve must be this many reach radii across (its larger half-size): smaller, and its laps are won

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from micropush.rig import magscope, recording
-from micropush.task.curves import UM_PER_PX
+from micropush.units import UM_PER_PX
 
 
 def parser() -> argparse.ArgumentParser:

@@ -13,6 +13,7 @@ Units: px, s, px/s, rad.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
@@ -31,6 +32,8 @@ class Observation:
         flow_speed: measured centreline speed (px/s); controllers use it only if configured to.
         robot_ok, cell_ok: the object was detected in this step's measurement (a camera can miss
             one; then its position is the estimator's prediction).
+        flow_estimate: the drift observer's estimate of the centreline speed (px/s;
+            `micropush.sensing.observer`), NaN where no observer runs.
     """
 
     t: float
@@ -42,6 +45,7 @@ class Observation:
     flow_speed: float
     robot_ok: bool = True
     cell_ok: bool = True
+    flow_estimate: float = math.nan
 
 
 class TrueState(NamedTuple):  # a tuple: made at every step, so cheap to make

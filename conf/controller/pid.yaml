@@ -23,3 +23,4 @@ orbit_angle_deg: 40.0     # misalignment beyond which the robot goes round the c
 clearance: 4.0            # surface gap of the way round, px
 orbit_gain: 10.0          # gain toward the next point on the way round, 1/s
 orbit_step_deg: 40.0      # arc look-ahead on the way round, deg
+drift_feedforward: false  # true: the drift observer's estimate fed forward (needs sensing.observe_drift=true)

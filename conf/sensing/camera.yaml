@@ -21,6 +21,8 @@ meas_sigma: 0.15        # px, its measurement noise
 predict: true           # delay compensation: the estimate at capture carried over latency + simulator.latency_steps
                         # through the commands in flight (model.md 5b); false: constant velocity over latency only
 predict_drift: none     # measured: the predictor adds the flow's drift on the robot from the measured centreline speed
+observe_drift: false    # true: the drift observer's centreline-speed estimate in the observation (flow_estimate; model.md 5c)
+observer_tau: 0.5       # s, the observer's time constant
 save_frames: false      # write every frame it rendered as PNGs: <run dir>/frames/seed_<seed>/frame_<k>.png
 microscope:
   _target_: micropush.sensing.render.Microscope

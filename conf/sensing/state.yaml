@@ -8,3 +8,5 @@ defaults:
 _target_: null
 predict: false          # true: the seen state carried over simulator.latency_steps (the commands in flight; model.md 5b)
 predict_drift: none     # measured: the predictor adds the flow's drift on the robot from the measured centreline speed
+observe_drift: false    # true: the drift observer's centreline-speed estimate in the observation (flow_estimate; model.md 5c)
+observer_tau: 0.5       # s, the observer's time constant

@@ -12,7 +12,9 @@ convex problem (`PushProblem`) and applies the first command of the plan:
   along the sensed normal, its reference runs along the waypoints ahead at `v_ref` scaled by the
   alignment gate, and the robot is kept behind it on the line to the goal, p_c - (a_r + a_c) d.
 
-`flow_model: measured` uses the measured centreline speed: the drifts enter the predictions, and,
+`flow_model: measured` uses the measured centreline speed (`observed`: the drift observer's
+estimate of it, `micropush.sensing.observer`, what a rig without a flow sensor has): the drifts
+enter the predictions, and,
 because a frozen normal cannot turn the push, the push direction itself is turned so that the
 cell's velocity, drift included, points at the goal. `flow_model: none` is the paper's nominal MPC.
 
@@ -38,7 +40,7 @@ from micropush.sensing.state import Seen
 from micropush.sim.actuation import envelope
 from micropush.task.pushing import TaskObservation
 
-FLOW_MODELS = ("none", "measured")
+FLOW_MODELS = ("none", "measured", "observed")
 
 
 def flow_aware_direction(to_goal: np.ndarray, drift: np.ndarray, push_speed: float) -> np.ndarray:
@@ -87,7 +89,8 @@ class MPCController(Controller):
         gate_deg, orbit_angle_deg, clearance, orbit_step_deg: the push gate and going round, as in
             the PID (deg, px).
         contact_gap: sensed gap below which the controller reports contact and pushes (px).
-        flow_model: "none" or "measured".
+        flow_model: "none", "measured" (the measured centreline speed) or "observed" (the drift
+            observer's estimate; a run without the observer is refused).
         fast_path: solve with `CondensedFastPath` (True) or through cvxpy's `solve` (False).
         delay_aware: the commands it sent in the last model.latency_steps steps are fixed inputs
             of its prediction: they are applied before its next command acts. With its linear
@@ -151,14 +154,14 @@ class MPCController(Controller):
                     "tol_feas": solver_tol}
         self.solver_opts = settings
         self.fast = CondensedFastPath(self.problem, settings) if fast_path else None
-        self.pid = PIDController(model=model, tuned_dt=tuned_dt, **fallback, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
+        self.pid = PIDController(model=model, tuned_dt=tuned_dt, **fallback, drift_feedforward=False, gate_deg=gate_deg, orbit_angle_deg=orbit_angle_deg,
                                  clearance=clearance, orbit_step_deg=orbit_step_deg)
         self.contact = False
         self.delay_aware = bool(delay_aware)
         self.latency = int(model.latency_steps) if self.delay_aware else 0
         # its own push model over the pending commands, the lag stepped once a step (it knows no substeps)
         self._pending = DelayPredictor(self.R, self.contact_gap, (self.w_r, self.w_c), model.tau_act, 1,
-                                       self._drift if flow_model == "measured" else None)
+                                       self._drift if flow_model != "none" else None)
         # constants of every step (tuples: read-only), built once, not per call
         self._steps = np.arange(1, self.H + 1)
         self._ahead = np.arange(self.path_points)
@@ -189,10 +192,14 @@ class MPCController(Controller):
 
     # ------------------------------------------------------------------ references
     def drifts(self, obs: TaskObservation) -> tuple[np.ndarray, np.ndarray]:
-        """Predicted flow drift of robot and cell (px/s) from the measured centreline speed."""
+        """Predicted flow drift of robot and cell (px/s) from the measured (or observed) centreline speed."""
         if self.flow_model == "none":
             return self._zeros2_values, self._zeros2_values
-        return self.model.drifts(obs.flow_speed, obs.p_r, obs.p_c)
+        return self.model.drifts(self.flow_speed(obs), obs.p_r, obs.p_c)
+
+    def flow_speed(self, obs: TaskObservation) -> float:
+        """The centreline speed its flow model reads (px/s)."""
+        return obs.flow_estimate if self.flow_model == "observed" else obs.flow_speed
 
     def path(self, obs: TaskObservation) -> tuple[list, list]:
         """The polyline p_c -> g_k -> g_k+1 -> ... (`path_points` waypoints) as [x, y] rows and its
@@ -265,7 +272,7 @@ class MPCController(Controller):
             path = self._path(cx, cy)
             ax, ay = self.path_point(path, self.aim_distance)
             tx, ty = ax - cx, ay - cy
-        if self.flow_model == "measured":
+        if self.flow_model != "none":
             dx, dy = flow_aware_direction(np.array((tx, ty)), v_c, self.w_c * self.v_max).tolist()
         else:
             norm = math.hypot(tx, ty)
@@ -326,7 +333,7 @@ class MPCController(Controller):
 
     def act(self, obs: TaskObservation) -> np.ndarray:
         if self.latency:  # from the state its pending commands lead to
-            ahead = self._pending.predict(Seen(obs.p_r, obs.p_c, obs.v_r, obs.v_c), obs.flow_speed)
+            ahead = self._pending.predict(Seen(obs.p_r, obs.p_c, obs.v_r, obs.v_c), self.flow_speed(obs))
             obs = replace(obs, p_r=np.array(ahead.p_r), p_c=np.array(ahead.p_c), v_r=np.array(ahead.v_r),
                           v_c=np.array(ahead.v_c))
         u = self._act(obs)

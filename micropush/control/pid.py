@@ -52,6 +52,9 @@ class PIDController(Controller):
         orbit_angle_deg: misalignment beyond which the robot goes round the cell (deg).
         clearance: surface gap of the way round (px).
         orbit_gain: proportional gain toward the next point on the way round (1/s).
+        drift_feedforward: add the flow's drift on the cell less its drift on the robot, from the
+            drift observer's centreline-speed estimate (`flow_estimate`) through the nominal drift
+            model: the robot then follows the cell's drift instead of its own.
     """
 
     def __init__(
@@ -69,8 +72,10 @@ class PIDController(Controller):
         clearance: float,
         orbit_gain: float,
         orbit_step_deg: float,
+        drift_feedforward: bool,
     ):
         super().__init__()
+        self.drift_feedforward = bool(drift_feedforward)
         self.model = model
         self.R = model.contact_distance
         self.v_max, self.v_push = float(model.v_max), float(v_push)
@@ -104,6 +109,9 @@ class PIDController(Controller):
             self.integral = np.clip(self.integral + err * self.dt, -self.integral_limit, self.integral_limit)
             speed = self.v_push * alignment_gate(angle, self.gate)
             u = speed * d + self.kp * err + self.ki * self.integral + self.kd * (obs.v_c - obs.v_r)
+        if self.drift_feedforward and math.isfinite(obs.flow_estimate):
+            d_r, d_c = self.model.drifts(obs.flow_estimate, p_r, p_c)
+            u = u + (d_c - d_r)
         n = math.hypot(u[0], u[1])
         if n > self.v_max:
             u = u * (self.v_max / n)

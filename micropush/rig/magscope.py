@@ -31,14 +31,14 @@ import numpy as np
 import pandas as pd
 
 from micropush.rig.recording import RecordingError
-from micropush.task.curves import UM_PER_PX
+from micropush.units import UM_PER_PX
 
 ACTIONS = "Magnetic Field Actions"
 ACTION_COLUMNS = ("Frame", "Bx", "By", "Bz", "Alpha", "Gamma", "Rolling Frequency", "Psi", "Gradient?",
                   "Acoustic Frequency", "Sensor Bx", "Sensor By", "Sensor Bz")
 TRACK_COLUMNS = ("Frame", "Times", "Pos X", "Pos Y", "Vel X", "Vel Y", "Vel Mag", "Blur", "Area", "Avg Area",
                  "Cropped X", "Cropped Y", "Cropped W", "Cropped H", "Stuck?", "Path X", "Path Y")
-RIG_UM_PER_PX = 0.345  # the lab's camera: 3.45 um pixels behind a 10x objective (docs/rig.md)
+RIG_UM_PER_PX = UM_PER_PX  # the lab's camera: 3.45 um pixels behind a 10x objective (docs/rig.md)
 MAX_VALUE = 1e12       # no cell of a frame, time, position (px, um), angle or frequency lies beyond this
 JUMP_PX = 100.0        # a displacement per frame (image px) no tracked object makes, where no crop is recorded
 

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from micropush.atomic import atomic, write_atomic
-from micropush.task.curves import UM_PER_PX
+from micropush.units import UM_PER_PX
 
 COLUMNS = ("t", "frame", "robot_x", "robot_y", "cell_x", "cell_y", "robot_ok", "cell_ok", "heading", "freq")
 # robot_track: which tracked object the robot's row is (a MagScope sheet's name passes to another

@@ -101,6 +101,16 @@ def check_across(cfg: DictConfig) -> None:
         raise ConfigError(f"simulator.latency_steps={cfg.simulator.latency_steps} is not allowed: must be < "
                           f"task.max_steps={cfg.task.max_steps} (a command would never arrive within the episode)")
     sensing = cfg.get("sensing")
+    controller = cfg.get("controller")
+    if controller is not None:
+        nominal = controller.get("mpc") if controller.get("mpc") is not None else controller
+        wants = [k for k, v in (("flow_model", nominal.get("flow_model") == "observed"),
+                                ("drift_feedforward", bool(controller.get("drift_feedforward", False)))) if v]
+        if wants and not (sensing is not None and sensing.get("observe_drift", False)):
+            key = f"controller.{'mpc.' if nominal is not controller and wants[0] == 'flow_model' else ''}{wants[0]}"
+            value = "observed" if wants[0] == "flow_model" else "true"
+            raise ConfigError(f"{key}={value} is not allowed without the drift observer: it reads its estimate "
+                              "(pass sensing.observe_drift=true)")
     if sensing is not None and sensing.get("latency") is not None and "task" in cfg and "simulator" in cfg:
         # the camera's frames late and the coil's steps: what the predictor carries, within the episode
         dt, rate = float(cfg.simulator.dt), float(sensing.frame_rate)

@@ -51,6 +51,7 @@ class PIDSchema(PIDGainsSchema):
     orbit_angle_deg: float = _v(gt=0, le=180, unit="deg")
     clearance: float = _v(ge=0, unit="px")
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
+    drift_feedforward: bool = False
 
 
 @dataclass
@@ -96,7 +97,7 @@ class MPCSchema:
     clearance: float = _v(ge=0, unit="px")
     orbit_step_deg: float = _v(gt=0, le=180, unit="deg")
     contact_gap: float = _v(ge=0, unit="px")
-    flow_model: str = _v(choices=("none", "measured"))
+    flow_model: str = _v(choices=("none", "measured", "observed"))
     fast_path: bool = MISSING
     delay_aware: bool = False
     solver_max_iter: int = _v(ge=1, le=100_000)

@@ -16,6 +16,8 @@ class StateSensingSchema:
     _target_: Optional[str] = None
     predict: bool = False                # delay compensation over simulator.latency_steps
     predict_drift: str = _v(choices=("none", "measured"))
+    observe_drift: bool = False          # the drift observer's flow_estimate in the observation
+    observer_tau: float = _v(gt=0, le=100, unit="s")
 
 
 # upper bounds: a camera's real range, far beyond: a 12-bit sensor reads at most 4095 DN, a full
@@ -66,3 +68,5 @@ class CameraSensingSchema:
     save_frames: bool = False
     predict: bool = True                 # delay compensation over latency + simulator.latency_steps
     predict_drift: str = _v(choices=("none", "measured"))
+    observe_drift: bool = False
+    observer_tau: float = _v(gt=0, le=100, unit="s")

@@ -34,6 +34,7 @@ class CameraSensing:
         predict: report the estimate at capture (`capture_lag` = latency frames old) for the
             plant's delay predictor; False: predicted `latency` frames at constant velocity here.
         predict_drift: the predictor's drift model ("none", "measured"; `micropush.build.build_predictor`).
+        observe_drift, observer_tau: the plant's drift observer (`micropush.build.build_observer`).
         Others: the tracker's (`Tracker`): locator, crop, robot_depth, cell_depth, search_after,
             accel_sigma, meas_sigma.
     """
@@ -41,7 +42,8 @@ class CameraSensing:
     def __init__(self, microscope: Microscope, *, frame_rate: float, latency: int, drop: float,
                  locator: str, crop: int, robot_depth: float, cell_depth: float,
                  search_after: int, accel_sigma: float, meas_sigma: float,
-                 save_frames: bool, predict: bool, predict_drift: str):
+                 save_frames: bool, predict: bool, predict_drift: str, observe_drift: bool,
+                 observer_tau: float):
         self.microscope = microscope
         self.frame_rate, self.latency, self.drop = float(frame_rate), int(latency), float(drop)
         self.tracking = {"locator": locator, "crop": int(crop), "robot_depth": float(robot_depth),

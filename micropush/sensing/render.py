@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy.special import erfc
 
-from micropush.task.curves import UM_PER_PX  # the simulator's px (docs/model.md)
+from micropush.units import UM_PER_PX  # the simulator's px (docs/model.md)
 
 SQRT2 = math.sqrt(2.0)
 

@@ -64,6 +64,9 @@ class Simulator:
         speed_map: a calibrated rolling speed against frequency ({freq_hz, speed_px_s} lists, a
             monotone table; `micropush.sim.actuation.SpeedMap`) in place of the proportional k_f;
             None: v = k_f f.
+        observer: the drift observer (`micropush.sensing.observer.DriftObserver`) on what the
+            sensing measured and the commands applied: `flow_estimate` in the observation; None:
+            NaN there.
         predictor: delay compensation (`micropush.sensing.predictor.DelayPredictor`): the seen
             state carried through the sensing's capture lag and the actuator's latency over the
             commands in flight; None: the controller sees the sensing's estimate as it is.
@@ -100,6 +103,7 @@ class Simulator:
         speed_map: dict | None,
         sensing=None,
         predictor=None,
+        observer=None,
     ):
         self.flow = flow if flow is not None else NoFlow()
         self.dt, self.n_sub = float(dt), int(n_sub)
@@ -117,6 +121,7 @@ class Simulator:
         self.actuator = Actuator(self.v_max, self.envelope_eps, self.k_f, latency_steps, speed_map)
         self.sensing = sensing if sensing is not None else StateSensing(position_noise, velocity_filter_tau)
         self.predictor = predictor
+        self.observer = observer
 
         self.set_interval(self.dt, self.n_sub)
         self._brown: NormalStream | None = None
@@ -230,6 +235,8 @@ class Simulator:
         self.steps = 0
         self.n_touch = self.n_stick = self.n_slip = 0  # substep counters of contact regimes
         self.sensing.reset(sense_rng, self)
+        if self.observer is not None:
+            self.observer.reset(self.dt, self.sensing.capture_lag)
         if self.predictor is not None:  # the latency drawn for this episode (draw_plant) included
             self.predictor.reset(self.sensing.capture_lag + self.actuator.latency_steps * self.predictor.actuator, self.dt)
         self.measure(first=True)
@@ -371,6 +378,8 @@ class Simulator:
         zero velocities), kept as `measured`; the controller's view is it carried by the
         predictor, where there is one. `step` and `reset` call it."""
         seen = self.measured = self.sensing.measure(self.rx, self.ry, self.cx, self.cy, first)
+        if self.observer is not None:
+            self.observer.update(seen.p_r, seen.p_c, self.actuator.u_applied, first)
         if self.predictor is not None:
             if not first:
                 self.predictor.record(self.actuator.u_sent)
@@ -390,4 +399,5 @@ class Simulator:
             flow_speed=self.flow.speed,
             robot_ok=seen.robot_ok,
             cell_ok=seen.cell_ok,
+            flow_estimate=self.observer.flow_speed if self.observer is not None else math.nan,
         )

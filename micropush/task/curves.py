@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from micropush.units import UM_PER_PX
+
 
 def _check_n(n_waypoints: int) -> int:
     if int(n_waypoints) != n_waypoints or n_waypoints < 3:
@@ -113,9 +115,6 @@ def resample(points: np.ndarray, n: int, closed: bool = True) -> np.ndarray:
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     s = np.linspace(0.0, cum[-1], n, endpoint=not closed)
     return np.stack([np.interp(s, cum, ring[:, 0]), np.interp(s, cum, ring[:, 1])], axis=1)
-
-
-UM_PER_PX = 0.345
 
 
 MAX_FILE_BYTES = 50_000_000

@@ -182,7 +182,7 @@ class PushingTask:
         o = self.plant.observe()
         return TaskObservation(
             t=o.t, p_r=o.p_r, p_c=o.p_c, v_r=o.v_r, v_c=o.v_c, heading=o.heading, flow_speed=o.flow_speed,
-            robot_ok=o.robot_ok, cell_ok=o.cell_ok, waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
+            robot_ok=o.robot_ok, cell_ok=o.cell_ok, flow_estimate=o.flow_estimate, waypoints=self.tracker.waypoints, tangents=self.tracker.tangents, index=self.tracker.index,
             closed=self.tracker.closed,
         )
 
