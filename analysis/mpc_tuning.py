@@ -50,6 +50,8 @@ WHAT = {"mpc": "the nominal MPC's", "pid": "the PID's"}
 
 # where each tuning ran, and the file that ships its rank 1
 CONDITIONS = {"stress": ("the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode)", "{c}_stress"),
+              "observed": ("the stress training's randomisation (clover, flow scale ~ U[1, 2.5] per episode), "
+                           "reading the drift observer's estimate", "{c}_observed"),
               "rig": ("the rig's conditions (clover, the camera at 24 fps with its delay predictor, latency ~ 0-3 "
                       "frames and flow scale ~ U[1, 2.5] per episode)", "{c}_rig")}
 
@@ -99,6 +101,12 @@ STUDIES = (
     Study("rig_pid_tuning", "the PID's parameters tuned at the rig's conditions: 24 fps camera, 0-3 frames late",
           tables=lambda results, out: draw([results / "rig_pid_tuning"], out, controller="pid", condition="rig"),
           sweep="runs/rig_pid_tuning", publish=Publish(format="parquet"), blas_pin=True),
+    Study("mpc_observed_tuning", "the MPC with the drift observer's estimate in its model, tuned under the stress randomisation",
+          tables=lambda results, out: draw([results / "mpc_observed_tuning"], out, controller="mpc", condition="observed"),
+          sweep="runs/mpc_observed_tuning", publish=Publish(format="parquet"), blas_pin=True),
+    Study("pid_observed_tuning", "the PID with the drift observer's estimate fed forward, tuned under the stress randomisation",
+          tables=lambda results, out: draw([results / "pid_observed_tuning"], out, controller="pid", condition="observed"),
+          sweep="runs/pid_observed_tuning", publish=Publish(format="parquet"), blas_pin=True),
     Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
           sweep="runs/mpc_reference", publish=Publish(keep="controller"), blas_pin=True),
 )
