@@ -27,6 +27,7 @@ from analysis.collect import RESULTS, collect
 from analysis.render import bars, ci_cells, facets, save, write
 from analysis.stats import bootstrap_ci, keyed_rng
 from analysis.study import Publish, Study, run_module
+from micropush.schema.calibration import FITTABLE
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 RESIDUALS = ("residual_s0", "residual_s1", "residual_s2")
@@ -43,8 +44,7 @@ RECIPES = {
     "tuned_mpc": ("MPC tuned on the calibrated plant", "nominal_mpc", None),
     "residual": ("ResRL-MPC trained on the calibrated plant (3 seeds)", "nominal_resrl", None),
 }
-FITTED_ORDER = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_coupling_robot", "flow_coupling_cell",
-                "mu_kinetic")
+FITTED_ORDER = FITTABLE  # the tables list the fitted quantities in the schema's order
 
 
 def pooled(episodes: pd.DataFrame) -> pd.DataFrame:

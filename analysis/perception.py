@@ -35,9 +35,10 @@ STATE = "view_state"
 
 
 def views(episodes: pd.DataFrame) -> pd.DataFrame:
-    """The episodes with `fps` (60 for state sensing, the control rate) and `latency` (frames)."""
+    """The episodes with `fps` (the control rate 1/simulator.dt for state sensing, the camera's
+    frame rate otherwise) and `latency` (frames)."""
     cam = episodes.perception != STATE
-    fps = np.where(cam, episodes.get("sensing.frame_rate", np.nan), 60.0)
+    fps = np.where(cam, episodes.get("sensing.frame_rate", np.nan), 1.0 / episodes["simulator.dt"].astype(float))
     lat = np.where(cam, episodes.get("sensing.latency", np.nan), 0.0)
     return episodes.assign(fps=fps.astype(float), latency=lat.astype(float), camera=cam)
 

@@ -35,7 +35,9 @@ def control_step(cfg: DictConfig) -> dict:
     if rate * dt > 1.0 - 1e-9:
         return {}
     frame = 1.0 / rate
-    return {"dt": frame, "n_sub": max(1, round(cfg.simulator.n_sub * frame / dt)),
+    from micropush.sim.simulator import substeps_for
+
+    return {"dt": frame, "n_sub": substeps_for(frame, dt, int(cfg.simulator.n_sub)),
             "max_steps": max(1, round(cfg.task.max_steps * dt / frame))}
 
 

@@ -40,7 +40,9 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from micropush.config import CONF_DIR, one_line
+from micropush.schema.calibration import CONTINUOUS_SIMULATOR_KEYS
 from micropush.schema.fields import ConfigError
+from micropush.sim.simulator import substeps_for
 
 # the flow quantities: from the motion, a flow coupling is seen only times the flow it multiplies
 FLOW = ("flow_coupling_robot", "flow_coupling_cell", "flow_scale")
@@ -291,14 +293,13 @@ def run(cfg: DictConfig) -> dict:
         sim["half_extent"] = fov
         notes.append(f"the workspace widened to half-extent {fov:g} px (the recordings' sidecar) to hold their positions")
     dt = tracks[0].dt
-    sim["n_sub"] = max(1, round(int(sim["n_sub"]) * dt / float(sim["dt"])))
+    sim["n_sub"] = substeps_for(dt, float(sim["dt"]), int(sim["n_sub"]))
     if sim["n_sub"] > MAX_SUBSTEPS:  # each rollout holds (horizon, substeps, 4, windows) draws
         raise CalibrationError(f"recordings at {1 / dt:.3g} fps are not allowed: each frame would take {sim['n_sub']} "
                                f"substeps of the simulator's (at most {MAX_SUBSTEPS}); a recording for a fit runs at "
                                f"{sim['n_sub'] / dt / MAX_SUBSTEPS:.3g} fps or more")
     fixed = Fixed.from_simulator(sim, channel)
-    nominal = {k: float(sim[k]) for k in ("gain_factor", "tau_act", "mobility_ratio", "flow_coupling_robot",
-                                           "flow_coupling_cell", "mu_static", "mu_kinetic")}
+    nominal = {k: float(sim[k]) for k in CONTINUOUS_SIMULATOR_KEYS}
     nominal["flow_scale"], nominal["latency_steps"] = 1.0, int(sim["latency_steps"])
     bounds = {k: (float(v[0]), float(v[1])) for k, v in cfg.calibration.bounds.items()}
     lat = bounds.get("latency_steps", (nominal["latency_steps"],) * 2)

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from micropush.rig import magscope, recording
+from micropush.sim.simulator import substeps_for
 from micropush.units import UM_PER_PX
 
 
@@ -125,7 +126,6 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
     if dts.min() < float(sim_cfg.dt) * (1 - 1e-9) / int(sim_cfg.n_sub):
         raise ValueError(f"the workbook's clock is not allowed for a replay: an interval of {dts.min():.3g} s, below the "
                          f"simulator's substep {float(sim_cfg.dt) / int(sim_cfg.n_sub):.3g} s")
-    sub = float(sim_cfg.dt) / int(sim_cfg.n_sub)  # the simulator's substep: each interval in as many as it needs
     sim = instantiate(sim_cfg, flow=instantiate(cfg.flow))
     robot_only = not rows.cell_ok.any()
     first = rows[rows.robot_ok & (rows.cell_ok | robot_only)]
@@ -153,7 +153,7 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
                     "cell_x": obs.p_c[0] if not robot_only else np.nan, "cell_y": obs.p_c[1] if not robot_only else np.nan,
                     "robot_ok": obs.robot_ok, "cell_ok": obs.cell_ok and not robot_only,
                     "heading": heading[k], "freq": freq[k], "flow_speed": sim.flow.speed})
-        sim.set_interval(float(dts[k]), max(1, math.ceil(dts[k] / sub - 1e-9)))
+        sim.set_interval(float(dts[k]), substeps_for(float(dts[k]), float(sim_cfg.dt), int(sim_cfg.n_sub)))
         sim.step(u)
         obs = sim.observe()
         if sim.non_finite():

@@ -102,3 +102,8 @@ class Plant(Protocol):
 
     def episode_stats(self) -> dict:
         """Columns the plant adds to an episode's row (a camera's tracking account), or {}."""
+
+    def draw_plant(self, ranges: dict, rng: np.random.Generator) -> dict:
+        """Draw the plant quantities of `ranges` ({name: (low, high)}: flow_scale, latency_steps,
+        gain_factor) for the next episodes from `rng`; returns the draw. A plant that cannot
+        (a rig) refuses in one line (ValueError)."""

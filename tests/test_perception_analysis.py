@@ -18,7 +18,8 @@ def episodes():
                     # the camera at 24 fps, 3 frames late, loses every seed the state run won with seed % 4 == 0
                     lost = view.endswith("lat3") and seed % 4 == 0
                     rows.append({"contender": contender, "flow.scale": scale, "perception": view, "seed": seed,
-                                 "sensing.frame_rate": fps, "sensing.latency": lat, "success": int(not lost),
+                                 "simulator.dt": 1 / 60, "sensing.frame_rate": fps, "sensing.latency": lat,
+                                 "success": int(not lost),
                                  "cte_mean": 1.0 + 0.1 * seed + (0.5 if view != STATE else 0.0) + 0 * rng.random()})
     return pd.DataFrame(rows)
 

@@ -11,3 +11,4 @@ perception:
 sensing:
   frame_rate: 24.0
   latency: 0
+  predict: false   # the constant-velocity prediction the study ran with (the delay predictor: docs/model.md)

@@ -27,10 +27,8 @@ import numpy as np
 from cmaes import CMA
 
 from micropush.calibration.replay import Replay
+from micropush.schema.calibration import LOG_SCALE
 from micropush.stats import percentile_interval
-
-# quantities searched on a log scale: ratios and gains, whose error is relative
-LOG_SCALE = ("gain_factor", "tau_act", "mobility_ratio", "flow_scale")
 
 
 @dataclass(frozen=True)

@@ -177,6 +177,10 @@ class WirePlant:
     def episode_stats(self) -> dict:
         return {}
 
+    def draw_plant(self, ranges: dict, rng: np.random.Generator) -> dict:
+        raise ValueError("task.plant_ranges is not allowed on a rig: its plant is what it is (serve with "
+                         "task.randomize=false and no plant draws)")
+
 
 def _flow(m: dict) -> float:
     return math.nan if m.get("flow_speed") is None else float(m["flow_speed"])

@@ -10,8 +10,15 @@ from omegaconf import MISSING, DictConfig
 
 from micropush.schema.fields import ConfigError, _opt, _v
 
-FITTABLE = ("gain_factor", "tau_act", "latency_steps", "mobility_ratio", "flow_coupling_robot", "flow_coupling_cell",
-            "mu_static", "mu_kinetic", "flow_scale")
+# every quantity a calibration can fit, declared once, with the scale its search runs on: "log" for
+# a ratio or gain (its error is relative), "integer" for the latency (enumerated), else "linear".
+# Each is a simulator key (its nominal value simulator.<name>) but flow_scale (nominal 1).
+SCALES = {"gain_factor": "log", "tau_act": "log", "latency_steps": "integer", "mobility_ratio": "log",
+          "flow_coupling_robot": "linear", "flow_coupling_cell": "linear", "mu_static": "linear", "mu_kinetic": "linear",
+          "flow_scale": "log"}
+FITTABLE = tuple(SCALES)
+LOG_SCALE = tuple(name for name, scale in SCALES.items() if scale == "log")
+CONTINUOUS_SIMULATOR_KEYS = tuple(n for n in FITTABLE if SCALES[n] != "integer" and n != "flow_scale")
 
 
 @dataclass
@@ -86,7 +93,7 @@ def check_fit(cfg: DictConfig) -> None:
             raise ConfigError(f"calibration.bounds.{name}=[{lo:g}, {hi:g}] is not allowed: it excludes the nominal "
                               f"value {nominal:g} (simulator.{name}, where the search starts)" if name != "flow_scale" else
                               f"calibration.bounds.flow_scale=[{lo:g}, {hi:g}] is not allowed: it excludes the nominal 1")
-        if name in ("gain_factor", "tau_act", "mobility_ratio", "flow_scale") and not lo > 0:
+        if name in LOG_SCALE and not lo > 0:
             raise ConfigError(f"calibration.bounds.{name}=[{lo:g}, {hi:g}] is not allowed: it is searched on a log "
                               "scale, so low must be > 0")
         if name == "latency_steps" and (lo != int(lo) or hi != int(hi) or lo < 0):

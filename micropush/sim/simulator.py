@@ -30,6 +30,14 @@ from micropush.sim.actuation import Actuator
 from micropush.sim.flow import Flow, NoFlow
 
 
+def substeps_for(interval: float, dt: float, n_sub: int) -> int:
+    """The physics substeps of a step of `interval` s for a plant configured with `n_sub` substeps
+    of its step `dt` s: the fewest that are no longer than its substep (at least one). The one rule
+    for every interval a plant is stepped over: a camera's frame, a recording's frame, each of a
+    recording's uneven intervals."""
+    return max(1, math.ceil(n_sub * interval / dt - 1e-9))
+
+
 def mobility_weights(mobility_ratio: float) -> tuple[float, float]:
     """(w_r, w_c) = (ratio / (1 + ratio), 1 / (1 + ratio)) for ratio = mu_r / mu_c: the shares of a
     removed normal approach speed taken by robot and cell (they sum to 1)."""
