@@ -29,7 +29,7 @@ from analysis.collect import collect, failed_jobs, swept  # noqa: E402
 from analysis.render import WRITTEN, bars, comparison_cells, comparison_legend, facets, save, write  # noqa: E402
 from analysis.stats import comparison  # noqa: E402
 from analysis.study import Publish, Study  # noqa: E402
-from micropush.scene import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
+from micropush.episode_figure import Geometry, Scene, reference  # noqa: E402  (the viewer's scene)
 from micropush.sim.channel import poiseuille_profile  # noqa: E402  (the one formula; no simulator)
 
 ORDER = swept("main_table", "controller")
@@ -90,7 +90,7 @@ def rollouts(tr: pd.DataFrame, e_max: float, out: Path, seed: int = 0) -> None:
 
 def snapshot(tr: pd.DataFrame, ep: pd.DataFrame, out: Path, curve: str = "clover", step: int = 600) -> None:
     """One instant of the first traced episode on `curve`, drawn by the viewer's scene
-    (micropush.scene) to the sizes in the episode's result row."""
+    (micropush.episode_figure) to the sizes in the episode's result row."""
     if curve not in set(tr.curve):
         curve = tr.curve.iloc[0]
     sub = tr[(tr.curve == curve) & (tr.seed == tr.seed.min())]

@@ -2,7 +2,7 @@
 same frames one episode at a time (its baseline), in one run.
 
 A fit evaluates a population of candidate plants on every rollout window of the recordings
-(micropush.calibration.replay.Replay); one "plant-frame" is one candidate advanced one frame in one
+(micropush.calibration.rollouts.Replay); one "plant-frame" is one candidate advanced one frame in one
 window. Measured on synthetic recordings (an excitation-like command sequence, the paper's flow
 recorded), with the calibration's defaults: windows of 30 frames, 4 Brownian samples, a population
 of 10; and without the samples (0), the motion the first fits used.
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from micropush.calibration.replay import Fixed, Replay, Track, windows
+from micropush.calibration.rollouts import Fixed, Replay, Track, windows
 from micropush.config import make, option_values
 from micropush.sim.flow import RecordedFlow
 

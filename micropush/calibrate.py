@@ -98,7 +98,7 @@ def conf_dir(cfg: DictConfig) -> Path:
 
 def load(paths, what: str):
     """The recordings as tracks, their sidecars, and whether each records the flow."""
-    from micropush.calibration.replay import track
+    from micropush.calibration.rollouts import track
     from micropush.rig import recording
 
     tracks, metas, flows = [], [], []
@@ -263,7 +263,7 @@ def run(cfg: DictConfig) -> dict:
 
     from micropush.calibration import fit as fitting
     from micropush.calibration import guess
-    from micropush.calibration.replay import Fixed, Replay, windows
+    from micropush.calibration.rollouts import Fixed, Replay, windows
 
     t0, c0 = time.perf_counter(), time.process_time()
     if cfg.split is not None:

@@ -21,7 +21,7 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from micropush import rundir, tracking
+from micropush import loggers, rundir
 from micropush.config import CONF_DIR, one_line
 from micropush.schema import ConfigError, register, validate
 from micropush.sweep_report import SweepReport
@@ -118,8 +118,8 @@ def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float 
         from micropush.resume_store import ResumeError
 
         try:
-            tracking.check(cfg)  # a logger that cannot be made is refused before anything is written
-        except tracking.TrackingError as e:
+            loggers.check(cfg)  # a logger that cannot be made is refused before anything is written
+        except loggers.TrackingError as e:
             fail(str(e))
         logger = None
 
@@ -138,9 +138,9 @@ def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float 
         table = summary_table(label, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
         print(f"wrote {out_dir / 'episodes.csv'}")
-        tracking.log_config(logger, cfg)
-        tracking.log_scalars(logger, table.iloc[0].to_dict(), 0, "eval")
-        tracking.close(logger)
+        loggers.log_config(logger, cfg)
+        loggers.log_scalars(logger, table.iloc[0].to_dict(), 0, "eval")
+        loggers.close(logger)
         return objective(episodes)
     elif cfg.mode == "train":
         from micropush.jobs.train import TrainJobError, train_job
@@ -154,10 +154,10 @@ def _dispatch(cfg: DictConfig, out_dir: Path, choices: dict, accepted) -> float 
 
 
 def start_logger(cfg: DictConfig, log_dir: Path, name: str):
-    """The run's `logger` (micropush.tracking), or its one-line refusal before anything runs."""
+    """The run's `logger` (micropush.loggers), or its one-line refusal before anything runs."""
     try:
-        return tracking.make_logger(cfg, log_dir, name)
-    except tracking.TrackingError as e:
+        return loggers.make_logger(cfg, log_dir, name)
+    except loggers.TrackingError as e:
         fail(str(e))
 
 

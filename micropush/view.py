@@ -109,14 +109,14 @@ class LiveSource:
 
 
 class Viewer:
-    """The scene (micropush.scene) above |CTE| and the centreline flow over time, with a cursor;
+    """The scene (micropush.episode_figure) above |CTE| and the centreline flow over time, with a cursor;
     Play/Pause, Step and speed and time sliders when interactive."""
 
     def __init__(self, source, interactive: bool):
         import matplotlib.pyplot as plt
         from matplotlib.widgets import Button, Slider
 
-        from micropush.scene import Geometry, Scene, reference
+        from micropush.episode_figure import Geometry, Scene, reference
 
         self.src, self.k, self.playing, self.speed = source, 0, interactive, 1.0
         self.geo = Geometry.from_config(source.cfg)
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> None:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from micropush.scene import SceneError
+    from micropush.episode_figure import SceneError
 
     try:
         viewer = Viewer(source, interactive=not headless)

@@ -15,7 +15,7 @@ import pytest
 from conftest import make_sim
 from openpyxl import Workbook
 
-from micropush.calibration.replay import Fixed, Replay, Track, windows
+from micropush.calibration.rollouts import Fixed, Replay, Track, windows
 from micropush.rig import magscope, recording
 from micropush.sim.flow import RecordedFlow
 

@@ -98,7 +98,7 @@ def _scene_of(overrides):
     import matplotlib.pyplot as plt
 
     from micropush.config import compose_config
-    from micropush.scene import Geometry, Scene
+    from micropush.episode_figure import Geometry, Scene
 
     cfg = compose_config(overrides)
     fig, ax = plt.subplots()
@@ -109,7 +109,7 @@ def _scene_of(overrides):
 def test_the_scene_is_drawn_to_the_runs_own_sizes():
     import pandas as pd
 
-    from micropush.scene import Geometry, SceneError
+    from micropush.episode_figure import Geometry, SceneError
 
     fig, scene, cfg = _scene_of(["simulator.robot_radius=5", "simulator.cell_radius=12", "task.reach_radius=3",
                                  "flow.u_max=20", "flow.scale=1.5"])

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from cmaes import CMA
 
-from micropush.calibration.replay import Replay
+from micropush.calibration.rollouts import Replay
 from micropush.schema.calibration import LOG_SCALE
 from micropush.stats import percentile_interval
 

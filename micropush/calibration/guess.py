@@ -19,7 +19,7 @@ import math
 import numpy as np
 from scipy.signal import lfilter
 
-from micropush.calibration.replay import Fixed, Track
+from micropush.calibration.rollouts import Fixed, Track
 from micropush.sim.channel import profile_array
 
 

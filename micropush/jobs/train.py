@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from micropush import tracking
+from micropush import loggers
 from micropush.control.policy_file import update_sidecar
 from micropush.learn import checkpoint, provenance
 from micropush.learn.assemble import make_env, make_validation
@@ -35,8 +35,8 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> N
         raise TrainJobError("train.precision=bf16 is not allowed on this CPU: it has no native bfloat16 (no "
                             "avx512_bf16 or amx_bf16 flag), where bf16 runs about 10x slower than fp32; use train.precision=fp32")
     try:
-        tracking.check(cfg)
-    except tracking.TrackingError as e:
+        loggers.check(cfg)
+    except loggers.TrackingError as e:
         raise TrainJobError(str(e)) from None
     out = Path(cfg.train.dir)
     if (out / "checkpoint").exists() and not cfg.train.resume:
@@ -47,13 +47,13 @@ def train_job(cfg: DictConfig, out_dir: Path, choices: dict, accepted=None) -> N
             if accepted is not None:
                 accepted()
             try:
-                logger = tracking.make_logger(cfg, out, out.name)
-            except tracking.TrackingError as e:
+                logger = loggers.make_logger(cfg, out, out.name)
+            except loggers.TrackingError as e:
                 raise TrainJobError(str(e)) from None
             try:
                 _train(cfg, out, out_dir, choices, logger)
             finally:
-                tracking.close(logger)
+                loggers.close(logger)
     except (checkpoint.InUseError, checkpoint.FormatError) as e:
         raise TrainJobError(str(e)) from None
     except DivergedError as e:
@@ -77,9 +77,9 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None
     # as if this policy had been built from it
     config["controller"]["policy"] = None
     meta = {"config": config, "choices": choices, "commit": provenance.git_commit(), "command": provenance.command_line()}
-    tracking.log_config(logger, cfg)
+    loggers.log_config(logger, cfg)
     final = SACTrainer(env, OmegaConf.to_object(cfg.train), out, meta, make_validation(cfg, env.weights),
-                       on_row=lambda row: tracking.log_scalars(logger, row, row["step"], "train")).train()
+                       on_row=lambda row: loggers.log_scalars(logger, row, row["step"], "train")).train()
     print(f"final evaluation: {final}")
     print(f"wrote {out / 'policy.pt'} and {out / 'eval.csv'}")
     if cfg.train.final_eval:
@@ -88,7 +88,7 @@ def _train(cfg: DictConfig, out: Path, out_dir: Path, choices: dict, logger=None
         episodes = evaluate(trained, out_dir, choices)
         table = summary_table(episodes, ["controller", "curve", "flow"])
         print(table.to_string(float_format=lambda x: f"{x:.3f}"))
-        tracking.log_scalars(logger, table.iloc[0].to_dict(), cfg.train.total_steps, "eval")
+        loggers.log_scalars(logger, table.iloc[0].to_dict(), cfg.train.total_steps, "eval")
         # the test-seed result travels with the policy, beside the last training evaluation
         update_sidecar(out / "policy.pt", test_eval={
             "seeds": [int(s) for s in episodes.seed],

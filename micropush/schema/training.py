@@ -92,7 +92,7 @@ class NoLoggerSchema:
 
 @dataclass
 class CSVLoggerSchema:
-    _target_: str = "micropush.tracking.CSVLogger"
+    _target_: str = "micropush.loggers.CSVLogger"
     exp_name: str = MISSING                 # the folder under log_dir
     log_dir: Optional[str] = None           # None: the run's directory (a training's train.dir)
 
