@@ -32,7 +32,21 @@ class Mutant:
 
 
 LOOP = ("tests/test_learning_loop.py",)
+PREDICT = ("tests/test_predictor.py",)
+OBSERVE = ("tests/test_observer.py",)
 MUTANTS = (
+    # delay compensation and the drift observer
+    Mutant("predictor ignores the actuation lag", "micropush/sensing/predictor.py",
+           "                vx += lag * (ux - vx)\n                vy += lag * (uy - vy)\n                sx += vx * h",
+           "                vx, vy = ux, uy\n                sx += vx * h", PREDICT),
+    Mutant("predictor one command short", "micropush/sensing/predictor.py",
+           "self._sent = deque(((0.0, 0.0),) * self.frames, maxlen=self.frames)",
+           "self._sent = deque(((0.0, 0.0),) * (self.frames - 1), maxlen=max(1, self.frames - 1))", PREDICT),
+    Mutant("PID gain not discretised", "micropush/control/pid.py",
+           "    return (1.0 - contraction ** (dt / tuned_dt)) / dt", "    return gain", PREDICT),
+    Mutant("observer forgets the cell's share", "micropush/sensing/observer.py",
+           "        mx = (w_c * (rx - last[0]) + w_r * (cx - last[2]) - w_c * sx) / dt",
+           "        mx = (w_c * (rx - last[0]) - w_c * sx) / dt", OBSERVE),
     # the learning loop's wiring
     Mutant("update bootstraps from the current observation", "micropush/learn/sac.py",
            'obs, next_obs, term = norm(batch["observation"]), norm(batch["next", "observation"]), batch["next", "terminated"]',
