@@ -83,7 +83,7 @@ RESULTS := analysis/results
 # The studies (each declared in its analysis/ module, listed in analysis/studies.py): `make <study>` runs its experiment and
 # publishes its rows (python -m analysis <study> run); these are its overrides from make variables
 STUDIES := main-table alpha-sweep alpha-sweep-shipped robustness generalisation stress-training stress-eval gating learning-curve \
-	mpc-tuning pid-tuning mpc-reference perception perception-optics calibration-fit calibration-recovery calibration-mpc-tuning calibration-pid-tuning \
+	mpc-tuning pid-tuning pid-observed-tuning mpc-reference perception perception-optics calibration-fit calibration-recovery calibration-mpc-tuning calibration-pid-tuning \
 	calibration-training calibration actuation-sweep
 TRAIN ?= sac
 SEEDS ?= 0
@@ -106,6 +106,7 @@ alpha-sweep-shipped: ## the alpha sweep's alpha = 0.15 paper-protocol row from t
 stress-training: ## the stress-trained ResRL-MPC runs of conf/variant (paper protocol, train=fast and lean; rerun to resume), their test-seed evaluations, then each finished one shipped; VARIANTS=a030_s2,a015_s0 runs some
 calibration-fit: ## record the excitation protocol (5 x 1 min) and 4 held-out episodes on the hidden rig, calibrate: conf/simulator/rig_calibrated.yaml, analysis/results/calibration/fit.json
 calibration-recovery: ## does the calibration recover plants it was not told? 20 drawn plants, 5 min of excitation each, calibrated: analysis/results/calibration/recovery.csv (tables/calibration_recovery.md)
+pid-observed-tuning: ## the PID with the drift observer's estimate fed forward, tuned as pid-tuning (100 Optuna trials): tables/pid_observed_tuning.md, conf/controller/pid_observed.yaml ships rank 1
 calibration-mpc-tuning: ## the MPC's parameters tuned on the calibrated plant (Optuna, 40 trials of 50 validation episodes); best in runs/calibration_mpc_tuning/optimization_results.yaml
 calibration-pid-tuning: ## the PID's parameters tuned on the calibrated plant as calibration-mpc-tuning tunes the MPC's; best in runs/calibration_pid_tuning/optimization_results.yaml
 actuation-sweep: ## the lab's real frequency sweep (tests/data/magscope) calibrated robot-only, and each half of its steps predicting the other: conf/simulator/lab_sweep.yaml, analysis/results/actuation_sweep

@@ -95,6 +95,9 @@ STUDIES = (
     Study("pid_tuning", "the PID's own parameters tuned under the stress randomisation (Optuna trials, the MPC's budget)",
           tables=lambda results, out: draw([results / "pid_tuning"], out, [results / "mpc_reference"], controller="pid"),
           sweep="runs/pid_tuning", publish=Publish(format="parquet"), blas_pin=True, needs=("mpc_reference",)),
+    Study("pid_observed_tuning", "the PID with the drift observer's estimate fed forward, tuned under the stress randomisation",
+          tables=lambda results, out: draw([results / "pid_observed_tuning"], out, controller="pid", condition="observed"),
+          sweep="runs/pid_observed_tuning", publish=Publish(format="parquet"), blas_pin=True),
     Study("mpc_reference", "the MPC's and the PID's paper-flow and stress-tuned parameters on the tunings' validation episodes",
           sweep="runs/mpc_reference", publish=Publish(keep="controller"), blas_pin=True),
 )

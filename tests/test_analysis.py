@@ -199,7 +199,8 @@ def test_the_analysis_cli_names_a_bad_study_or_stage_in_one_line():
     p = subprocess.run([sys.executable, "-m", "analysis", "nope", "tables"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 2 and p.stderr.strip() == (
         "micropush: error: study 'nope' is not allowed: one of main_table, alpha_sweep, alpha_sweep_shipped, robustness, "
-        "generalisation, stress_training, stress_eval, gating, learning_curve, mpc_tuning, pid_tuning, mpc_reference, "
+        "generalisation, stress_training, stress_eval, gating, learning_curve, mpc_tuning, pid_tuning, pid_observed_tuning, "
+        "mpc_reference, "
         "perception, perception_optics, calibration_fit, calibration_recovery, calibration_mpc_tuning, calibration_pid_tuning, "
         "calibration_training, calibration, actuation_sweep, curves, all, list")
     p = subprocess.run([sys.executable, "-m", "analysis", "all", "run"], capture_output=True, text=True, cwd=ROOT)

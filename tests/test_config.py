@@ -72,6 +72,8 @@ def test_every_config_composes_and_builds(sim, flow, curve, task, controller, ev
         overrides.append(f"curve.path={CURVE_FILE}")
     if controller == "resrl":
         overrides.append(f"controller.policy={tiny_policy}")
+    if controller == "pid_observed":  # it reads the drift observer, which the sensing runs on request
+        overrides.append("sensing.observe_drift=true")
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)
     validate(cfg)
@@ -106,7 +108,7 @@ def test_validate_names_key_value_and_range():
 
 
 BAD = [
-    ("controller=nosuch", "controller=nosuch", "allowed: excitation, mpc, mpc_measured, mpc_rig, mpc_stress, pid, pid_stress, resrl"),
+    ("controller=nosuch", "controller=nosuch", "allowed: excitation, mpc, mpc_measured, mpc_rig, mpc_stress, pid, pid_observed, pid_stress, resrl"),
     ("curve=spiral", "curve=spiral", "circle, circle_large, circle_small, clover, ellipse, file"),
     ("simulator.robot_radius=-1", "simulator.robot_radius=-1.0", "> 0"),
     ("curve=circle curve.radius=-5", "curve.radius=-5.0", "> 0"),
