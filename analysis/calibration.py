@@ -152,8 +152,8 @@ def draw(roots: list[Path], fit_file: Path, tables: Path | None, figures: Path |
             per = rec.drop_duplicates("dataset")
             ratio = per.heldout_fitted_px / per.noise_floor_px
             write(recovery_table(rec), tables / "calibration_recovery",
-                  f"python -m micropush.calibration.recovery: {per.dataset.nunique()} synthetic datasets, each a plant drawn "
-                  f"from micropush.calibration.recovery.RANGES, {RECOVERY_MINUTES} minutes of the excitation protocol on it "
+                  f"python -m micropush.recovery: {per.dataset.nunique()} synthetic datasets, each a plant drawn "
+                  f"from micropush.recovery.RANGES, {RECOVERY_MINUTES} minutes of the excitation protocol on it "
                   "and one held-out PID episode on square, calibrated from the nominal plant with the defaults (95% "
                   "intervals: 200 bootstrap resamples of the rollout windows, each optimum moved to first order). Held-out RMS "
                   f"prediction error over the noise floor: median {ratio.median():.2f}, max {ratio.max():.2f}, at most 1.5 "
@@ -234,10 +234,10 @@ def fit_steps() -> int:
 
 
 def recovery_steps() -> int:
-    """The 20-dataset recovery check (make calibration-recovery): micropush.calibration.recovery into
+    """The 20-dataset recovery check (make calibration-recovery): micropush.recovery into
     runs/calibration_recovery, its rows into analysis/results/calibration/recovery.csv."""
     out = Path("runs/calibration_recovery")
-    if rc := run_module("micropush.calibration.recovery", "--datasets", "20", "--minutes", str(RECOVERY_MINUTES), "--workers", "2",
+    if rc := run_module("micropush.recovery", "--datasets", "20", "--minutes", str(RECOVERY_MINUTES), "--workers", "2",
                    "-o", str(out)):
         return rc
     (RESULTS / "calibration").mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """Recovery: does a calibration find plants it was not told, and do its intervals cover them?
 
-    python -m micropush.calibration.recovery [--datasets 20] [--minutes 1] [--workers 2] -o DIR
+    python -m micropush.recovery [--datasets 20] [--minutes 1] [--workers 2] -o DIR
 
 Dataset i draws a plant from RANGES (seeded by i), records the excitation protocol on it for
 `--minutes` (one episode, seed i) and one held-out episode of the PID on square (seed 1000 + i),
@@ -53,7 +53,7 @@ def episode_recording(overrides: list[str], seed: int, path: Path) -> None:
     task, controller = build_task(cfg), build_controller(cfg)
     _, trace = run_episode(task, controller, seed, trace=True)
     rows = from_trace(pd.DataFrame(trace), float(cfg.simulator.k_f))
-    recording.write(rows, path, sidecar_meta(cfg, {"kind": "micropush.calibration.recovery", "seed": seed}))
+    recording.write(rows, path, sidecar_meta(cfg, {"kind": "micropush.recovery", "seed": seed}))
 
 
 def dataset(i: int, minutes: float, out: Path) -> list[dict]:
@@ -92,7 +92,7 @@ def _one(args) -> tuple[int, list[dict] | str]:
 def main(argv: list[str] | None = None) -> int:
     from micropush.atomic import write_atomic
 
-    p = argparse.ArgumentParser(prog="python -m micropush.calibration.recovery", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m micropush.recovery", description=__doc__.split("\n\n")[0])
     p.add_argument("--datasets", type=int, default=20)
     p.add_argument("--minutes", type=float, default=1.0, help="of excitation per dataset (default 1)")
     p.add_argument("--workers", type=int, default=2)
