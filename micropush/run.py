@@ -185,20 +185,7 @@ def precheck(args: list[str]) -> None:
         fail(f"{run_dir} is not allowed with an experiment: an experiment is a multirun, whose jobs go under "
              "hydra.sweep.dir (pass hydra.sweep.dir=<dir>)")
     for o in parsed:
-        if o.get_key_element().lstrip("+~") == "hydra.launcher.n_jobs" and not o.is_sweep_override():
-            value = o.value()
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 256:
-                fail(f"hydra.launcher.n_jobs={value!r} is not allowed: must be an integer in 1-256 (jobs at a time)")
-        if o.get_key_element().lstrip("+~") in ("hydra.run.dir", "hydra.sweep.dir") and not o.is_sweep_override():
-            try:  # before Hydra makes it absolute: an empty one would be the working directory
-                rundir.check("" if o.value() is None else str(o.value()), key=o.get_key_element().lstrip("+~"), probe=True)
-            except rundir.RunDirError as e:
-                fail(str(e))
-        if o.get_key_element().lstrip("+~") == "controller.nominal":
-            # the name must say which MPC controller.mpc is: only its group option sets both
-            names = ", ".join(sorted(f.stem for f in (Path(CONF_DIR) / "controller" / "nominal").glob("*.yaml")))
-            fail(f"{o.input_line} is not allowed: the nominal MPC is chosen with controller/nominal=<option> "
-                 f"({names}), which sets controller.nominal and controller.mpc together")
+        check_override(o)
     # hydra.* overrides are Hydra's, but its search path decides which group options exist
     # (a user's own config group files): the check composes with it
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()
@@ -222,6 +209,27 @@ def precheck(args: list[str]) -> None:
                 fail(str(e))
             except Exception as e:  # noqa: BLE001 - e.g. an interpolation or type error on access
                 fail(one_line(e))
+
+
+def check_override(o) -> None:
+    """The checks one override gets before anything is composed: Hydra's own keys that would
+    otherwise be taken as they are (jobs at a time, a run directory), and controller.nominal,
+    which only its group option may set."""
+    key = o.get_key_element().lstrip("+~")
+    if key == "hydra.launcher.n_jobs" and not o.is_sweep_override():
+        value = o.value()
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 256:
+            fail(f"hydra.launcher.n_jobs={value!r} is not allowed: must be an integer in 1-256 (jobs at a time)")
+    if key in ("hydra.run.dir", "hydra.sweep.dir") and not o.is_sweep_override():
+        try:  # before Hydra makes it absolute: an empty one would be the working directory
+            rundir.check("" if o.value() is None else str(o.value()), key=key, probe=True)
+        except rundir.RunDirError as e:
+            fail(str(e))
+    if key == "controller.nominal":
+        # the name must say which MPC controller.mpc is: only its group option sets both
+        names = ", ".join(sorted(f.stem for f in (Path(CONF_DIR) / "controller" / "nominal").glob("*.yaml")))
+        fail(f"{o.input_line} is not allowed: the nominal MPC is chosen with controller/nominal=<option> "
+             f"({names}), which sets controller.nominal and controller.mpc together")
 
 
 def off_grid_dir(args: list[str]) -> list[str]:

@@ -207,6 +207,57 @@ def ipc_path(bind: str, out: Path) -> Path | None:
     return path
 
 
+def _socket(ctx, max_bytes: int, keys):
+    """The server's REP socket (and its ZAP authenticator where it has keys, else None)."""
+    import zmq
+
+    sock = ctx.socket(zmq.REP)
+    sock.setsockopt(zmq.LINGER, 0)
+    # far beyond max_bytes libzmq drops the peer without reading (no error reply can go back)
+    sock.setsockopt(zmq.MAXMSGSIZE, max(1 << 20, 16 * max_bytes))
+    auth = None
+    if keys is not None:
+        from zmq.auth.thread import ThreadAuthenticator
+
+        # ZAP: CurveZMQ alone encrypts for anyone who knows the server's public key; the
+        # authenticator answers only the clients of the allow-list
+        auth = ThreadAuthenticator(ctx)
+        auth.start()
+        auth.configure_curve_callback(domain="*", credentials_provider=AllowList(keys[2]))
+        sock.curve_server = True
+        sock.curve_publickey, sock.curve_secretkey = keys[0], keys[1]
+    return sock, auth
+
+
+def _close(sock, auth, ctx) -> None:
+    sock.close()
+    if auth is not None:
+        auth.stop()
+    ctx.term()
+
+
+def _answer(sock, served, max_bytes: int, stopping, busy: list) -> int:
+    """Answer requests until `stopping()` (or a signal abandons one: Stopped); the number answered.
+    `busy[0]` is True while a request is computed (the signal handler reads it)."""
+    requests = 0
+    while not stopping():
+        if not sock.poll(POLL_MS):
+            continue
+        frames = sock.recv_multipart()
+        busy[0] = True
+        try:
+            reply = respond(served, frames, max_bytes)
+        except Stopped:
+            break
+        finally:
+            busy[0] = False
+        sock.send(reply)
+        requests += 1
+        if served.log is not None and served.log.ended:
+            served.log.write_ended()  # in the background: no request waits for a file
+    return requests
+
+
 def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     """Bind, answer until SIGTERM or Ctrl-C (or `stop_event`, for a server in a thread), write the
     episode in progress; returns the exit code. `ready(endpoint)` is called once bound."""
@@ -225,22 +276,8 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
     gc.collect()
     gc.freeze()
     ctx = zmq.Context()
-    sock = ctx.socket(zmq.REP)
-    sock.setsockopt(zmq.LINGER, 0)
     max_bytes = int(cfg.serve.max_bytes)
-    # far beyond max_bytes libzmq drops the peer without reading (no error reply can go back)
-    sock.setsockopt(zmq.MAXMSGSIZE, max(1 << 20, 16 * max_bytes))
-    auth = None
-    if keys is not None:
-        from zmq.auth.thread import ThreadAuthenticator
-
-        # ZAP: CurveZMQ alone encrypts for anyone who knows the server's public key; the
-        # authenticator answers only the clients of the allow-list
-        auth = ThreadAuthenticator(ctx)
-        auth.start()
-        auth.configure_curve_callback(domain="*", credentials_provider=AllowList(keys[2]))
-        sock.curve_server = True
-        sock.curve_publickey, sock.curve_secretkey = keys[0], keys[1]
+    sock, auth = _socket(ctx, max_bytes, keys)
     made_dir = False
     try:
         if sock_file is not None:
@@ -249,20 +286,14 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
             bind = f"ipc://{sock_file}"
         sock.bind(bind)
     except zmq.ZMQError as e:
-        sock.close()
-        if auth is not None:
-            auth.stop()
-        ctx.term()
+        _close(sock, auth, ctx)
         if made_dir:
             out.rmdir()  # a refused run writes nothing
         raise ServeError(f"serve.bind={cfg.serve.bind!r} is not allowed: {e}") from None
     try:  # bound: the recording directory is this server's from now on
         claim(out, "serve.record")
     except ServeError:
-        sock.close()
-        if auth is not None:
-            auth.stop()
-        ctx.term()
+        _close(sock, auth, ctx)
         if sock_file is not None:
             sock_file.unlink(missing_ok=True)
         if made_dir and not any(out.iterdir()):
@@ -287,29 +318,13 @@ def serve(cfg: DictConfig, choices: dict, ready=None, stop_event=None) -> int:
         ready(endpoint)
     requests = 0
     try:
-        while not stop and not (stop_event is not None and stop_event.is_set()):
-            if not sock.poll(POLL_MS):
-                continue
-            frames = sock.recv_multipart()
-            busy[0] = True
-            try:
-                reply = respond(served, frames, max_bytes)
-            except Stopped:
-                break
-            finally:
-                busy[0] = False
-            sock.send(reply)
-            requests += 1
-            if served.log is not None and served.log.ended:
-                served.log.write_ended()  # in the background: no request waits for a file
+        requests = _answer(sock, served, max_bytes, lambda: bool(stop) or (stop_event is not None and stop_event.is_set()),
+                           busy)
     finally:
         busy[0] = False
         if served.log is not None:
             served.log.close()
-        sock.close()
-        if auth is not None:
-            auth.stop()
-        ctx.term()
+        _close(sock, auth, ctx)
         if sock_file is not None and os.path.lexists(sock_file):
             os.unlink(sock_file)
         for s, h in previous.items():

@@ -224,6 +224,52 @@ def read_actions(sheets: dict, name: str) -> tuple[pd.DataFrame, list[str]]:
     return out, said
 
 
+def _robot_and_cell(sheets: dict, name: str, robot: int, rname: str, cname: str, um_per_px, said: list):
+    """The robot's and the cell's tracks (frame, t, x_um, y_um, track) from their sheets; a
+    missing cell sheet is a cell never detected. What was assumed is appended to `said`."""
+    robots = robot_sheets(sheets)
+    if not robots:
+        raise RecordingError(f"{name} is not allowed: it has no robot sheet ('Robot 1', ...; it has "
+                             f"{', '.join(repr(s) for s in sheets)}): an action-only workbook is for replay")
+    if rname not in sheets:
+        raise RecordingError(f"--robot={robot} is not allowed: {name} holds {', '.join(robots)}")
+    if len(robots) > 1:
+        said.append(f"the workbook holds {', '.join(robots)}: {rname} imported (--robot N for another)")
+    rob, s = _track(sheets[rname], rname, name, um_per_px)
+    said += s
+    if cname in sheets:
+        cel, s = _track(sheets[cname], cname, name, um_per_px)
+        said += s
+    else:
+        cel = pd.DataFrame({"frame": rob.frame, "t": np.nan, "x_um": np.nan, "y_um": np.nan, "track": 0})
+        said.append(f"no {cname!r} sheet: the cell is undetected in every frame")
+    return rob, cel
+
+
+def _frame_times(frames: np.ndarray, clock: np.ndarray, fps: float | None, rname: str, said: list):
+    """(each frame's time from the first (s), the frame rate (Hz)): the robot sheet's clock, a frame
+    it lacks placed between its neighbours; without a clock, frames at `fps` (else the rig's 24)."""
+    if np.isfinite(clock).sum() > 1:  # a frame the robot sheet lacks: its time from its neighbours'
+        known = np.isfinite(clock)
+        step = float(np.median(np.diff(clock[known]) / np.diff(frames[known])))
+        t = np.interp(frames, frames[known], clock[known])
+        t = np.where(frames < frames[known][0], clock[known][0] - (frames[known][0] - frames) * step, t)
+        t = np.where(frames > frames[known][-1], clock[known][-1] + (frames - frames[known][-1]) * step, t)
+        if (~known).any():
+            said.append(f"{int((~known).sum())} frame(s) missing from {rname!r}: not detected, each at a time between "
+                        "its neighbours'")
+        if fps is None:
+            fps = 1.0 / step
+            said.append(f"frame rate {fps:.4g} fps, the clock's median interval (it ranges "
+                        f"{np.diff(t).min():.3g}-{np.diff(t).max():.3g} s)")
+    else:
+        if fps is None:
+            fps = 24.0
+            said.append("frame rate 24 fps (the rig's; no time column)")
+        t = (frames - frames[0]) / fps
+    return t - t[0], fps
+
+
 def read_workbook(path: str | os.PathLike, px_size: float = UM_PER_PX, fps: float | None = None,
                   origin_um: tuple[float, float] | None = None, y_up: bool = False,
                   robot: int = 1, cell: int = 1, um_per_px: float | None = None,
@@ -245,47 +291,14 @@ def read_workbook(path: str | os.PathLike, px_size: float = UM_PER_PX, fps: floa
     name = f"workbook {str(path)!r}"
     sheets = sheets_of(path) if sheets is None else sheets
     actions, said = read_actions(sheets, name)
-    robots = robot_sheets(sheets)
     rname, cname = f"Robot {robot}", f"Cell {cell}"
-    if not robots:
-        raise RecordingError(f"{name} is not allowed: it has no robot sheet ('Robot 1', ...; it has "
-                             f"{', '.join(repr(s) for s in sheets)}): an action-only workbook is for replay")
-    if rname not in sheets:
-        raise RecordingError(f"--robot={robot} is not allowed: {name} holds {', '.join(robots)}")
-    if len(robots) > 1:
-        said.append(f"the workbook holds {', '.join(robots)}: {rname} imported (--robot N for another)")
-    rob, s = _track(sheets[rname], rname, name, um_per_px)
-    said += s
-    if cname in sheets:
-        cel, s = _track(sheets[cname], cname, name, um_per_px)
-        said += s
-    else:
-        cel = pd.DataFrame({"frame": rob.frame, "t": np.nan, "x_um": np.nan, "y_um": np.nan, "track": 0})
-        said.append(f"no {cname!r} sheet: the cell is undetected in every frame")
+    robots = robot_sheets(sheets)
+    rob, cel = _robot_and_cell(sheets, name, robot, rname, cname, um_per_px, said)
     frames = np.union1d(np.union1d(actions.frame, rob.frame), cel.frame).astype(int)
     by = lambda d: d.set_index("frame").reindex(frames)  # noqa: E731
     a, r, c = by(actions), by(rob), by(cel)
     missing = int(r.x_um.isna().sum())
-    clock = r.t.to_numpy(float)
-    if np.isfinite(clock).sum() > 1:  # a frame the robot sheet lacks: its time from its neighbours'
-        known = np.isfinite(clock)
-        step = float(np.median(np.diff(clock[known]) / np.diff(frames[known])))
-        t = np.interp(frames, frames[known], clock[known])
-        t = np.where(frames < frames[known][0], clock[known][0] - (frames[known][0] - frames) * step, t)
-        t = np.where(frames > frames[known][-1], clock[known][-1] + (frames - frames[known][-1]) * step, t)
-        if (~known).any():
-            said.append(f"{int((~known).sum())} frame(s) missing from {rname!r}: not detected, each at a time between "
-                        "its neighbours'")
-        if fps is None:
-            fps = 1.0 / step
-            said.append(f"frame rate {fps:.4g} fps, the clock's median interval (it ranges "
-                        f"{np.diff(t).min():.3g}-{np.diff(t).max():.3g} s)")
-    else:
-        if fps is None:
-            fps = 24.0
-            said.append("frame rate 24 fps (the rig's; no time column)")
-        t = (frames - frames[0]) / fps
-    t = t - t[0]
+    t, fps = _frame_times(frames, r.t.to_numpy(float), fps, rname, said)
     if missing:
         said.append(f"{rname}: not detected in {missing} of {len(frames)} frames")
     xs = np.concatenate([r.x_um.to_numpy(float), c.x_um.to_numpy(float)])
