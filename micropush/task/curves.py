@@ -148,27 +148,7 @@ def from_file(path: str, *, n_waypoints: int, units: str, closed: bool, centre: 
     if p.stat().st_size > MAX_FILE_BYTES:  # parsed whole, several times: bounded before it is read
         raise ValueError(f"{where} is not allowed: {p.stat().st_size / 1e6:.0f} MB, over the {MAX_FILE_BYTES / 1e6:.0f} MB "
                          f"a curve file may be (it is resampled to curve.n_waypoints points anyway)")
-    try:
-        if p.suffix == ".npy":
-            pts = np.load(p, allow_pickle=False)
-        else:
-            import pandas as pd
-
-            raw = pd.read_csv(p, header=None, comment="#", skipinitialspace=True)
-            if not raw.empty and not _is_number(raw.iloc[0, 0]):
-                raw = pd.read_csv(p, comment="#", skipinitialspace=True)
-                raw.columns = [str(c).strip().lower() for c in raw.columns]
-                if {"x", "y"} <= set(raw.columns):
-                    raw = raw[["x", "y"]]
-            pts = raw.apply(pd.to_numeric, errors="raise").to_numpy(dtype=float)
-    except (ValueError, OSError, UnicodeDecodeError) as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ValueError(f"{where} is not allowed: unreadable or non-numeric rows ({first[:100]})") from None
-    try:
-        pts = np.asarray(pts, dtype=float)
-    except (TypeError, ValueError):  # a structured or object array
-        raise ValueError(f"{where} is not allowed: its array is not plain numbers (dtype {getattr(pts, 'dtype', '?')}); "
-                         "save an (N, 2) float array") from None
+    pts = _read_points(p, where)
     if pts.ndim != 2 or pts.shape[1] != 2:
         # a third column could be anything (z, time, an index): which two are x, y is not guessed
         raise ValueError(f"{where} is not allowed: need two columns x, y, exactly (or a header naming x and y) "
@@ -198,6 +178,33 @@ def from_file(path: str, *, n_waypoints: int, units: str, closed: bool, centre: 
     if length <= 0.0:
         raise ValueError(f"{where} is not allowed: zero length")
     return resample(pts, _check_n(n_waypoints), closed=closed)
+
+
+def _read_points(p, where: str) -> np.ndarray:
+    """The (N, k) float array of a .npy or a CSV file (a header naming x and y picks those columns);
+    a one-line ValueError naming `where` for a file that is unreadable or not plain numbers."""
+    try:
+        if p.suffix == ".npy":
+            pts = np.load(p, allow_pickle=False)
+        else:
+            import pandas as pd
+
+            raw = pd.read_csv(p, header=None, comment="#", skipinitialspace=True)
+            if not raw.empty and not _is_number(raw.iloc[0, 0]):
+                raw = pd.read_csv(p, comment="#", skipinitialspace=True)
+                raw.columns = [str(c).strip().lower() for c in raw.columns]
+                if {"x", "y"} <= set(raw.columns):
+                    raw = raw[["x", "y"]]
+            pts = raw.apply(pd.to_numeric, errors="raise").to_numpy(dtype=float)
+    except (ValueError, OSError, UnicodeDecodeError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"{where} is not allowed: unreadable or non-numeric rows ({first[:100]})") from None
+    try:
+        pts = np.asarray(pts, dtype=float)
+    except (TypeError, ValueError):  # a structured or object array
+        raise ValueError(f"{where} is not allowed: its array is not plain numbers (dtype {getattr(pts, 'dtype', '?')}); "
+                         "save an (N, 2) float array") from None
+    return pts
 
 
 def _is_number(v) -> bool:

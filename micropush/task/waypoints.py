@@ -68,7 +68,7 @@ class WaypointTracker:
         advanced = 0
         while self.advances < self.target:
             wx, wy = self._wp[self.index]
-            if not math.hypot(cx - wx, cy - wy) < self.r_wp:  # written so that a NaN position reaches nothing
+            if not math.hypot(cx - wx, cy - wy) <= self.r_wp:  # written so that a NaN position reaches nothing
                 break
             self.advances += 1
             if self.closed:
