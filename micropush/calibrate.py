@@ -274,30 +274,7 @@ def run(cfg: DictConfig) -> dict:
     if held and round(held[0].dt, 9) != round(tracks[0].dt, 9):
         raise CalibrationError("heldout recordings are not allowed: their frame rate differs from the fitted ones'")
     names, notes = plan(cfg, flows)
-    sim = OmegaConf.to_container(cfg.simulator, resolve=True)
-    meta = metas[0]
-    ch = meta.get("channel") or {}
-    channel = (float(ch.get("half_width", 200.0)), float(ch.get("centreline_y", 0.0)), float(ch.get("axis_deg", 0.0)))
-    for key in ("robot_radius", "cell_radius"):
-        if meta.get(key) is not None:
-            sim[key] = float(meta[key])
-    reach = max(float(np.nanmax(np.abs(np.r_[t.robot[t.robot_ok].ravel(), t.cell[t.cell_ok].ravel()]), initial=0.0))
-                for t in tracks + held)
-    need = reach + max(float(sim["robot_radius"]), float(sim["cell_radius"]))
-    if need > float(sim["half_extent"]):  # the replay's walls would clip the recorded motion
-        fov = max(float(m.get("workspace_half_extent_px") or 0.0) for m in metas + held_metas)
-        if fov < need:
-            raise CalibrationError(f"recordings are not allowed with simulator.half_extent={sim['half_extent']:g}: their "
-                                   f"positions reach {reach:.0f} px from the origin and the workspace's walls would clip "
-                                   f"them; give simulator.half_extent={math.ceil(need)} or more")
-        sim["half_extent"] = fov
-        notes.append(f"the workspace widened to half-extent {fov:g} px (the recordings' sidecar) to hold their positions")
-    dt = tracks[0].dt
-    sim["n_sub"] = substeps_for(dt, float(sim["dt"]), int(sim["n_sub"]))
-    if sim["n_sub"] > MAX_SUBSTEPS:  # each rollout holds (horizon, substeps, 4, windows) draws
-        raise CalibrationError(f"recordings at {1 / dt:.3g} fps are not allowed: each frame would take {sim['n_sub']} "
-                               f"substeps of the simulator's (at most {MAX_SUBSTEPS}); a recording for a fit runs at "
-                               f"{sim['n_sub'] / dt / MAX_SUBSTEPS:.3g} fps or more")
+    sim, channel, dt = replay_simulator(cfg, tracks + held, metas + held_metas, notes)
     fixed = Fixed.from_simulator(sim, channel)
     nominal = {k: float(sim[k]) for k in CONTINUOUS_SIMULATOR_KEYS}
     nominal["flow_scale"], nominal["latency_steps"] = 1.0, int(sim["latency_steps"])
@@ -340,6 +317,38 @@ def run(cfg: DictConfig) -> dict:
         "evaluations": result.evaluations, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
         "simulator": {k: sim[k] for k in ("robot_radius", "cell_radius", "n_sub")},
     }
+
+
+def replay_simulator(cfg: DictConfig, tracks: list, metas: list, notes: list) -> tuple[dict, tuple, float]:
+    """(the simulator config the recordings are replayed on, the channel (half_width, centreline_y,
+    axis_deg), the frame interval): the radii from the first sidecar, the workspace widened to the
+    sidecars' where the recorded positions need it (said in `notes`), the substeps for the frame
+    rate. Refuses, in one line, positions the walls would clip and a frame rate too low to step."""
+    sim = OmegaConf.to_container(cfg.simulator, resolve=True)
+    meta = metas[0]
+    ch = meta.get("channel") or {}
+    channel = (float(ch.get("half_width", 200.0)), float(ch.get("centreline_y", 0.0)), float(ch.get("axis_deg", 0.0)))
+    for key in ("robot_radius", "cell_radius"):
+        if meta.get(key) is not None:
+            sim[key] = float(meta[key])
+    reach = max(float(np.nanmax(np.abs(np.r_[t.robot[t.robot_ok].ravel(), t.cell[t.cell_ok].ravel()]), initial=0.0))
+                for t in tracks)
+    need = reach + max(float(sim["robot_radius"]), float(sim["cell_radius"]))
+    if need > float(sim["half_extent"]):  # the replay's walls would clip the recorded motion
+        fov = max(float(m.get("workspace_half_extent_px") or 0.0) for m in metas)
+        if fov < need:
+            raise CalibrationError(f"recordings are not allowed with simulator.half_extent={sim['half_extent']:g}: their "
+                                   f"positions reach {reach:.0f} px from the origin and the workspace's walls would clip "
+                                   f"them; give simulator.half_extent={math.ceil(need)} or more")
+        sim["half_extent"] = fov
+        notes.append(f"the workspace widened to half-extent {fov:g} px (the recordings' sidecar) to hold their positions")
+    dt = tracks[0].dt
+    sim["n_sub"] = substeps_for(dt, float(sim["dt"]), int(sim["n_sub"]))
+    if sim["n_sub"] > MAX_SUBSTEPS:  # each rollout holds (horizon, substeps, 4, windows) draws
+        raise CalibrationError(f"recordings at {1 / dt:.3g} fps are not allowed: each frame would take {sim['n_sub']} "
+                               f"substeps of the simulator's (at most {MAX_SUBSTEPS}); a recording for a fit runs at "
+                               f"{sim['n_sub'] / dt / MAX_SUBSTEPS:.3g} fps or more")
+    return sim, channel, dt
 
 
 def identified(value: float, interval, bounds=None) -> bool:
