@@ -93,15 +93,12 @@ def check(a) -> None:
         raise ValueError(f"-o {a.output!r} is not allowed: must end in {' or '.join(suffixes)}")
 
 
-def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> tuple[pd.DataFrame, dict, list[str]]:
-    """The action sheet's commands applied to the configured simulator, one per recorded frame:
-    each frame stepped for its own recorded interval; and what was said."""
-    from hydra.utils import instantiate
-
+def _replay_config(overrides: list[str], meta: dict, said: list):
+    """(the overrides, flow=none first unless one is given; the run config they compose, its
+    workspace widened to the workbook's tracks where it is smaller, checked)."""
     from micropush.config import compose_config
     from micropush.schema import validate
 
-    said = []
     keys = {o.split("=", 1)[0].lstrip("+") for o in overrides}
     if "flow" not in keys:
         overrides = ["flow=none", *overrides]
@@ -120,13 +117,13 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
         said.append(f"the workspace widened to half-extent {reach:g} px to hold the recorded tracks (the simulator's "
                     "is smaller)")
     validate(cfg)
-    sim_cfg = cfg.simulator
-    t = rows.t.to_numpy(float)
-    dts = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 1.0 / float(meta["frame_rate"])))
-    if dts.min() < float(sim_cfg.dt) * (1 - 1e-9) / int(sim_cfg.n_sub):
-        raise ValueError(f"the workbook's clock is not allowed for a replay: an interval of {dts.min():.3g} s, below the "
-                         f"simulator's substep {float(sim_cfg.dt) / int(sim_cfg.n_sub):.3g} s")
-    sim = instantiate(sim_cfg, flow=instantiate(cfg.flow))
+    return overrides, cfg
+
+
+def _start(rows: pd.DataFrame, sim_cfg, said: list):
+    """(robot and cell positions to start from, the first frame with them, whether the workbook is
+    robot-only): the first frame with the robot (and the cell); without a cell, one parked in the
+    corner farthest from the robot."""
     robot_only = not rows.cell_ok.any()
     first = rows[rows.robot_ok & (rows.cell_ok | robot_only)]
     if first.empty:
@@ -139,7 +136,24 @@ def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> t
         said.append(f"no cell in the workbook: the simulated cell parked at ({c0[0]:.0f}, {c0[1]:.0f}) px and not recorded")
     else:
         c0 = first[["cell_x", "cell_y"]].iloc[0].to_numpy(float)
-    k0 = int(first.index[0])
+    return r0, c0, int(first.index[0]), robot_only
+
+
+def replay(rows: pd.DataFrame, meta: dict, overrides: list[str], seed: int) -> tuple[pd.DataFrame, dict, list[str]]:
+    """The action sheet's commands applied to the configured simulator, one per recorded frame:
+    each frame stepped for its own recorded interval; and what was said."""
+    from hydra.utils import instantiate
+
+    said = []
+    overrides, cfg = _replay_config(overrides, meta, said)
+    sim_cfg = cfg.simulator
+    t = rows.t.to_numpy(float)
+    dts = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 1.0 / float(meta["frame_rate"])))
+    if dts.min() < float(sim_cfg.dt) * (1 - 1e-9) / int(sim_cfg.n_sub):
+        raise ValueError(f"the workbook's clock is not allowed for a replay: an interval of {dts.min():.3g} s, below the "
+                         f"simulator's substep {float(sim_cfg.dt) / int(sim_cfg.n_sub):.3g} s")
+    sim = instantiate(sim_cfg, flow=instantiate(cfg.flow))
+    r0, c0, k0, robot_only = _start(rows, sim_cfg, said)
     obs = sim.reset(r0, c0, np.random.default_rng(seed))
     out = []
     freq, heading = np.nan_to_num(rows.freq.to_numpy(float)), np.nan_to_num(rows.heading.to_numpy(float))
