@@ -47,7 +47,7 @@ def info_fields(cfg: DictConfig, choices: dict, dt: float, budget_s: float | Non
 
 def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     """The served task, controller and log of a checked config."""
-    from micropush.build import build_controller, build_predictor, build_task, control_step
+    from micropush.build import build_controller, build_observer, build_predictor, build_task, control_step
     from micropush.rig.recording import sidecar_meta
     from micropush.rig.served import Served, ServedLog, WirePlant
     from micropush.sim.actuation import Actuator
@@ -70,7 +70,8 @@ def build(cfg: DictConfig, choices: dict, log_dir: Path | None):
     actuator = Actuator(float(sim.v_max), float(sim.envelope_eps), float(sim.k_f), int(sim.latency_steps),
                         sim.get("speed_map"))
     wire = WirePlant(plant.dt, plant.robot_radius, plant.cell_radius, actuator,
-                     tau=float(sim.velocity_filter_tau), kalman=kalman, predictor=predictor, capture_lag=capture_lag)
+                     tau=float(sim.velocity_filter_tau), kalman=kalman, predictor=predictor, capture_lag=capture_lag,
+                     observer=build_observer(run))
     from hydra.utils import instantiate
 
     step = control_step(run)

@@ -167,13 +167,17 @@ def test_a_lockstep_rig_whose_server_dies_keeps_its_episodes_and_resumes(lockste
         emulator.emulate(cfg, choices)
 
 
-def test_the_served_delay_predictor_is_the_in_process_one(tmp_path):
-    """State sensing, two steps of actuator latency, the predictor on: the server carries what the
-    rig measured over the commands it sent, and the lockstep run equals the in-process one."""
+@pytest.mark.parametrize("overrides", [
+    ["controller=pid", "simulator.latency_steps=2", "sensing.predict=true"],
+    ["controller=mpc", "controller.flow_model=observed", "sensing.observe_drift=true", "flow=poiseuille"],
+], ids=["predictor", "observer"])
+def test_the_served_predictor_and_observer_are_the_in_process_ones(tmp_path, overrides):
+    """State sensing with the delay predictor (two steps of actuator latency), or the MPC reading
+    the drift observer: the server runs them on what the rig measured and the commands it sent,
+    and the lockstep run equals the in-process one byte for byte."""
     from micropush.rig.emulator import emulate
 
-    overrides = ["controller=pid", "eval.episodes=1", "task.max_steps=300", "simulator.latency_steps=2",
-                 "sensing.predict=true"]
+    overrides = [*overrides, "eval.episodes=1", "task.max_steps=300"]
     inproc = tmp_path / "run"
     p = run_cli("micropush.run", *overrides, "task.judge=seen", f"hydra.run.dir={inproc}")
     assert p.returncode == 0, p.stderr

@@ -45,14 +45,17 @@ class WirePlant:
             commands this server sent; None: the estimate as it is.
         capture_lag: frames between the estimate and the frame's arrival (the camera's latency
             with a predictor, else 0).
+        observer: the drift observer (`micropush.sensing.observer`) on the estimate and the
+            commands applied, as in the simulator; None: no `flow_estimate`. A message that skips
+            frames restarts its difference (the skipped frames are not seen).
     """
 
     def __init__(self, dt: float, robot_radius: float, cell_radius: float, actuator: Actuator,
                  tau: float | None = 0.1, kalman: tuple[float, float, int] | None = None,
-                 predictor=None, capture_lag: int = 0):
+                 predictor=None, capture_lag: int = 0, observer=None):
         self.dt, self.robot_radius, self.cell_radius = float(dt), float(robot_radius), float(cell_radius)
         self.actuator, self.tau, self.kalman = actuator, tau, kalman
-        self.predictor, self.capture_lag = predictor, int(capture_lag)
+        self.predictor, self.capture_lag, self.observer = predictor, int(capture_lag), observer
         self.t, self.steps = 0.0, 0
         self._next: dict | None = None
         self._seen: Observation | None = None
@@ -72,6 +75,8 @@ class WirePlant:
         self.t, self.steps, self._t_last = 0.0, 0, None
         if self.predictor is not None:
             self.predictor.reset(self.capture_lag + self.actuator.latency_steps * self.predictor.actuator, self.dt)
+        if self.observer is not None:
+            self.observer.reset(self.dt, self.capture_lag)
         p = [float(robot[0]), float(robot[1]), float(cell[0]), float(cell[1])]
         self._start(p)
         self._seen = self._view(p, self._velocities(), True, True, math.nan)
@@ -92,20 +97,26 @@ class WirePlant:
             return list(self.filter.v)
         return [*self.kf[0].x[2:], *self.kf[1].x[2:]]
 
+    def _observe(self, p, first: bool) -> None:
+        if self.observer is not None:
+            self.observer.update(p[:2], p[2:], self.actuator.u_applied, first)
+
     def _view(self, p, v, robot_ok, cell_ok, flow_speed) -> Observation:
+        estimate = self.observer.flow_speed if self.observer is not None else math.nan
         if self.predictor is not None:  # carried to when the next command acts
             seen = self.predictor.predict(Seen((p[0], p[1]), (p[2], p[3]), v[:2], v[2:]),
                                           None if math.isnan(flow_speed) else flow_speed)
             p, v = [*seen.p_r, *seen.p_c], [*seen.v_r, *seen.v_c]
         return Observation(t=self.t, p_r=np.array(p[:2]), p_c=np.array(p[2:]), v_r=np.array(v[:2]),
                            v_c=np.array(v[2:]), heading=self.actuator.heading, flow_speed=flow_speed,
-                           robot_ok=robot_ok, cell_ok=cell_ok)
+                           robot_ok=robot_ok, cell_ok=cell_ok, flow_estimate=estimate)
 
     def first(self, m: dict) -> None:
         """The episode's first measurement: the estimator starts on it, zero velocities."""
         self.t, self._t_last = m["t"], m["t"]
         p = self._positions(m, None)
         self._start(p)
+        self._observe(p, True)
         self._seen = self._view(p, self._velocities(), m["robot_ok"], m["cell_ok"], _flow(m))
 
     def receive(self, m: dict) -> None:
@@ -130,6 +141,7 @@ class WirePlant:
             v = list(self.filter.update(p, frames))
         else:
             v = self._velocities()
+        self._observe(p, frames != 1)
         self._seen = self._view(p, v, m["robot_ok"], m["cell_ok"], _flow(m))
         return applied
 
