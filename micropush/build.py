@@ -82,6 +82,11 @@ def build_task(cfg: DictConfig, curve: DictConfig | None = None, **overrides: An
     return instantiate(cfg.task, simulator=sim, waypoints=waypoints, closed=closed, **overrides)
 
 
+def plant_substeps(cfg: DictConfig) -> int:
+    """The plant's physics substeps per control step (the camera's frame where it sets the step)."""
+    return int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
+
+
 def build_predictor(cfg: DictConfig, model: NominalModel | None = None):
     """The delay predictor of `cfg.sensing.predict` (None where it is off), on the controller's
     nominal model (`model`, else the run's): its radii, push weights and, with
@@ -92,16 +97,11 @@ def build_predictor(cfg: DictConfig, model: NominalModel | None = None):
     from micropush.sensing.predictor import DelayPredictor
 
     model = nominal_model(cfg) if model is None else model
-    drift = None
-    if sensing.get("predict_drift", "none") == "measured":
-        def drift(flow_speed, x, y, model=model):
-            d, _ = model.drifts(flow_speed, (x, y), (x, y))
-            return float(d[0]), float(d[1])
+    drift = model.robot_drift if sensing.get("predict_drift", "none") == "measured" else None
     controller = cfg.controller.get("mpc", cfg.controller)  # a residual's nominal MPC
     actuator = not bool(controller.get("delay_aware", False))  # else the MPC holds its own pending commands
-    substeps = int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
-    return DelayPredictor(model.contact_distance, float(cfg.simulator.touch_gap), model.weights, model.tau_act, substeps,
-                          drift, actuator=actuator)
+    return DelayPredictor(model.contact_distance, float(cfg.simulator.touch_gap), model.weights, model.tau_act,
+                          plant_substeps(cfg), drift, actuator=actuator)
 
 
 def build_observer(cfg: DictConfig, model: NominalModel | None = None):
@@ -113,9 +113,8 @@ def build_observer(cfg: DictConfig, model: NominalModel | None = None):
     from micropush.sensing.observer import DriftObserver
 
     model = nominal_model(cfg) if model is None else model
-    substeps = int(control_step(cfg).get("n_sub", cfg.simulator.n_sub))
     return DriftObserver(model.channel, model.flow_coupling_robot, model.flow_coupling_cell, model.weights,
-                         model.tau_act, substeps, float(sensing.observer_tau))
+                         model.tau_act, plant_substeps(cfg), float(sensing.observer_tau))
 
 
 # a curve must be this many reach radii across (its larger half-size): smaller, and its laps are won

@@ -67,6 +67,13 @@ class NominalModel:
         return (self.flow_coupling_robot * flow_speed * ch.profile(p_r[0], p_r[1]) * d,
                 self.flow_coupling_cell * flow_speed * ch.profile(p_c[0], p_c[1]) * d)
 
+    def robot_drift(self, flow_speed: float, x: float, y: float) -> tuple[float, float]:
+        """Predicted flow drift of the robot at (x, y) px (px/s) for a centreline speed (px/s), as
+        plain floats: what the delay predictor rolls the robot with."""
+        ch = self.channel
+        s = self.flow_coupling_robot * flow_speed * ch.profile(x, y)
+        return s * ch.dx, s * ch.dy
+
     @classmethod
     def from_plant(cls, simulator: dict, flow: dict, **overrides) -> "NominalModel":
         """The belief that the plant is as configured (`simulator`, `flow`: config mappings), with

@@ -161,7 +161,7 @@ class MPCController(Controller):
         self.latency = int(model.latency_steps) if self.delay_aware else 0
         # its own push model over the pending commands, the lag stepped once a step (it knows no substeps)
         self._pending = DelayPredictor(self.R, self.contact_gap, (self.w_r, self.w_c), model.tau_act, 1,
-                                       self._drift if flow_model != "none" else None)
+                                       model.robot_drift if flow_model != "none" else None)
         # constants of every step (tuples: read-only), built once, not per call
         self._steps = np.arange(1, self.H + 1)
         self._ahead = np.arange(self.path_points)
@@ -169,10 +169,6 @@ class MPCController(Controller):
         # a bound no displacement within the horizon can reach: the half-plane is off
         self._no_plane_values = (-(self.v_max * self.model_dt * self.H + 1.0),) * self.H
         self.reset(np.random.default_rng(0))
-
-    def _drift(self, flow_speed: float, x: float, y: float) -> tuple[float, float]:
-        d, _ = self.model.drifts(flow_speed, (x, y), (x, y))
-        return float(d[0]), float(d[1])
 
     def reset(self, rng: np.random.Generator) -> None:
         self._pending.reset(self.latency, self.model.dt)

@@ -52,7 +52,7 @@ class CameraSensing:
         if locator not in LOCATORS:
             raise ValueError(f"sensing.locator={locator!r} is not allowed: use one of {', '.join(LOCATORS)}")
         self.save_frames = bool(save_frames)
-        self.predict, self.predict_drift = bool(predict), str(predict_drift)
+        self.predict = bool(predict)  # predict_drift, observe_drift, observer_tau: the plant's (micropush.build)
         self.capture_lag = self.latency if self.predict else 0  # frames between what it reports and now
         self.frames: list[np.ndarray] = []
         self.tracker: Tracker | None = None

@@ -16,10 +16,9 @@ profile at each). So each frame gives a measurement of the robot's drift,
 with m_seen from the seen displacements over the frame and v_roll the nominal model's rolling
 velocity for the command applied over it (the actuation lag on the plant's substeps). A first-order
 filter of time constant `tau` (the steady-state Kalman filter of a random-walk drift seen in white
-noise) smooths it; the centreline speed is the drift's part along the channel axis over c_r
-prof(p_r). The centreline speed has its own filter, on the measurement
-U = (m_seen - w_c v_roll).axis / (w_c c_r prof(p_r) + w_r c_c prof(p_c)), which stays conditioned
-where either body is near a wall. Units: px, s, px/s.
+noise) smooths it. The centreline speed has its own filter of the same time constant, on the
+measurement U = (m_seen - w_c v_roll).axis / (w_c c_r prof(p_r) + w_r c_c prof(p_c)), which stays
+conditioned where either body is near a wall (dividing the drift by c_r prof(p_r) would not). Units: px, s, px/s.
 """
 
 from __future__ import annotations
